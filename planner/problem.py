@@ -1,0 +1,216 @@
+"""The values that travel between planners: `Problem` in, `Plan` out.
+
+Conventions used throughout `planner`: lengths in metres, angles in radians, angles measured
+counter-clockwise from the +x axis, sweeps positive counter-clockwise. Arrays are float64 and
+read-only once inside a value. Disks are the *planning* disks (physical radius already
+inflated by the robot footprint and margin).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import Mapping, Union
+
+import numpy as np
+
+from planner.errors import ProblemError
+
+TOL = 1e-9
+"""The one geometric tolerance (metres). A path collides with a disk only where it comes
+closer to the centre than ``R - TOL``; "blocked", "inside" and "touching" use the same value."""
+
+
+class PlanStatus(str, enum.Enum):
+    """Outcome of one planning call. The string values are the outward contract."""
+
+    SOLVED = "solved"
+    NO_PATH = "no_path"  # a complete planner proved that no path exists
+    ABORTED = "aborted"  # the seed's step 4.1: every branch failed
+    LIMIT = "limit"  # a node, depth or time cap was reached
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+    ERROR = "error"  # a bug; the message is kept
+
+    def __str__(self) -> str:
+        return self.value
+
+
+def _point(value, what: str) -> np.ndarray:
+    point = np.array(value, dtype=float).reshape(-1)
+    if point.shape != (2,):
+        raise ProblemError(f"{what} must be a point [x, y], got shape {np.shape(value)}")
+    point.setflags(write=False)
+    return point
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A start, a goal and N planning disks (centres ``(N, 2)``, radii ``(N,)``, metres).
+
+    Disks may overlap, nest or coincide. Start and goal may be anywhere (also inside a disk
+    or non-finite): planners report that through `endpoint_status`, never by raising.
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _point(self.start, "start"))
+        object.__setattr__(self, "goal", _point(self.goal, "goal"))
+        centres = np.array(self.centres, dtype=float).reshape(-1, 2)
+        radii = np.array(self.radii, dtype=float).reshape(-1)
+        if centres.shape[0] != radii.shape[0]:
+            raise ProblemError(f"{centres.shape[0]} centres but {radii.shape[0]} radii")
+        if not (np.all(np.isfinite(centres)) and np.all(np.isfinite(radii))):
+            raise ProblemError("disk centres and radii must be finite")
+        if np.any(radii < 0):
+            raise ProblemError("disk radii must not be negative")
+        centres.setflags(write=False)
+        radii.setflags(write=False)
+        object.__setattr__(self, "centres", centres)
+        object.__setattr__(self, "radii", radii)
+
+    @classmethod
+    def from_disks(cls, start, goal, disks) -> "Problem":
+        """Build from an ``(N, 3)`` array-like of ``[x, y, R]`` rows."""
+        disks = np.array(disks, dtype=float).reshape(-1, 3)
+        return cls(start=start, goal=goal, centres=disks[:, :2], radii=disks[:, 2])
+
+    @property
+    def n_disks(self) -> int:
+        return int(self.radii.shape[0])
+
+    @property
+    def disks(self) -> np.ndarray:
+        """``(N, 3)`` array of ``[x, y, R]`` rows (a copy)."""
+        return np.column_stack([self.centres, self.radii]) if self.n_disks else np.zeros((0, 3))
+
+    def inside(self, point) -> bool:
+        """True when `point` is closer to some centre than that disk's radius minus `TOL`
+        (touching a boundary is not inside), or not finite."""
+        point = np.asarray(point, dtype=float)
+        if not np.all(np.isfinite(point)):
+            return True
+        if self.n_disks == 0:
+            return False
+        distances = np.hypot(*(self.centres - point).T)
+        return bool(np.any(distances < self.radii - TOL))
+
+    def endpoint_status(self) -> PlanStatus | None:
+        """`INVALID_START` / `INVALID_GOAL` when an end point is inside a disk or not finite,
+        else None. Every planner calls this first."""
+        if self.inside(self.start):
+            return PlanStatus.INVALID_START
+        if self.inside(self.goal):
+            return PlanStatus.INVALID_GOAL
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class Segment:
+    """A straight piece of a path from `a` to `b` (metres)."""
+
+    a: np.ndarray
+    b: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "a", _point(self.a, "segment start"))
+        object.__setattr__(self, "b", _point(self.b, "segment end"))
+
+    @property
+    def length(self) -> float:
+        return float(math.hypot(*(self.b - self.a)))
+
+
+@dataclass(frozen=True, eq=False)
+class Arc:
+    """A piece of a path along a circle: centre, radius (metres), start angle and signed sweep
+    (radians; positive is counter-clockwise). Sweeps may exceed pi."""
+
+    centre: np.ndarray
+    radius: float
+    start_angle: float
+    sweep: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre", _point(self.centre, "arc centre"))
+
+    @property
+    def length(self) -> float:
+        return float(self.radius * abs(self.sweep))
+
+    def point_at(self, angle: float) -> np.ndarray:
+        return self.centre + self.radius * np.array([math.cos(angle), math.sin(angle)])
+
+    @property
+    def a(self) -> np.ndarray:
+        return self.point_at(self.start_angle)
+
+    @property
+    def b(self) -> np.ndarray:
+        return self.point_at(self.start_angle + self.sweep)
+
+
+Piece = Union[Segment, Arc]
+
+
+def polyline_length(points) -> float:
+    """Total length of a polyline given as a ``(K, 2)`` array (metres)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(points) < 2:
+        return 0.0
+    return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+
+
+EMPTY_WAYPOINTS = np.zeros((0, 2))
+EMPTY_WAYPOINTS.setflags(write=False)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """What a planner returns.
+
+    - `waypoints`: ``(K, 2)`` polyline to follow, from start to goal (empty unless solved).
+      For planners whose exact path has arcs, this is a polyline whose segments stay outside
+      every disk (arcs replaced by circumscribed polygon pieces).
+    - `length`: exact length of the planner's path in metres (of `pieces` when given, else of
+      `waypoints`); None unless solved.
+    - `pieces`: the exact path as `Segment` and `Arc` values, where the planner has one.
+    - `stats`: planner-specific counts (nodes expanded, ...), JSON-serialisable.
+    - `message`: why it failed, for `ERROR`, `LIMIT` and friends.
+    """
+
+    status: PlanStatus
+    waypoints: np.ndarray = field(default_factory=lambda: EMPTY_WAYPOINTS)
+    length: float | None = None
+    pieces: tuple[Piece, ...] = ()
+    stats: Mapping[str, object] = field(default_factory=dict)
+    message: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", PlanStatus(self.status))
+        waypoints = np.array(self.waypoints, dtype=float).reshape(-1, 2)
+        waypoints.setflags(write=False)
+        object.__setattr__(self, "waypoints", waypoints)
+        object.__setattr__(self, "pieces", tuple(self.pieces))
+        object.__setattr__(self, "stats", dict(self.stats))
+        if self.status is PlanStatus.SOLVED:
+            if len(waypoints) < 2:
+                raise ProblemError("a solved plan needs at least two waypoints")
+            if self.length is None:
+                length = sum(p.length for p in self.pieces) if self.pieces else polyline_length(waypoints)
+                object.__setattr__(self, "length", float(length))
+        else:
+            object.__setattr__(self, "length", None)
+
+    @property
+    def solved(self) -> bool:
+        return self.status is PlanStatus.SOLVED
+
+    @classmethod
+    def failed(cls, status: PlanStatus, message: str = "", **stats) -> "Plan":
+        return cls(status=status, message=message, stats=stats)

@@ -1,0 +1,123 @@
+"""The registry of planners: name -> planner class, with "did you mean" on a typo.
+
+A planner is a frozen dataclass whose fields are its parameters, with a class attribute
+`name` and a method ``plan(problem: Problem) -> Plan`` that never raises for a bad problem
+(it returns a status instead). Modules are imported only when a planner is made, so an
+optional dependency (ompl) costs nothing until it is asked for.
+
+To add a planner: write the class in its own module and add one `PlannerSpec` line below;
+the contract test (`tests/test_planner_contract.py`) then runs over it automatically.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import importlib
+import importlib.util
+from dataclasses import dataclass
+from typing import Protocol
+
+from planner.errors import PlannerError
+from planner.problem import Plan, Problem
+
+
+class Planner(Protocol):
+    name: str
+
+    def plan(self, problem: Problem) -> Plan: ...
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """How to find and describe one planner.
+
+    - `target`: ``"module:Class"``.
+    - `requires`: top-level modules that must be importable (optional extras).
+    - `install_hint`: what to tell a user who asks for it without them.
+    - `safe`: its paths never enter a disk (False only for the faithful seed).
+    - `complete`: it finds a path wherever `optimal` does (given its budget).
+    """
+
+    name: str
+    target: str
+    summary: str
+    requires: tuple[str, ...] = ()
+    install_hint: str = ""
+    safe: bool = True
+    complete: bool = True
+
+    def installed(self) -> bool:
+        return all(importlib.util.find_spec(module) is not None for module in self.requires)
+
+    def load(self) -> type:
+        module_name, _, class_name = self.target.partition(":")
+        return getattr(importlib.import_module(module_name), class_name)
+
+
+SPECS: dict[str, PlannerSpec] = {
+    spec.name: spec
+    for spec in [
+        PlannerSpec(
+            "bintree",
+            "planner.bintree:BintreePlanner",
+            "the seed's binary-tree planner, faithful (flaws included)",
+            safe=False,
+            complete=False,
+        ),
+        PlannerSpec(
+            "optimal",
+            "planner.optimal:OptimalPlanner",
+            "exact shortest path among the disks (tangent visibility graph + A*)",
+        ),
+    ]
+}
+
+
+def names() -> list[str]:
+    """Every registered planner name, installed or not."""
+    return list(SPECS)
+
+
+def available() -> list[str]:
+    """Registered planners whose optional dependencies are installed."""
+    return [name for name, spec in SPECS.items() if spec.installed()]
+
+
+def get_spec(name: str) -> PlannerSpec:
+    try:
+        return SPECS[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, SPECS, n=1)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        raise PlannerError(f"unknown planner '{name}'{hint} (known: {', '.join(SPECS)})") from None
+
+
+def parameters(name: str) -> dict[str, object]:
+    """The planner's parameters and their defaults."""
+    cls = get_spec(name).load()
+    return {f.name: f.default for f in dataclasses.fields(cls) if f.init}
+
+
+def make(name: str, **params) -> Planner:
+    """A planner by registry name, with parameters checked against its fields."""
+    spec = get_spec(name)
+    if not spec.installed():
+        missing = [m for m in spec.requires if importlib.util.find_spec(m) is None]
+        raise PlannerError(
+            f"planner '{name}' needs {', '.join(missing)}, which is not installed"
+            + (f": {spec.install_hint}" if spec.install_hint else "")
+        )
+    cls = spec.load()
+    known = {f.name for f in dataclasses.fields(cls) if f.init}
+    for key in params:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise PlannerError(
+                f"planner '{name}' has no parameter '{key}'{hint} (known: {', '.join(sorted(known)) or 'none'})"
+            )
+    try:
+        return cls(**params)
+    except (TypeError, ValueError) as exc:
+        raise PlannerError(f"planner '{name}': {exc}") from None

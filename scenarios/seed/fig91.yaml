@@ -1,0 +1,20 @@
+# Obstacle centres and goal from the seed (section 6.3.2); radius 0.5 m for every obstacle.
+schema: 1
+name: fig91
+description: "Seventh test case (seed Figure 91)"
+start: [0.0, 0.0]
+goal: [5.0, 2.0]
+robot:
+  hip_length: 0.3
+  margin: 0.05
+obstacles:
+  - [1.0, 1.0, 0.5]
+  - [1.5, 1.0, 0.5]
+  - [2.0, 1.0, 0.5]
+  - [2.0, 2.0, 0.5]
+  - [3.0, 2.0, 0.5]
+  - [2.0, 4.0, 0.5]
+  - [3.0, 0.0, 0.5]
+  - [0.5, -1.0, 0.5]
+  - [1.0, -1.0, 0.5]
+  - [1.5, -1.0, 0.5]

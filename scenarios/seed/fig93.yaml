@@ -1,0 +1,21 @@
+# Obstacle centres and goal from the seed (section 6.3.2); radius 0.5 m for every obstacle.
+schema: 1
+name: fig93
+description: "Ninth test case (seed Figure 93): the seed's detour around (0, -2)"
+start: [0.0, 0.0]
+goal: [1.0, -3.0]
+robot:
+  hip_length: 0.3
+  margin: 0.05
+obstacles:
+  - [1.0, 1.0, 0.5]
+  - [1.5, 1.0, 0.5]
+  - [2.0, 1.0, 0.5]
+  - [2.0, 2.0, 0.5]
+  - [3.0, 2.0, 0.5]
+  - [2.0, 4.0, 0.5]
+  - [3.0, 0.0, 0.5]
+  - [0.5, -1.0, 0.5]
+  - [1.0, -1.0, 0.5]
+  - [1.5, -1.0, 0.5]
+  - [0.0, -2.0, 0.5]
