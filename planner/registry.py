@@ -99,6 +99,16 @@ def parameters(name: str) -> dict[str, object]:
     return {f.name: f.default for f in dataclasses.fields(cls) if f.init}
 
 
+def _check_parameters(name: str, given, known) -> None:
+    for key in given:
+        if key not in known:
+            close = difflib.get_close_matches(key, list(known), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise PlannerError(
+                f"planner '{name}' has no parameter '{key}'{hint} (known: {', '.join(sorted(known)) or 'none'})"
+            )
+
+
 def make(name: str, **params) -> Planner:
     """A planner by registry name, with parameters checked against its fields."""
     spec = get_spec(name)
@@ -109,15 +119,68 @@ def make(name: str, **params) -> Planner:
             + (f": {spec.install_hint}" if spec.install_hint else "")
         )
     cls = spec.load()
-    known = {f.name for f in dataclasses.fields(cls) if f.init}
-    for key in params:
-        if key not in known:
-            close = difflib.get_close_matches(key, known, n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            raise PlannerError(
-                f"planner '{name}' has no parameter '{key}'{hint} (known: {', '.join(sorted(known)) or 'none'})"
-            )
+    _check_parameters(name, params, {f.name for f in dataclasses.fields(cls) if f.init})
     try:
         return cls(**params)
     except (TypeError, ValueError) as exc:
         raise PlannerError(f"planner '{name}': {exc}") from None
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """A planner name with parameter overrides; `label` is its name in results.
+
+    The text form is ``name`` or ``name:key=value,key=value`` (values parsed as int, float,
+    true/false or text), e.g. ``ompl-rrtstar:time_limit=0.05``.
+    """
+
+    name: str
+    params: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def label(self) -> str:
+        if not self.params:
+            return self.name
+        return self.name + ":" + ",".join(f"{k}={_format_value(v)}" for k, v in self.params)
+
+    def make(self) -> Planner:
+        return make(self.name, **dict(self.params))
+
+    def with_params(self, **params) -> "PlannerConfig":
+        merged = dict(self.params)
+        merged.update(params)
+        return PlannerConfig(self.name, tuple(sorted(merged.items())))
+
+
+def _format_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _parse_value(text: str):
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text.strip()
+
+
+def parse_config(text: str) -> PlannerConfig:
+    """``"name"`` or ``"name:key=value,..."`` -> `PlannerConfig` (name and keys checked)."""
+    name, _, rest = text.strip().partition(":")
+    get_spec(name)
+    params = {}
+    for item in filter(None, (part.strip() for part in rest.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise PlannerError(f"planner '{text}': expected key=value, got '{item}'")
+        params[key.strip()] = _parse_value(value)
+    config = PlannerConfig(name, tuple(sorted(params.items())))
+    if params:
+        _check_parameters(name, params, parameters(name))
+    return config

@@ -1,0 +1,154 @@
+"""One row of ``results.csv``: the outcome of one scenario x planner run.
+
+The column names and their order up to `error` are the outward contract; columns after it
+are additions (old readers ignore them). Units are in the names: ``_m`` metres, ``_ms``
+milliseconds, ``_s`` seconds. Empty cells (None) mean "not applicable": no path, no
+simulation, no optimum.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from archie_sim.errors import ResultsError
+
+SIM_STATUSES = ("reached", "contact", "timeout", "skipped", "error")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    scenario: str
+    planner: str
+    status: str
+    n_obstacles: int
+    path_length_m: float | None = None
+    optimal_length_m: float | None = None
+    ratio: float | None = None
+    plan_ms_median: float | None = None
+    plan_ms_min: float | None = None
+    repeats: int = 0
+    n_waypoints: int = 0
+    min_clearance_m: float | None = None
+    collides: bool = False
+    sim_status: str = "skipped"
+    sim_contacts: int = 0
+    sim_min_clearance_m: float | None = None
+    sim_path_length_m: float | None = None
+    sim_duration_s: float | None = None
+    sim_wall_s: float | None = None
+    tracking_error_max_m: float | None = None
+    error: str = ""
+    # Additions after the contract's columns.
+    file: str = ""
+    sim_first_contact_s: float | None = None
+    stats: str = "{}"  # the planner's stats as a JSON object
+
+    def to_row(self) -> dict[str, str]:
+        return {name: _cell(getattr(self, name)) for name in COLUMNS}
+
+    @classmethod
+    def from_row(cls, row: dict[str, str], source: str = "results.csv") -> "RunResult":
+        values = {}
+        for f in dataclasses.fields(cls):
+            text = row.get(f.name)
+            if text is None:
+                if f.default is dataclasses.MISSING:
+                    raise ResultsError(f"{source}: {f.name}: missing column")
+                values[f.name] = f.default
+                continue
+            try:
+                values[f.name] = _parse_cell(text, _KINDS[f.name])
+            except ValueError:
+                raise ResultsError(f"{source}: {f.name}: cannot read {text!r}") from None
+        return cls(**values)
+
+    @property
+    def key(self) -> tuple[str, str]:
+        return (self.scenario, self.planner)
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+    @property
+    def sim_touched(self) -> bool:
+        return self.sim_status == "contact" or self.sim_contacts > 0
+
+
+COLUMNS = tuple(f.name for f in dataclasses.fields(RunResult))
+CONTRACT_COLUMNS = COLUMNS[: COLUMNS.index("error") + 1]
+TIMING_COLUMNS = ("plan_ms_median", "plan_ms_min", "sim_wall_s")
+_KINDS = {f.name: f.type for f in dataclasses.fields(RunResult)}
+
+
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return ""
+        return repr(round(value, 9)) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+    return str(value)
+
+
+def _parse_cell(text: str, kind: str):
+    if kind == "str":
+        return text
+    if kind == "bool":
+        if text.lower() not in ("true", "false"):
+            raise ValueError(text)
+        return text.lower() == "true"
+    if kind == "int":
+        return int(text) if text != "" else 0
+    if text == "":
+        return None
+    return float(text)
+
+
+def write_header(path: Path) -> None:
+    with open(path, "w", newline="") as handle:
+        csv.DictWriter(handle, fieldnames=COLUMNS).writeheader()
+
+
+def append_rows(path: Path, results: Iterable[RunResult]) -> None:
+    """Append rows and flush them to disk at once, so an interrupted sweep loses nothing."""
+    with open(path, "a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        for result in results:
+            writer.writerow(result.to_row())
+        handle.flush()
+
+
+def read_results(path) -> list[RunResult]:
+    """Read a results.csv (ours, or an older one with only the contract's columns). A
+    truncated last line (a sweep killed mid-write) is skipped."""
+    return list(iter_results(path))
+
+
+def iter_results(path) -> Iterator[RunResult]:
+    path = Path(path)
+    if path.is_dir():
+        path = path / "results.csv"
+    if not path.exists():
+        raise ResultsError(f"{path}: (file): no such results file")
+    with open(path, newline="") as handle:
+        reader = csv.DictReader(handle)
+        missing = [c for c in ("scenario", "planner", "status") if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ResultsError(f"{path}: {missing[0]}: missing column (is this a results.csv?)")
+        for line, row in enumerate(reader, start=2):
+            if None in row.values() or None in row:
+                continue  # truncated or malformed trailing line
+            yield RunResult.from_row(row, f"{path}:{line}")
+
+
+def stats_json(stats) -> str:
+    return json.dumps(stats, sort_keys=True, default=str)

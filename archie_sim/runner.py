@@ -1,0 +1,127 @@
+"""Plan, check and (optionally) simulate one scenario with one planner: one `RunResult`.
+
+This is the single place where a plan is timed, scored against the optimum and re-checked
+by the exact checker; `plan`, `run` and `sweep` all go through `run_one`.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import dataclass, field, replace
+
+from archie_sim.results import RunResult, stats_json
+from archie_sim.scenario import Scenario
+from planner.check import polyline_clearance
+from planner.problem import TOL, Plan, PlanStatus, Problem
+from planner.registry import PlannerConfig, parse_config
+
+OPTIMAL = PlannerConfig("optimal")
+
+
+@dataclass(frozen=True, eq=False)
+class RunOutcome:
+    """Everything one run produced: the row, the plan, the optimum it was scored against,
+    and the simulation (None when not simulated)."""
+
+    result: RunResult
+    plan: Plan
+    reference: Plan | None = None
+    sim: object | None = None  # archie_sim.simulate.SimOutcome
+    timings_ms: tuple[float, ...] = field(default=())
+
+
+def timed_plan(config: PlannerConfig, problem: Problem, repeats: int = 1) -> tuple[Plan, list[float]]:
+    """Plan `repeats` times (at least once); return the first plan and every wall time (ms).
+    A planner that raises gives an `error` plan carrying the message: a bug, reported."""
+    planner = config.make()
+    timings: list[float] = []
+    first: Plan | None = None
+    for _ in range(max(1, repeats)):
+        began = time.perf_counter()
+        try:
+            plan = planner.plan(problem)
+        except Exception as exc:  # noqa: BLE001 - a planner bug becomes a reported status
+            plan = Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
+        timings.append((time.perf_counter() - began) * 1000.0)
+        if first is None:
+            first = plan
+        if plan.status is PlanStatus.ERROR:
+            break
+    return first, timings
+
+
+def reference_plan(problem: Problem) -> Plan:
+    """The optimum every ratio is taken against."""
+    plan, _ = timed_plan(OPTIMAL, problem)
+    return plan
+
+
+def run_one(
+    scenario: Scenario,
+    planner: PlannerConfig | str,
+    *,
+    repeats: int = 1,
+    simulate: bool = False,
+    follower: str | None = None,
+    reference: Plan | None = None,
+    sim_options: dict | None = None,
+) -> RunOutcome:
+    """Plan `scenario` with `planner` (timed over `repeats` calls), score the plan against the
+    optimum (computed unless `reference` is given), check it exactly, and simulate it when
+    asked and there is something to follow."""
+    config = parse_config(planner) if isinstance(planner, str) else planner
+    problem = scenario.problem()
+    plan, timings = timed_plan(config, problem, repeats)
+    if reference is None:
+        reference = plan if config == OPTIMAL else reference_plan(problem)
+    optimal_length = reference.length if reference.solved else None
+
+    clearance = polyline_clearance(plan.waypoints, problem.centres, problem.radii) if plan.solved else None
+    min_clearance = None
+    if clearance is not None and clearance.disk >= 0:
+        min_clearance = clearance.value
+    ratio = None
+    if plan.solved and optimal_length:
+        ratio = plan.length / optimal_length
+    elif plan.solved and optimal_length == 0.0:
+        ratio = 1.0
+    result = RunResult(
+        scenario=scenario.name,
+        planner=config.label,
+        status=plan.status.value,
+        n_obstacles=scenario.n_obstacles,
+        path_length_m=plan.length,
+        optimal_length_m=optimal_length,
+        ratio=ratio,
+        plan_ms_median=statistics.median(timings),
+        plan_ms_min=min(timings),
+        repeats=len(timings),
+        n_waypoints=len(plan.waypoints),
+        min_clearance_m=min_clearance,
+        collides=bool(min_clearance is not None and min_clearance < -TOL),
+        error=plan.message if plan.status in (PlanStatus.ERROR, PlanStatus.LIMIT) else "",
+        file=scenario.file,
+        stats=stats_json(plan.stats),
+    )
+    sim = None
+    if simulate and plan.solved:
+        from archie_sim.simulate import simulate_plan
+
+        options = dict(sim_options or {})
+        if follower is not None:
+            options["follower"] = follower
+        sim = simulate_plan(scenario, plan.waypoints, **options)
+        result = replace(
+            result,
+            sim_status=sim.status,
+            sim_contacts=sim.contact_ticks,
+            sim_min_clearance_m=sim.min_clearance_m,
+            sim_path_length_m=sim.path_length_m,
+            sim_duration_s=sim.duration_s,
+            sim_wall_s=sim.wall_s,
+            tracking_error_max_m=sim.tracking_error_max_m,
+            sim_first_contact_s=sim.first_contact_s,
+            error=result.error or (sim.message if sim.status == "error" else ""),
+        )
+    return RunOutcome(result=result, plan=plan, reference=reference, sim=sim, timings_ms=tuple(timings))
