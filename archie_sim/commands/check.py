@@ -1,0 +1,5 @@
+"""`archie-sim check` (placeholder until implemented)."""
+
+
+def register(subparsers) -> None:
+    pass

@@ -1,0 +1,5 @@
+"""`archie-sim report` (placeholder until implemented)."""
+
+
+def register(subparsers) -> None:
+    pass

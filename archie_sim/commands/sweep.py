@@ -1,0 +1,5 @@
+"""`archie-sim sweep` (placeholder until implemented)."""
+
+
+def register(subparsers) -> None:
+    pass
