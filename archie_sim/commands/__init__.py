@@ -1,0 +1,1 @@
+"""One module per `archie-sim` subcommand; see `archie_sim.cli`."""
