@@ -25,6 +25,7 @@ COMMANDS = (
     "archie_sim.commands.sweep",
     "archie_sim.commands.report",
     "archie_sim.commands.check",
+    "archie_sim.commands.import_ompl",
 )
 
 
