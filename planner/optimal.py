@@ -1,0 +1,486 @@
+"""`optimal`: the exact Euclidean shortest path among the planning disks.
+
+Metres and radians; angles counter-clockwise from +x; an orientation ``s`` is ``+1`` for
+counter-clockwise travel along a circle and ``-1`` for clockwise (see `planner.tangents`).
+
+The shortest path among disks (overlapping, nested or coincident) is made of straight
+segments tangent to the circles and arcs along them. The tangent visibility graph is searched
+with A* (Euclidean heuristic), built lazily:
+
+- A vertex is a *departure* ``(circle i, orientation s, k)``: the k-th point, in angular order,
+  where a tangent segment leaves circle i turning with orientation s (towards another circle,
+  arriving with either orientation, or towards the goal). A circle's departures are made the
+  first time the search reaches the circle (one vectorised pass over every other circle);
+  departures inside another disk are dropped.
+- An *arrival* is the end of one tangent segment on a circle; it has a single incoming edge,
+  so the segment is checked for blocking only when the arrival is popped (lazy evaluation).
+  From an arrival or a departure the path continues along the circle, in its orientation, to
+  the next departure, if no other disk covers that arc. Only segments whose direction agrees
+  with the orientation on both circles exist, so the path is smooth at every tangent point.
+- Arc freedom is exact: a disk j that circle i enters covers an open angular interval of it;
+  between two free points an arc is blocked exactly when it contains the middle of such an
+  interval.
+- Segment blocking ("closer to a centre than ``R - TOL``") is decided eagerly with numpy for
+  segments near their circle and lazily, through a uniform grid (`planner.spatial`), for long
+  ones.
+
+Disks of radius at most `TOL` block nothing and disks inside another disk change nothing, so
+both are dropped first. `waypoints` replaces each arc by a circumscribed polygon (every piece
+tangent to the circle), refined where it would enter a neighbouring disk.
+"""
+
+from __future__ import annotations
+
+import bisect
+import heapq
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from planner.geometry import segment_points_distance, segments_points_distance
+from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Segment
+from planner.spatial import DiskGrid
+from planner.tangents import directed_tangents
+
+TWO_PI = 2.0 * math.pi
+ANGLE_EPS = 1e-12
+"""Angles closer than this (radians) are one point: a departure this far behind an arrival
+is taken with a zero arc, not a full turn."""
+
+
+@dataclass(frozen=True)
+class OptimalPlanner:
+    """Exact shortest path via the tangent visibility graph and A*.
+
+    - `max_arc_step`: largest angle (radians) of one circumscribed polygon piece in
+      `waypoints`; 0.2 keeps the polyline within 0.34 % of the exact length.
+    - `eager_disks`: up to this many disks every tangent segment of a newly reached circle
+      is checked at once (vectorised); above it, only against disks near the circle, the
+      rest lazily through the grid.
+    - `local_reach`: metres beyond a circle within which its segments are checked eagerly
+      on large maps (default: 4 times the largest radius).
+    """
+
+    name: ClassVar[str] = "optimal"
+    max_arc_step: float = 0.2
+    eager_disks: int = 40
+    local_reach: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.max_arc_step <= math.pi / 2):
+            raise ValueError(f"max_arc_step must be in (0, pi/2] radians, got {self.max_arc_step}")
+        if self.eager_disks < 0:
+            raise ValueError(f"eager_disks must not be negative, got {self.eager_disks}")
+        if self.local_reach is not None and not self.local_reach >= 0:
+            raise ValueError(f"local_reach must be a non-negative number of metres, got {self.local_reach}")
+
+    def plan(self, problem: Problem) -> Plan:
+        status = problem.endpoint_status()
+        if status is not None:
+            return Plan.failed(status)
+        try:
+            return _Search(self, problem).run()
+        except Exception as exc:  # a bug: report it as a status, never raise
+            return Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
+
+
+def reduce_disks(centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Indices of the disks that matter: radius above `TOL` and not inside another disk
+    (of identical disks the first is kept)."""
+    keep = np.flatnonzero(radii > TOL)
+    c, r = centres[keep], radii[keep]
+    n = len(keep)
+    removed = np.zeros(n, dtype=bool)
+    block = 512
+    for lo in range(0, n, block):
+        hi = min(n, lo + block)
+        d = np.hypot(c[lo:hi, None, 0] - c[None, :, 0], c[lo:hi, None, 1] - c[None, :, 1])  # (b, n)
+        # contains[a, k]: disk lo+a contains disk k; contained_by[a, k]: disk k contains lo+a
+        contains = d + r[None, :] <= r[lo:hi, None] + 1e-12
+        contained_by = d + r[lo:hi, None] <= r[None, :] + 1e-12
+        rows = np.arange(lo, hi)
+        contained_by[rows - lo, rows] = False
+        mutual = contained_by & contains
+        strict = contained_by & ~contains
+        earlier = np.arange(n)[None, :] < rows[:, None]
+        removed[lo:hi] = strict.any(axis=1) | (mutual & earlier).any(axis=1)
+    return keep[~removed]
+
+
+@dataclass
+class _Circle:
+    """What the search knows about one circle, for one orientation: its departures sorted by
+    angle (Python lists, for fast scalar access)."""
+
+    angles: list  # departure angle on this circle, in [0, 2 pi)
+    target: list  # circle index arrived on, or -1 for the goal
+    s2: list  # orientation on the target circle
+    p1: list  # departure point (x, y)
+    p2: list  # arrival point (x, y)
+    phi2: list  # arrival angle on the target circle
+    length: list  # segment length (m)
+    verified: list  # segment already known to be free
+
+
+class _Search:
+    """One planning call (mutable working state, never shared)."""
+
+    def __init__(self, planner: OptimalPlanner, problem: Problem) -> None:
+        self.planner = planner
+        self.problem = problem
+        self.start = problem.start.astype(float)
+        self.goal = problem.goal.astype(float)
+        index = reduce_disks(problem.centres, problem.radii)
+        self.index = index
+        self.c = problem.centres[index]
+        self.r = problem.radii[index]
+        self.n = len(index)
+        self.rmax = float(self.r.max()) if self.n else 0.0
+        self.eager = self.n <= planner.eager_disks
+        reach = planner.local_reach if planner.local_reach is not None else 4.0 * self.rmax
+        self.reach = float(reach)
+        self.grid = None if self.eager else DiskGrid.build(self.c, self.r)
+        self.cx = self.c[:, 0].tolist()
+        self.cy = self.c[:, 1].tolist()
+        self.rl = self.r.tolist()
+        self.circles: dict[tuple[int, int], _Circle] = {}
+        self.made: set[int] = set()
+        self._neighbours: dict[int, tuple[list, list, list, list]] = {}
+        self.stats = {"disks_used": self.n, "nodes": 2, "expanded": 0, "edges_checked": 0, "circles": 0}
+
+    # ----------------------------------------------------------------- geometry helpers
+
+    def neighbours(self, i: int):
+        """Disks that circle i enters by more than TOL: (indices, centre x, centre y, radius)
+        and the sorted middles of the angular intervals of circle i they cover (doubled over
+        two turns, for wrap-around lookups)."""
+        cached = self._neighbours.get(i)
+        if cached is not None:
+            return cached
+        rel = self.c - self.c[i]
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        mask = np.abs(d - self.r[i]) < self.r - TOL
+        mask[i] = False
+        nb = np.flatnonzero(mask)
+        mids = np.sort(np.mod(np.arctan2(rel[nb, 1], rel[nb, 0]), TWO_PI)).tolist()
+        result = (nb, mids + [m + TWO_PI for m in mids], d)
+        self._neighbours[i] = result
+        return result
+
+    def point_free(self, i: int, x: float, y: float) -> bool:
+        """The point (on circle i) is not inside any disk circle i enters."""
+        nb = self.neighbours(i)[0]
+        cx, cy, rl = self.cx, self.cy, self.rl
+        for k in nb.tolist():
+            limit = rl[k] - TOL
+            if (x - cx[k]) ** 2 + (y - cy[k]) ** 2 < limit * limit:
+                return False
+        return True
+
+    def arc_clear(self, i: int, start: float, sweep: float) -> bool:
+        """The counter-clockwise arc of circle i from `start` (in [0, 2 pi)) over `sweep`
+        >= 0, between two free points, enters no disk."""
+        if sweep <= ANGLE_EPS:
+            return True
+        mids = self.neighbours(i)[1]
+        if not mids:
+            return True
+        return bisect.bisect_right(mids, start) >= bisect.bisect_left(mids, start + sweep)
+
+    def segment_free(self, a, b, skip: tuple[int, ...]) -> bool:
+        self.stats["edges_checked"] += 1
+        if self.n == 0:
+            return True
+        if self.grid is not None:
+            blocker, _ = self.grid.segment_blocker(a, b, skip)
+            return blocker < 0
+        gaps = segment_points_distance(a, b, self.c) - (self.r - TOL)
+        if skip:
+            gaps[list(skip)] = 0.0
+        return bool(np.all(gaps >= 0.0))
+
+    # ----------------------------------------------------------------- circles
+
+    def make_circle(self, i: int) -> None:
+        """Departures of circle i for both orientations (towards every other circle, with
+        both arrival orientations, and towards the goal)."""
+        self.made.add(i)
+        self.stats["circles"] += 1
+        ci, ri = self.c[i], float(self.r[i])
+        others = np.flatnonzero(np.arange(self.n) != i)
+        oc = np.vstack([self.c[others], self.goal[None, :]])
+        orad = np.concatenate([self.r[others], [0.0]])
+        otarget = np.concatenate([others, [-1]])
+        nb, _, dist = self.neighbours(i)
+        if self.eager:
+            local = np.arange(self.n)
+        else:
+            local = np.flatnonzero(dist - self.r < ri + self.reach)
+        lc, lr = self.c[local], self.r[local] - TOL
+        for s1 in (1, -1):
+            parts = []
+            for s2 in (1, -1):
+                valid, phi1, phi2, p1, p2 = directed_tangents(ci, ri, s1, oc, orad, s2)
+                if s2 == -1:
+                    valid[-1] = False  # the goal is a point: one orientation suffices
+                sel = np.flatnonzero(valid)
+                parts.append((sel, phi1[sel], phi2[sel], p1[sel], p2[sel], np.full(len(sel), s2)))
+            sel = np.concatenate([p[0] for p in parts])
+            phi1 = np.concatenate([p[1] for p in parts])
+            phi2 = np.concatenate([p[2] for p in parts])
+            p1 = np.concatenate([p[3] for p in parts])
+            p2 = np.concatenate([p[4] for p in parts])
+            s2s = np.concatenate([p[5] for p in parts])
+            target = otarget[sel]
+            # departures inside a disk that circle i enters are dropped
+            if len(nb):
+                diff = p1[:, None, :] - self.c[nb][None, :, :]
+                inside = np.hypot(diff[..., 0], diff[..., 1]) < self.r[nb][None, :] - TOL
+                ok = ~inside.any(axis=1)
+            else:
+                ok = np.ones(len(sel), dtype=bool)
+            # eager blocking test against the disks near circle i
+            keep = np.flatnonzero(ok)
+            verified = np.zeros(len(sel), dtype=bool)
+            if len(keep) and len(local):
+                gaps = segments_points_distance(p1[keep], p2[keep], lc) - lr[None, :]
+                free = (gaps >= 0.0).all(axis=1)
+                self.stats["edges_checked"] += len(keep)
+                if self.eager:
+                    verified[keep] = True
+                else:
+                    far = np.hypot(*(p2[keep] - ci).T)
+                    verified[keep] = far <= ri + self.reach
+                ok[keep[~free]] = False
+            elif len(keep):
+                verified[keep] = True
+            rows = np.flatnonzero(ok)
+            angles = np.mod(phi1[rows], TWO_PI)
+            order = rows[np.argsort(angles, kind="stable")]
+            seglen = np.hypot(*(p2[order] - p1[order]).T)
+            self.circles[(i, s1)] = _Circle(
+                angles=np.mod(phi1[order], TWO_PI).tolist(),
+                target=target[order].tolist(),
+                s2=s2s[order].tolist(),
+                p1=p1[order].tolist(),
+                p2=p2[order].tolist(),
+                phi2=np.mod(phi2[order], TWO_PI).tolist(),
+                length=seglen.tolist(),
+                verified=verified[order].tolist(),
+            )
+            self.stats["nodes"] += len(order)
+
+    # ----------------------------------------------------------------- search
+
+    def run(self) -> Plan:
+        start, goal = self.start, self.goal
+        if self.n == 0 or self.segment_free(start, goal, ()):
+            length = float(math.hypot(*(goal - start)))
+            return Plan(
+                status=PlanStatus.SOLVED,
+                waypoints=np.array([start, goal]),
+                length=length,
+                pieces=(Segment(start, goal),),
+                stats=self.stats,
+            )
+        gx, gy = float(goal[0]), float(goal[1])
+        heap: list = []
+        counter = 0
+        # arrivals from the start: entries (f, seq, g, kind, payload, record)
+        for s2 in (1, -1):
+            valid, _, phi2, _, p2 = directed_tangents(start, 0.0, 1, self.c, self.r, s2)
+            for j in np.flatnonzero(valid).tolist():
+                x2, y2 = float(p2[j, 0]), float(p2[j, 1])
+                g = math.hypot(x2 - start[0], y2 - start[1])
+                f = g + math.hypot(x2 - gx, y2 - gy)
+                payload = (j, s2, float(np.mod(phi2[j], TWO_PI)), (x2, y2), (float(start[0]), float(start[1])), -1, False)
+                heap.append((f, counter, g, 0, payload, None))
+                counter += 1
+                self.stats["nodes"] += 1
+        heapq.heapify(heap)
+        best: dict[tuple[int, int, int], float] = {}
+        closed: set[tuple[int, int, int]] = set()
+        pop, push = heapq.heappop, heapq.heappush
+        while heap:
+            f, _, g, kind, payload, record = pop(heap)
+            if kind == 1:  # departure (i, s, k)
+                key = payload
+                if key in closed:
+                    continue
+                closed.add(key)
+                self.stats["expanded"] += 1
+                i, s, k = key
+                circle = self.circles[(i, s)]
+                m = len(circle.angles)
+                if m > 1:
+                    k2 = (k + 1) % m if s > 0 else (k - 1) % m
+                    a, b = circle.angles[k], circle.angles[k2]
+                    sweep = (b - a) % TWO_PI if s > 0 else (a - b) % TWO_PI
+                    lo = a if s > 0 else b
+                    key2 = (i, s, k2)
+                    g2 = g + self.rl[i] * sweep
+                    if key2 not in closed and g2 < best.get(key2, math.inf) and self.arc_clear(i, lo, sweep):
+                        best[key2] = g2
+                        x, y = circle.p1[k2]
+                        counter += 1
+                        push(heap, (g2 + math.hypot(x - gx, y - gy), counter, g2, 1, key2, (record, ("arc", i, a, s * sweep))))
+                x1, y1 = circle.p1[k]
+                x2, y2 = circle.p2[k]
+                g2 = g + circle.length[k]
+                j = circle.target[k]
+                counter += 1
+                if j < 0:
+                    push(heap, (g2, counter, g2, 2, ((x1, y1), i, circle.verified[k]), record))
+                else:
+                    payload2 = (j, circle.s2[k], circle.phi2[k], (x2, y2), (x1, y1), i, circle.verified[k])
+                    push(heap, (g2 + math.hypot(x2 - gx, y2 - gy), counter, g2, 0, payload2, record))
+                    self.stats["nodes"] += 1
+            elif kind == 0:  # arrival on circle j
+                j, s2, phi2, p2, p1, i, verified = payload
+                self.stats["expanded"] += 1
+                if not self.point_free(j, p2[0], p2[1]):
+                    continue
+                skip = (j,) if i < 0 else (i, j)
+                if not verified and not self.segment_free(p1, p2, skip):
+                    continue
+                if j not in self.made:
+                    self.make_circle(j)
+                circle = self.circles[(j, s2)]
+                angles = circle.angles
+                m = len(angles)
+                if m == 0:
+                    continue
+                if s2 > 0:
+                    k = bisect.bisect_left(angles, phi2 - ANGLE_EPS) % m
+                    sweep = (angles[k] - phi2) % TWO_PI
+                    if sweep > TWO_PI - ANGLE_EPS:
+                        sweep = 0.0
+                    lo = phi2
+                else:
+                    k = (bisect.bisect_right(angles, phi2 + ANGLE_EPS) - 1) % m
+                    sweep = (phi2 - angles[k]) % TWO_PI
+                    if sweep > TWO_PI - ANGLE_EPS:
+                        sweep = 0.0
+                    lo = angles[k]
+                key2 = (j, s2, k)
+                g2 = g + self.rl[j] * sweep
+                if key2 in closed or g2 >= best.get(key2, math.inf) or not self.arc_clear(j, lo, sweep):
+                    continue
+                best[key2] = g2
+                x, y = circle.p1[k]
+                counter += 1
+                rec = ((record, ("seg", p1, p2)), ("arc", j, phi2, s2 * sweep))
+                push(heap, (g2 + math.hypot(x - gx, y - gy), counter, g2, 1, key2, rec))
+            else:  # goal candidate
+                p1, i, verified = payload
+                self.stats["expanded"] += 1
+                if not verified and not self.segment_free(p1, (gx, gy), (i,)):
+                    continue
+                record = (record, ("seg", p1, (gx, gy)))
+                return self.finish(record, g)
+        return Plan.failed(PlanStatus.NO_PATH, "the goal is not reachable from the start", **self.stats)
+
+    # ----------------------------------------------------------------- output
+
+    def finish(self, record, length: float) -> Plan:
+        items = []
+        while record is not None:
+            record, item = record
+            items.append(item)
+        items.reverse()
+        pieces: list = []
+        disks: list = []
+        for item in items:
+            if item[0] == "seg":
+                a, b = item[1], item[2]
+                if math.hypot(b[0] - a[0], b[1] - a[1]) > 1e-12:
+                    pieces.append(Segment(a, b))
+                    disks.append(None)
+            else:
+                _, i, angle, sweep = item
+                if abs(sweep) * self.rl[i] > 1e-12:
+                    pieces.append(Arc(self.c[i], self.rl[i], angle, sweep))
+                    disks.append(i)
+        if not pieces:
+            pieces.append(Segment(self.start, self.goal))
+            disks.append(None)
+        points = [self.start]
+        for piece, disk in zip(pieces, disks):
+            if isinstance(piece, Segment):
+                points.append(piece.b)
+            else:
+                points.extend(self.circumscribe(piece, disk))
+        points[-1] = self.goal
+        waypoints = _dedupe(np.array(points))
+        exact = float(sum(p.length for p in pieces))
+        return Plan(
+            status=PlanStatus.SOLVED,
+            waypoints=waypoints,
+            length=exact,
+            pieces=tuple(pieces),
+            stats=self.stats,
+        )
+
+    def circumscribe(self, arc: Arc, i: int) -> list:
+        """Polyline points replacing `arc` (without its start point, with its end point): every
+        piece tangent to the circle at the angles ``psi``, with corners at radius
+        ``R / cos(delta / 2)``; refined where a piece would enter a neighbouring disk."""
+        step = self.planner.max_arc_step
+        pieces = max(1, math.ceil(abs(arc.sweep) / step - 1e-9))
+        psi = [arc.start_angle + arc.sweep * t / pieces for t in range(pieces + 1)]
+        centre, radius = arc.centre, arc.radius
+        reach = radius / math.cos(min(step, abs(arc.sweep)) / 2) + TOL
+        d = np.hypot(*(self.c - centre).T)
+        near = np.flatnonzero((d < reach + self.r) & (np.arange(self.n) != i))
+        points = _tangent_polygon(centre, radius, psi)
+        if len(near) == 0:
+            return points[1:]
+        nc, nr = self.c[near], self.r[near]
+        lo, hi = min(psi[0], psi[-1]), max(psi[0], psi[-1])
+        for _ in range(60):
+            poly = np.array(points)
+            gaps = segments_points_distance(poly[:-1], poly[1:], nc) - nr[None, :]
+            bad = np.argwhere(gaps < -0.5 * TOL)
+            if len(bad) == 0:
+                return points[1:]
+            new = set()
+            for seg, disk in bad.tolist():
+                # polyline segment `seg` lies on the tangent at psi[seg]
+                rel = nc[disk] - centre
+                beta = math.atan2(rel[1], rel[0])
+                beta = lo + (beta - lo) % TWO_PI
+                if lo < beta < hi and min(abs(beta - p) for p in psi) > 1e-12:
+                    new.add(beta)
+                    continue
+                if seg > 0:
+                    new.add(0.5 * (psi[seg - 1] + psi[seg]))
+                if seg < len(psi) - 1:
+                    new.add(0.5 * (psi[seg] + psi[seg + 1]))
+            psi = sorted(set(psi) | new, reverse=arc.sweep < 0)
+            points = _tangent_polygon(centre, radius, psi)
+        raise RuntimeError("circumscribed polygon could not be kept outside the neighbouring disks")
+
+
+def _tangent_polygon(centre, radius: float, psi: list) -> list:
+    """Points ``P(psi_0), V_0, ..., V_{m-1}, P(psi_m)``: the polyline made of the tangent lines
+    at the angles `psi` (monotonic), corners where consecutive tangents meet."""
+    cx, cy = float(centre[0]), float(centre[1])
+    points = [np.array([cx + radius * math.cos(psi[0]), cy + radius * math.sin(psi[0])])]
+    for a, b in zip(psi[:-1], psi[1:]):
+        mid, half = 0.5 * (a + b), 0.5 * abs(b - a)
+        rho = radius / math.cos(half)
+        points.append(np.array([cx + rho * math.cos(mid), cy + rho * math.sin(mid)]))
+    points.append(np.array([cx + radius * math.cos(psi[-1]), cy + radius * math.sin(psi[-1])]))
+    return points
+
+
+def _dedupe(points: np.ndarray) -> np.ndarray:
+    keep = [0]
+    for k in range(1, len(points)):
+        if np.hypot(*(points[k] - points[keep[-1]])) > 1e-12:
+            keep.append(k)
+    if len(keep) == 1:
+        keep.append(len(points) - 1)
+    return points[keep]
