@@ -147,7 +147,8 @@ class _Search:
         self.rl = self.r.tolist()
         self.circles: dict[tuple[int, int], _Circle] = {}
         self.made: set[int] = set()
-        self._neighbours: dict[int, tuple[list, list, list, list]] = {}
+        self._neighbours: dict[int, tuple] = {}
+        self._target_arrays = None
         self.stats = {"disks_used": self.n, "nodes": 2, "expanded": 0, "edges_checked": 0, "circles": 0}
 
     # ----------------------------------------------------------------- geometry helpers
@@ -205,72 +206,64 @@ class _Search:
 
     def make_circle(self, i: int) -> None:
         """Departures of circle i for both orientations (towards every other circle, with
-        both arrival orientations, and towards the goal)."""
+        both arrival orientations, and towards the goal), in one vectorised pass."""
         self.made.add(i)
         self.stats["circles"] += 1
         ci, ri = self.c[i], float(self.r[i])
-        others = np.flatnonzero(np.arange(self.n) != i)
-        oc = np.vstack([self.c[others], self.goal[None, :]])
-        orad = np.concatenate([self.r[others], [0.0]])
-        otarget = np.concatenate([others, [-1]])
+        # combinations (s1, s2) = (+,+), (+,-), (-,+), (-,-) over every circle (circle i
+        # itself gives no tangent: coincident centre), then the goal (a point) once per s1
+        tc, tr, target, s1, s2 = self._targets()
+        valid, phi1, phi2, p1, p2 = directed_tangents(ci, ri, s1, tc, tr, s2)
         nb, _, dist = self.neighbours(i)
-        if self.eager:
-            local = np.arange(self.n)
-        else:
-            local = np.flatnonzero(dist - self.r < ri + self.reach)
-        lc, lr = self.c[local], self.r[local] - TOL
-        for s1 in (1, -1):
-            parts = []
-            for s2 in (1, -1):
-                valid, phi1, phi2, p1, p2 = directed_tangents(ci, ri, s1, oc, orad, s2)
-                if s2 == -1:
-                    valid[-1] = False  # the goal is a point: one orientation suffices
-                sel = np.flatnonzero(valid)
-                parts.append((sel, phi1[sel], phi2[sel], p1[sel], p2[sel], np.full(len(sel), s2)))
-            sel = np.concatenate([p[0] for p in parts])
-            phi1 = np.concatenate([p[1] for p in parts])
-            phi2 = np.concatenate([p[2] for p in parts])
-            p1 = np.concatenate([p[3] for p in parts])
-            p2 = np.concatenate([p[4] for p in parts])
-            s2s = np.concatenate([p[5] for p in parts])
-            target = otarget[sel]
+        if len(nb):
             # departures inside a disk that circle i enters are dropped
-            if len(nb):
-                diff = p1[:, None, :] - self.c[nb][None, :, :]
-                inside = np.hypot(diff[..., 0], diff[..., 1]) < self.r[nb][None, :] - TOL
-                ok = ~inside.any(axis=1)
-            else:
-                ok = np.ones(len(sel), dtype=bool)
-            # eager blocking test against the disks near circle i
-            keep = np.flatnonzero(ok)
-            verified = np.zeros(len(sel), dtype=bool)
-            if len(keep) and len(local):
-                gaps = segments_points_distance(p1[keep], p2[keep], lc) - lr[None, :]
-                free = (gaps >= 0.0).all(axis=1)
-                self.stats["edges_checked"] += len(keep)
-                if self.eager:
-                    verified[keep] = True
-                else:
-                    far = np.hypot(*(p2[keep] - ci).T)
-                    verified[keep] = far <= ri + self.reach
-                ok[keep[~free]] = False
-            elif len(keep):
-                verified[keep] = True
-            rows = np.flatnonzero(ok)
-            angles = np.mod(phi1[rows], TWO_PI)
-            order = rows[np.argsort(angles, kind="stable")]
-            seglen = np.hypot(*(p2[order] - p1[order]).T)
-            self.circles[(i, s1)] = _Circle(
-                angles=np.mod(phi1[order], TWO_PI).tolist(),
-                target=target[order].tolist(),
-                s2=s2s[order].tolist(),
+            dx = p1[:, 0, None] - self.c[nb, 0][None, :]
+            dy = p1[:, 1, None] - self.c[nb, 1][None, :]
+            limit = self.r[nb] - TOL
+            valid &= ~(dx * dx + dy * dy < (limit * limit)[None, :]).any(axis=1)
+        rows = np.flatnonzero(valid)
+        p1, p2 = p1[rows], p2[rows]
+        # eager blocking test against the disks near circle i (all disks on small maps)
+        local = np.arange(self.n) if self.eager else np.flatnonzero(dist - self.r < ri + self.reach)
+        free = _segments_free(p1, p2, self.c[local], self.r[local] - TOL)
+        self.stats["edges_checked"] += len(rows)
+        if self.eager:
+            verified = np.ones(len(rows), dtype=bool)
+        else:
+            verified = np.hypot(p2[:, 0] - ci[0], p2[:, 1] - ci[1]) <= ri + self.reach
+        keep = np.flatnonzero(free)
+        rows, p1, p2, verified = rows[keep], p1[keep], p2[keep], verified[keep]
+        angles = np.mod(phi1[rows], TWO_PI)
+        arrive = np.mod(phi2[rows], TWO_PI)
+        seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
+        for orientation in (1, -1):
+            part = np.flatnonzero(s1[rows] == orientation)
+            order = part[np.argsort(angles[part], kind="stable")]
+            self.circles[(i, orientation)] = _Circle(
+                angles=angles[order].tolist(),
+                target=target[rows[order]].tolist(),
+                s2=s2[rows[order]].tolist(),
                 p1=p1[order].tolist(),
                 p2=p2[order].tolist(),
-                phi2=np.mod(phi2[order], TWO_PI).tolist(),
-                length=seglen.tolist(),
+                phi2=arrive[order].tolist(),
+                length=seglen[order].tolist(),
                 verified=verified[order].tolist(),
             )
             self.stats["nodes"] += len(order)
+
+    def _targets(self):
+        """The tangent targets of any circle, built once: centres, radii, index (-1 for the
+        goal), leaving and arriving orientations."""
+        if self._target_arrays is None:
+            n = self.n
+            self._target_arrays = (
+                np.concatenate([np.tile(self.c, (4, 1)), np.tile(self.goal, (2, 1))]),
+                np.concatenate([np.tile(self.r, 4), [0.0, 0.0]]),
+                np.concatenate([np.tile(np.arange(n), 4), [-1, -1]]),
+                np.concatenate([np.repeat([1, 1, -1, -1], n), [1, -1]]),
+                np.concatenate([np.repeat([1, -1, 1, -1], n), [1, 1]]),
+            )
+        return self._target_arrays
 
     # ----------------------------------------------------------------- search
 
@@ -289,16 +282,20 @@ class _Search:
         heap: list = []
         counter = 0
         # arrivals from the start: entries (f, seq, g, kind, payload, record)
-        for s2 in (1, -1):
-            valid, _, phi2, _, p2 = directed_tangents(start, 0.0, 1, self.c, self.r, s2)
-            for j in np.flatnonzero(valid).tolist():
-                x2, y2 = float(p2[j, 0]), float(p2[j, 1])
-                g = math.hypot(x2 - start[0], y2 - start[1])
-                f = g + math.hypot(x2 - gx, y2 - gy)
-                payload = (j, s2, float(np.mod(phi2[j], TWO_PI)), (x2, y2), (float(start[0]), float(start[1])), -1, False)
-                heap.append((f, counter, g, 0, payload, None))
-                counter += 1
-                self.stats["nodes"] += 1
+        orient = np.repeat([1, -1], self.n)
+        valid, _, phi2, _, p2 = directed_tangents(start, 0.0, 1, np.tile(self.c, (2, 1)), np.tile(self.r, 2), orient)
+        sx, sy = float(start[0]), float(start[1])
+        phi2 = np.mod(phi2, TWO_PI).tolist()
+        p2l = p2.tolist()
+        for row in np.flatnonzero(valid).tolist():
+            x2, y2 = p2l[row]
+            g = math.hypot(x2 - sx, y2 - sy)
+            f = g + math.hypot(x2 - gx, y2 - gy)
+            j, s2 = row % self.n, (1 if row < self.n else -1)
+            payload = (j, s2, phi2[row], (x2, y2), (sx, sy), -1, False)
+            heap.append((f, counter, g, 0, payload, None))
+            counter += 1
+            self.stats["nodes"] += 1
         heapq.heapify(heap)
         best: dict[tuple[int, int, int], float] = {}
         closed: set[tuple[int, int, int]] = set()
@@ -461,6 +458,25 @@ class _Search:
             psi = sorted(set(psi) | new, reverse=arc.sweep < 0)
             points = _tangent_polygon(centre, radius, psi)
         raise RuntimeError("circumscribed polygon could not be kept outside the neighbouring disks")
+
+
+def _segments_free(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """``(K,)`` booleans: segment ``a[k] -> b[k]`` comes no closer to any centre than its
+    limit (``R - TOL``)."""
+    if len(a) == 0 or len(centres) == 0:
+        return np.ones(len(a), dtype=bool)
+    dx = (b[:, 0] - a[:, 0])[:, None]
+    dy = (b[:, 1] - a[:, 1])[:, None]
+    px = centres[None, :, 0] - a[:, 0, None]
+    py = centres[None, :, 1] - a[:, 1, None]
+    dd = dx * dx + dy * dy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(dd > 0.0, (px * dx + py * dy) / dd, 0.0)
+    np.clip(t, 0.0, 1.0, out=t)
+    ex = px - t * dx
+    ey = py - t * dy
+    lim = np.maximum(limits, 0.0)
+    return ~(ex * ex + ey * ey < (lim * lim)[None, :]).any(axis=1)
 
 
 def _tangent_polygon(centre, radius: float, psi: list) -> list:

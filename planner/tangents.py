@@ -23,9 +23,10 @@ SLACK = 1e-12
 still get their zero-length tangent through the touching point despite rounding."""
 
 
-def directed_tangents(c1, r1: float, s1: int, centres, radii, s2: int):
+def directed_tangents(c1, r1: float, s1, centres, radii, s2):
     """Tangent segments from circle ``(c1, r1)`` leaving with orientation `s1` to each circle
-    ``centres[k], radii[k]`` (``(K, 2)``, ``(K,)``) arriving with orientation `s2`.
+    ``centres[k], radii[k]`` (``(K, 2)``, ``(K,)``) arriving with orientation `s2`. The
+    orientations are ``+1``/``-1`` or ``(K,)`` arrays of them (one per target).
 
     Returns ``(valid, phi1, phi2, p1, p2)``: ``(K,)`` booleans (the tangent exists), the angle
     of the touching point on circle 1 and on circle k (radians, in ``(-pi, 3 pi)``; only
@@ -33,17 +34,27 @@ def directed_tangents(c1, r1: float, s1: int, centres, radii, s2: int):
     tangent.
     """
     c1 = np.asarray(c1, dtype=float)
-    rel = np.asarray(centres, dtype=float) - c1
+    centres = np.asarray(centres, dtype=float)
+    radii = np.asarray(radii, dtype=float)
+    s1 = np.asarray(s1, dtype=float)
+    s2 = np.asarray(s2, dtype=float)
+    rel = centres - c1
     d = np.hypot(rel[:, 0], rel[:, 1])
     beta = np.arctan2(rel[:, 1], rel[:, 0])
     with np.errstate(divide="ignore", invalid="ignore"):
-        c = (s1 * r1 - s2 * np.asarray(radii, dtype=float)) / d
+        c = (s1 * r1 - s2 * radii) / d
     valid = (d > 0.0) & (np.abs(c) <= 1.0 + SLACK)
     c = np.clip(np.where(valid, c, 0.0), -1.0, 1.0)
     nu = beta - np.arccos(c)
-    normal = np.stack([np.cos(nu), np.sin(nu)], axis=-1)
-    p1 = c1 + (s1 * r1) * normal
-    p2 = np.asarray(centres, dtype=float) + (s2 * np.asarray(radii, dtype=float))[:, None] * normal
-    phi1 = nu if s1 > 0 else nu + np.pi
-    phi2 = nu if s2 > 0 else nu + np.pi
+    nx, ny = np.cos(nu), np.sin(nu)
+    k1 = s1 * r1
+    k2 = s2 * radii
+    p1 = np.empty((len(d), 2))
+    p1[:, 0] = c1[0] + k1 * nx
+    p1[:, 1] = c1[1] + k1 * ny
+    p2 = np.empty((len(d), 2))
+    p2[:, 0] = centres[:, 0] + k2 * nx
+    p2[:, 1] = centres[:, 1] + k2 * ny
+    phi1 = np.where(s1 > 0, nu, nu + np.pi)
+    phi2 = np.where(s2 > 0, nu, nu + np.pi)
     return valid, phi1, phi2, p1, p2
