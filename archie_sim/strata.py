@@ -1,0 +1,404 @@
+"""Difficulty strata: how hard each scenario is, and success and ratio per band of difficulty.
+
+A regression on hard maps must not be diluted by many easy ones, so results are grouped by
+three measures of one scenario's difficulty (`Difficulty`):
+
+- ``n_obstacles``: number of physical obstacles in the file;
+- ``optimal_length_m``: length of the exact optimum (metres; None where no path exists);
+- ``narrowest_gap_m`` and ``narrowest_gap_over_width``: the narrowest gap *between two
+  physical obstacles* that the optimal path passes through, in metres and divided by the
+  robot's width (its hip length).
+
+The narrowest gap, precisely. The optimal path *passes between* obstacles i and j when it
+meets the straight segment joining their centres ``C_i C_j`` (a crossing or a touch; the
+exact pieces, segments and arcs, are used when the plan has them, otherwise its waypoint
+polyline). The gap between them is the free distance between their physical boundaries,
+``|C_i - C_j| - r_i - r_j`` (metres). The narrowest gap is the smallest such gap over every
+pair the path passes between; ``inf`` when it passes between no pair (open ground), None
+when no optimal path exists. Because the path never enters a planning disk, a gap it passes
+through is at least ``hip_length + 2 * margin``, so ``narrowest_gap_over_width`` is at least
+``1 + 2 * margin / hip_length`` (1.33 with the defaults): values near that bound are the
+tightest squeezes the inflation allows. For a point robot (``hip_length == 0``) the ratio is
+``inf`` (every gap is infinitely wide relative to a zero width). A path that runs exactly
+along a centre segment (collinear with it) is not counted as passing between that pair.
+
+Strata use fixed bin edges (not quantiles), so a baseline and a new sweep are cut the same
+way. Success is counted over *every* run of a stratum: a failed run is a failure there, never
+dropped; ratios (median, 95th percentile) are taken over solved runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from planner.geometry import angle_in_sweep, cross
+from planner.problem import TOL, Arc, Plan, Segment
+
+DIFFICULTY_FILE = "difficulty.csv"
+
+OBSTACLE_EDGES = (0, 5, 20, 50, 100, 200)
+"""Bins of ``n_obstacles``: ``[0, 5), [5, 20), ... [200, inf)``."""
+LENGTH_EDGES = (0.0, 2.0, 5.0, 10.0, 20.0, 50.0)
+"""Bins of ``optimal_length_m`` (metres)."""
+GAP_EDGES = (0.0, 1.5, 2.0, 3.0, 5.0)
+"""Bins of ``narrowest_gap_over_width`` (dimensionless); ``inf`` is its own stratum, "open"."""
+
+DIMENSIONS = ("n_obstacles", "optimal_length_m", "narrowest_gap_over_width")
+NO_PATH = "no path"
+OPEN = "open"
+
+
+@dataclass(frozen=True)
+class Difficulty:
+    """How hard one scenario is (see the module docstring for the definitions)."""
+
+    scenario: str
+    n_obstacles: int
+    optimal_length_m: float | None
+    narrowest_gap_m: float | None
+    narrowest_gap_over_width: float | None
+    gap_pair: str = ""  # "i-j": indices of the two obstacles of the narrowest gap, "" if none
+
+
+COLUMNS = tuple(f.name for f in fields(Difficulty))
+
+
+# ---------------------------------------------------------------------------------------
+# Geometry: which centre segments does a path meet?
+
+
+def _segments_meet(p, q, a, b) -> np.ndarray:
+    """``(K,)`` booleans: True where segment ``p -> q`` (one, ``(2,)``) meets segment
+    ``a[k] -> b[k]`` (``(K, 2)``), touching included; parallel pairs count as not meeting."""
+    r = q - p
+    s = b - a
+    denom = cross(r, s)  # (K,)
+    ap = a - p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = cross(ap, s) / denom  # position along p -> q
+        u = cross(ap, r) / denom  # position along a -> b
+    eps = 1e-12
+    return (np.abs(denom) > eps) & (t >= -eps) & (t <= 1 + eps) & (u >= -eps) & (u <= 1 + eps)
+
+
+def _arc_meets(arc: Arc, a, b) -> np.ndarray:
+    """``(K,)`` booleans: True where the arc meets segment ``a[k] -> b[k]``."""
+    s = b - a
+    rel = a - arc.centre
+    qa = np.einsum("ij,ij->i", s, s)
+    qb = 2.0 * np.einsum("ij,ij->i", s, rel)
+    qc = np.einsum("ij,ij->i", rel, rel) - arc.radius**2
+    disc = qb * qb - 4.0 * qa * qc
+    hit = np.zeros(len(a), dtype=bool)
+    ok = (disc >= 0) & (qa > 0)
+    root = np.sqrt(np.where(ok, disc, 0.0))
+    for sign in (-1.0, 1.0):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (-qb + sign * root) / (2.0 * qa)
+        on = ok & (u >= -1e-12) & (u <= 1 + 1e-12)
+        point = rel + u[:, None] * s
+        angle = np.arctan2(point[:, 1], point[:, 0])
+        hit |= on & angle_in_sweep(angle, arc.start_angle, arc.sweep)
+    return hit
+
+
+def path_pieces(plan: Plan) -> tuple:
+    """The exact pieces of a solved plan, or segments of its waypoint polyline."""
+    if plan.pieces:
+        return plan.pieces
+    points = plan.waypoints
+    return tuple(Segment(points[k], points[k + 1]) for k in range(len(points) - 1))
+
+
+def narrowest_gap(pieces: Sequence, obstacles) -> tuple[float, tuple[int, int] | None]:
+    """Smallest physical gap ``|C_i - C_j| - r_i - r_j`` (metres) over the pairs of obstacles
+    ``(x, y, r)`` whose centre segment the path `pieces` meets, and that pair (``i < j``);
+    ``(inf, None)`` when the path passes between no pair."""
+    disks = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    n = len(disks)
+    if n < 2 or not pieces:
+        return math.inf, None
+    i, j = np.triu_indices(n, k=1)
+    a, b = disks[i, :2], disks[j, :2]
+    gaps = np.hypot(*(b - a).T) - disks[i, 2] - disks[j, 2]
+    met = np.zeros(len(i), dtype=bool)
+    for piece in pieces:
+        if isinstance(piece, Arc):
+            met |= _arc_meets(piece, a, b)
+        else:
+            met |= _segments_meet(np.asarray(piece.a, float), np.asarray(piece.b, float), a, b)
+    if not met.any():
+        return math.inf, None
+    candidates = np.where(met, gaps, np.inf)
+    k = int(np.argmin(candidates))
+    return float(candidates[k]), (int(i[k]), int(j[k]))
+
+
+def scenario_difficulty(scenario, reference: Plan | None = None) -> Difficulty:
+    """The `Difficulty` of a `Scenario`. `reference` is its optimal plan (computed with the
+    registry's ``optimal`` planner when not given)."""
+    if reference is None:
+        from archie_sim.runner import reference_plan
+
+        reference = reference_plan(scenario.problem())
+    if not reference.solved:
+        return Difficulty(scenario.name, scenario.n_obstacles, None, None, None)
+    gap, pair = narrowest_gap(path_pieces(reference), scenario.obstacles)
+    if math.isinf(gap):
+        over = math.inf
+    elif scenario.hip_length > 0:
+        over = gap / scenario.hip_length
+    else:
+        over = math.inf
+    return Difficulty(
+        scenario=scenario.name,
+        n_obstacles=scenario.n_obstacles,
+        optimal_length_m=float(reference.length),
+        narrowest_gap_m=gap,
+        narrowest_gap_over_width=over,
+        gap_pair=f"{pair[0]}-{pair[1]}" if pair else "",
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# difficulty.csv
+
+
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "inf"
+        return repr(round(value, 9))
+    return str(value)
+
+
+def write_difficulty(path, rows: Iterable[Difficulty], append: bool = False) -> Path:
+    """Write (or append to) a ``difficulty.csv``; a header is written to a new file."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / DIFFICULTY_FILE
+    new = not append or not path.exists() or path.stat().st_size == 0
+    with open(path, "w" if not append else "a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=COLUMNS)
+        if new:
+            writer.writeheader()
+        for row in rows:
+            writer.writerow({name: _cell(getattr(row, name)) for name in COLUMNS})
+        handle.flush()
+    return path
+
+
+def read_difficulty(path) -> list[Difficulty]:
+    """Read a ``difficulty.csv`` (a file, or the sweep folder holding one). A truncated last
+    line is skipped; a scenario listed twice keeps its last row."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / DIFFICULTY_FILE
+    rows: dict[str, Difficulty] = {}
+    with open(path, newline="") as handle:
+        for row in csv.DictReader(handle):
+            if None in row.values() or None in row:
+                continue
+
+            def num(name):
+                text = row.get(name, "")
+                return None if text == "" else float(text)
+
+            rows[row["scenario"]] = Difficulty(
+                scenario=row["scenario"],
+                n_obstacles=int(row["n_obstacles"]),
+                optimal_length_m=num("optimal_length_m"),
+                narrowest_gap_m=num("narrowest_gap_m"),
+                narrowest_gap_over_width=num("narrowest_gap_over_width"),
+                gap_pair=row.get("gap_pair", ""),
+            )
+    return list(rows.values())
+
+
+# ---------------------------------------------------------------------------------------
+# Strata
+
+
+def _bin_label(value, edges, unit: str = "") -> str:
+    """Label of the fixed bin holding `value`: ``"[a, b)"`` or ``">= last"``."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return NO_PATH
+    if math.isinf(value):
+        return OPEN
+    for lo, hi in zip(edges, edges[1:]):
+        if lo <= value < hi:
+            return f"[{_fmt(lo)}, {_fmt(hi)}){unit}"
+    if value < edges[0]:
+        return f"< {_fmt(edges[0])}{unit}"
+    return f">= {_fmt(edges[-1])}{unit}"
+
+
+def _fmt(x) -> str:
+    return f"{x:g}"
+
+
+def _bin_order(label: str, edges) -> float:
+    if label == NO_PATH:
+        return math.inf
+    if label == OPEN:
+        return 1e300
+    if label.startswith("<"):
+        return -math.inf
+    if label.startswith(">="):
+        return float(edges[-1])
+    return float(label[1:].split(",")[0])
+
+
+def stratum_of(difficulty: Difficulty, dimension: str) -> str:
+    """The stratum label of a scenario along one of `DIMENSIONS`."""
+    if dimension == "n_obstacles":
+        return _bin_label(difficulty.n_obstacles, OBSTACLE_EDGES)
+    if dimension == "optimal_length_m":
+        return _bin_label(difficulty.optimal_length_m, LENGTH_EDGES, " m")
+    if dimension == "narrowest_gap_over_width":
+        return _bin_label(difficulty.narrowest_gap_over_width, GAP_EDGES)
+    raise ValueError(f"unknown stratum dimension {dimension!r} (known: {', '.join(DIMENSIONS)})")
+
+
+_EDGES = {"n_obstacles": OBSTACLE_EDGES, "optimal_length_m": LENGTH_EDGES, "narrowest_gap_over_width": GAP_EDGES}
+
+
+def run_succeeded(status: str, collides: bool, sim_status: str) -> bool:
+    """A run succeeds when it is solved, its path does not collide, and, if simulated, the
+    robot reached the goal (``sim_status`` ``reached``, or ``skipped`` when not simulated)."""
+    return status == "solved" and not collides and sim_status in ("reached", "skipped")
+
+
+def _records(results) -> list[tuple[str, str, str, bool, str, float | None]]:
+    """(scenario, planner, status, collides, sim_status, ratio) from RunResult rows or a
+    pandas DataFrame of results.csv."""
+    if hasattr(results, "to_dict") and hasattr(results, "columns"):
+        out = []
+        for row in results.to_dict("records"):
+            ratio = row.get("ratio")
+            ratio = None if ratio is None or (isinstance(ratio, float) and math.isnan(ratio)) or ratio == "" else float(ratio)
+            collides = row.get("collides", False)
+            if isinstance(collides, str):
+                collides = collides.lower() == "true"
+            sim = row.get("sim_status", "skipped")
+            sim = "skipped" if sim is None or (isinstance(sim, float) and math.isnan(sim)) else str(sim)
+            out.append((str(row["scenario"]), str(row["planner"]), str(row["status"]), bool(collides), sim, ratio))
+        return out
+    return [(r.scenario, r.planner, r.status, bool(r.collides), r.sim_status, r.ratio) for r in results]
+
+
+def strata_table(results, difficulties: Iterable[Difficulty], dimensions: Sequence[str] = DIMENSIONS):
+    """Per stratum and planner: runs, successes, success rate, median and 95th-percentile
+    ratio (over solved runs with a ratio). `results` are `RunResult` rows or a DataFrame of
+    ``results.csv``; a scenario without a difficulty row goes to the stratum ``"unknown"``.
+    Returns a pandas DataFrame with columns ``dimension, stratum, planner, runs, successes,
+    success_rate, ratio_median, ratio_p95``, sorted by dimension, bin and planner."""
+    import pandas as pd
+
+    by_name = {d.scenario: d for d in difficulties}
+    groups: dict[tuple[str, str, str], list] = {}
+    for scenario, planner, status, collides, sim_status, ratio in _records(results):
+        difficulty = by_name.get(scenario)
+        for dimension in dimensions:
+            label = stratum_of(difficulty, dimension) if difficulty else "unknown"
+            groups.setdefault((dimension, label, planner), []).append(
+                (run_succeeded(status, collides, sim_status), ratio if status == "solved" else None)
+            )
+    rows = []
+    for (dimension, label, planner), runs in groups.items():
+        ratios = np.array([r for _, r in runs if r is not None], dtype=float)
+        successes = sum(1 for ok, _ in runs if ok)
+        rows.append(
+            {
+                "dimension": dimension,
+                "stratum": label,
+                "planner": planner,
+                "runs": len(runs),
+                "successes": successes,
+                "success_rate": successes / len(runs),
+                "ratio_median": float(np.median(ratios)) if len(ratios) else None,
+                "ratio_p95": float(np.percentile(ratios, 95)) if len(ratios) else None,
+                "_order": (
+                    list(dimensions).index(dimension),
+                    _bin_order(label, _EDGES[dimension]) if label != "unknown" else math.inf,
+                    planner,
+                ),
+            }
+        )
+    rows.sort(key=lambda row: row["_order"])
+    for row in rows:
+        del row["_order"]
+    return pd.DataFrame(rows, columns=["dimension", "stratum", "planner", "runs", "successes", "success_rate", "ratio_median", "ratio_p95"])
+
+
+_TITLES = {
+    "n_obstacles": "Number of obstacles",
+    "optimal_length_m": "Length of the optimum",
+    "narrowest_gap_over_width": "Narrowest gap on the optimal path / robot width",
+}
+
+
+def strata_html(table) -> str:
+    """The strata table as self-contained HTML: one table per dimension, a row per stratum,
+    a column pair (success, median / p95 ratio) per planner."""
+    import html
+
+    if table is None or len(table) == 0:
+        return "<section class='strata'><h2>Difficulty strata</h2><p>No difficulty data.</p></section>"
+    parts = [
+        "<section class='strata'><h2>Difficulty strata</h2>",
+        "<p>Success = solved, no collision and (if simulated) goal reached, over every run of the "
+        "stratum. Ratio = path length / optimum, median and 95th percentile over solved runs. "
+        "Gap = narrowest space between two physical obstacles that the optimal path passes "
+        "through, divided by the robot's hip length; 'open' = it passes between none.</p>",
+    ]
+    planners = list(dict.fromkeys(table["planner"]))
+    for dimension in dict.fromkeys(table["dimension"]):
+        sub = table[table["dimension"] == dimension]
+        parts.append(f"<h3>{html.escape(_TITLES.get(dimension, dimension))}</h3><table><tr><th>stratum</th>")
+        parts.extend(f"<th>{html.escape(p)}: success</th><th>{html.escape(p)}: ratio median / p95</th>" for p in planners)
+        parts.append("</tr>")
+        for label in dict.fromkeys(sub["stratum"]):
+            cells = [f"<td>{html.escape(str(label))}</td>"]
+            for planner in planners:
+                hit = sub[(sub["stratum"] == label) & (sub["planner"] == planner)]
+                if len(hit) == 0:
+                    cells.append("<td></td><td></td>")
+                    continue
+                row = hit.iloc[0]
+                cells.append(f"<td>{row['successes']}/{row['runs']} ({100 * row['success_rate']:.0f}%)</td>")
+                cells.append(f"<td>{_ratio(row['ratio_median'])} / {_ratio(row['ratio_p95'])}</td>")
+            parts.append("<tr>" + "".join(cells) + "</tr>")
+        parts.append("</table>")
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
+def _ratio(value) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.3f}"
+
+
+def strata_text(table) -> str:
+    """The strata table as plain text (for a terminal)."""
+    if table is None or len(table) == 0:
+        return "no difficulty data"
+    lines = []
+    for dimension in dict.fromkeys(table["dimension"]):
+        lines.append(_TITLES.get(dimension, dimension))
+        sub = table[table["dimension"] == dimension]
+        for _, row in sub.iterrows():
+            lines.append(
+                f"  {row['stratum']:<14} {row['planner']:<16} {row['successes']:>5}/{row['runs']:<5}"
+                f" success {100 * row['success_rate']:5.1f}%  ratio {_ratio(row['ratio_median'])} / {_ratio(row['ratio_p95'])}"
+            )
+    return "\n".join(lines)
