@@ -1,0 +1,120 @@
+"""The PyBullet calls archie-sim uses, each wrapped once into small named values.
+
+PyBullet returns positional tuples (a contact point is a 14-tuple); this module is the only
+place that knows their indices. Everything else reads named fields. Units are PyBullet's:
+metres, radians, seconds, newtons. Every function takes the `BulletClient` explicitly: there
+is no global client.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ContactPoint:
+    """One point of a contact manifold (``getContactPoints``) or a closest-point query
+    (``getClosestPoints``) between body A (link `link_a`) and body B (link `link_b`).
+    `distance` is negative when the bodies penetrate; link -1 is a body's base."""
+
+    body_a: int
+    body_b: int
+    link_a: int
+    link_b: int
+    position_on_a: tuple[float, float, float]
+    position_on_b: tuple[float, float, float]
+    normal_on_b: tuple[float, float, float]
+    distance: float
+    normal_force: float
+
+    @classmethod
+    def from_tuple(cls, raw) -> "ContactPoint":
+        return cls(
+            body_a=raw[1],
+            body_b=raw[2],
+            link_a=raw[3],
+            link_b=raw[4],
+            position_on_a=tuple(raw[5]),
+            position_on_b=tuple(raw[6]),
+            normal_on_b=tuple(raw[7]),
+            distance=float(raw[8]),
+            normal_force=float(raw[9]),
+        )
+
+
+@dataclass(frozen=True)
+class JointState:
+    """Position (m or rad) and velocity (m/s or rad/s) of one joint."""
+
+    position: float
+    velocity: float
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    index: int
+    name: str
+    kind: int  # pybullet.JOINT_REVOLUTE, JOINT_PRISMATIC, JOINT_FIXED, ...
+    link_name: str
+
+
+@dataclass(frozen=True)
+class Aabb:
+    """World-frame axis-aligned bounding box of one link's collision geometry."""
+
+    lower: tuple[float, float, float]
+    upper: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class CameraImage:
+    """An RGB image, ``(height, width, 3)`` uint8."""
+
+    rgb: np.ndarray
+
+
+def contact_points(client, body_a: int, body_b: int | None = None) -> list[ContactPoint]:
+    """Contact manifold points of the last `stepSimulation` involving `body_a` (and `body_b`)."""
+    raw = client.getContactPoints(bodyA=body_a) if body_b is None else client.getContactPoints(bodyA=body_a, bodyB=body_b)
+    return [ContactPoint.from_tuple(r) for r in raw or ()]
+
+
+def closest_points(client, body_a: int, body_b: int, max_distance: float) -> list[ContactPoint]:
+    """Closest points between two bodies, computed now; only pairs nearer than `max_distance`."""
+    raw = client.getClosestPoints(bodyA=body_a, bodyB=body_b, distance=max_distance)
+    return [ContactPoint.from_tuple(r) for r in raw or ()]
+
+
+def min_distance(client, body_a: int, body_b: int, max_distance: float) -> float | None:
+    """Smallest signed distance (m) between two bodies, or None when farther than
+    `max_distance`. The hot path of the checker: reads the distance field only."""
+    raw = client.getClosestPoints(bodyA=body_a, bodyB=body_b, distance=max_distance)
+    if not raw:
+        return None
+    return float(min(r[8] for r in raw))
+
+
+def joint_states(client, body: int, joints) -> list[JointState]:
+    return [JointState(float(r[0]), float(r[1])) for r in client.getJointStates(body, list(joints))]
+
+
+def joint_infos(client, body: int) -> list[JointInfo]:
+    infos = []
+    for i in range(client.getNumJoints(body)):
+        raw = client.getJointInfo(body, i)
+        infos.append(JointInfo(index=raw[0], name=raw[1].decode(), kind=raw[2], link_name=raw[12].decode()))
+    return infos
+
+
+def aabb(client, body: int, link: int = -1) -> Aabb:
+    lower, upper = client.getAABB(body, link)
+    return Aabb(tuple(lower), tuple(upper))
+
+
+def camera_image(client, width: int, height: int, view, projection, renderer: int) -> CameraImage:
+    raw = client.getCameraImage(width, height, viewMatrix=view, projectionMatrix=projection, renderer=renderer)
+    w, h, rgba = raw[0], raw[1], raw[2]
+    pixels = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)
+    return CameraImage(rgb=np.ascontiguousarray(pixels[:, :, :3]))

@@ -1,0 +1,86 @@
+"""The physical checker: each control tick, is the robot touching an obstacle, and how close
+is its collision geometry to the nearest obstacle body?
+
+Contacts come from the contact manifold of the last physics step (`getContactPoints`); a
+manifold point counts as touching when its distance is at most `TOUCH_DISTANCE` (Bullet also
+keeps speculative points a little apart, which are not touches). Clearance comes from
+`getClosestPoints`, culled exactly: the robot lies inside the vertical cylinder of its
+footprint radius f around the base axis, so for an obstacle (c, r) at planar distance D from
+the axis the true distance is at least ``D - r - f`` (a lower bound) and, since the robot
+has geometry on its axis at obstacle height, at most ``D - r``. The checker queries the
+obstacle with the smallest lower bound, then only those whose lower bound beats the distance
+found. Units: metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from archie_sim import bullet
+
+TOUCH_DISTANCE = 1e-4
+"""A contact point at most this far apart (m) is a touch (covers solver jitter)."""
+
+
+@dataclass(frozen=True)
+class TickCheck:
+    """What one tick found: touching (any manifold point within `TOUCH_DISTANCE`), the number
+    of such points, and the smallest signed distance (m; negative = penetration) between the
+    robot and any obstacle, with that obstacle's index in the scenario (None without
+    obstacles); `touched` is the scenario index of an obstacle being touched (or None)."""
+
+    touching: bool
+    n_points: int
+    min_distance: float | None
+    nearest: int | None
+    touched: int | None = None
+
+
+class PhysicsChecker:
+    """Checks one `Scene`'s robot against its obstacles."""
+
+    def __init__(self, scene) -> None:
+        self.scene = scene
+        self.client = scene.client
+        self.robot_id = scene.robot_id
+        self.obstacle_ids = scene.obstacle_ids
+        self._index = {body: i for i, body in enumerate(self.obstacle_ids)}
+        obstacles = np.array(scene.scenario.obstacles, dtype=float).reshape(-1, 3)
+        self.centres = obstacles[:, :2]
+        self.radii = np.maximum(obstacles[:, 2], 1e-4)
+        self.footprint = scene.footprint_radius
+
+    def contacts(self) -> list[bullet.ContactPoint]:
+        """Manifold points between the robot and any obstacle after the last step."""
+        return [p for p in bullet.contact_points(self.client, self.robot_id) if p.body_b in self._index]
+
+    def clearance(self, x: float, y: float) -> tuple[float | None, int | None]:
+        """Smallest signed distance (m) robot-obstacle with the base axis at (x, y), and the
+        index of that obstacle; (None, None) without obstacles."""
+        if len(self.obstacle_ids) == 0:
+            return None, None
+        axis_gap = np.hypot(self.centres[:, 0] - x, self.centres[:, 1] - y) - self.radii
+        lower = axis_gap - self.footprint
+        order = np.argsort(lower, kind="stable")
+        best, best_i = None, None
+        for i in order:
+            i = int(i)
+            if best is not None and lower[i] >= best:
+                break
+            # The true distance is at most axis_gap (geometry on the axis); ask a bit beyond.
+            reach = (axis_gap[i] if best is None else min(best, axis_gap[i])) + 0.01
+            d = bullet.min_distance(self.client, self.robot_id, self.obstacle_ids[i], max(reach, 0.01))
+            if d is not None and (best is None or d < best):
+                best, best_i = d, i
+        if best is None:  # nothing within reach (cannot happen with geometry on the axis)
+            i = int(order[0])
+            best, best_i = float(axis_gap[i]), i
+        return best, best_i
+
+    def check(self, x: float, y: float) -> TickCheck:
+        points = [p for p in self.contacts() if p.distance <= TOUCH_DISTANCE]
+        distance, nearest = self.clearance(x, y)
+        touched = self._index[points[0].body_b] if points else None
+        return TickCheck(touching=bool(points), n_points=len(points), min_distance=distance, nearest=nearest, touched=touched)

@@ -1,0 +1,221 @@
+"""The PyBullet world of one scenario: ground, obstacle cylinders and Archie.
+
+A `Scene` owns exactly one `BulletClient` (DIRECT by default, GUI on request); nothing is
+global, so several scenes can live in one process. Obstacles are static cylinders of their
+*physical* radius (not the planning radius), `OBSTACLE_HEIGHT` tall, standing on the ground.
+Archie's base is driven in the plane through velocity control with finite forces (see
+`BaseDrive`); its feet hover just above the ground and robot-ground collisions are disabled,
+so the only contacts are with obstacles.
+
+Units: metres, radians (counter-clockwise yaw from +x), seconds, newtons.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from archie_sim import bullet, robot
+from archie_sim.errors import SimError
+from archie_sim.scenario import Scenario
+
+OBSTACLE_HEIGHT = 1.0
+DEFAULT_TIMESTEP = 1.0 / 120.0
+"""Physics step and control tick (s). At walking speed (0.2 m/s) the robot moves 1.7 mm per tick."""
+GROUND_THICKNESS = 0.1
+GROUND_PADDING = 3.0
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Planar pose of the base axis: x, y (m) and yaw (rad, counter-clockwise from +x,
+    unwrapped: it keeps counting past +-pi)."""
+
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass(frozen=True)
+class BaseDrive:
+    """Limits of the planar base actuators: the largest force (N) the x and y drives and the
+    largest torque (N m) the yaw drive may apply to reach their target velocities. Finite, so
+    that an obstacle stops the robot instead of being pushed through."""
+
+    max_force_n: float = 400.0
+    max_torque_nm: float = 60.0
+
+
+def display_available() -> bool:
+    """Whether a GUI window can be opened (an X/Wayland display on Linux; assumed elsewhere)."""
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def _connect(gui: bool):
+    import pybullet
+    from pybullet_utils import bullet_client
+
+    if gui:
+        if not display_available():
+            raise SimError("--gui needs a display, but DISPLAY is not set; run without --gui (headless)")
+        try:
+            return bullet_client.BulletClient(connection_mode=pybullet.GUI)
+        except pybullet.error as exc:
+            raise SimError(f"cannot open the PyBullet GUI: {exc}") from None
+    return bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+
+
+def load_robot(client, urdf: Path) -> int:
+    """Load the robot URDF with a fixed (world-anchored) root; SimError naming the file if it
+    is missing or PyBullet cannot parse it."""
+    import pybullet
+
+    urdf = Path(urdf)
+    if not urdf.is_file():
+        raise SimError(f"{urdf}: (file): no such URDF file")
+    try:
+        return client.loadURDF(str(urdf), basePosition=(0.0, 0.0, 0.0), useFixedBase=True)
+    except pybullet.error as exc:
+        raise SimError(f"{urdf}: (file): PyBullet cannot load this URDF ({exc})") from None
+
+
+class Scene:
+    """One scenario in its own PyBullet client.
+
+    `urdf` overrides the generated model (default: `robot.urdf_path` for the scenario's hip
+    length). `start_yaw` is the initial heading (rad). Use as a context manager or call
+    `close()`.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        start_yaw: float = 0.0,
+        urdf: Path | str | None = None,
+        gui: bool = False,
+        timestep: float = DEFAULT_TIMESTEP,
+        drive: BaseDrive = BaseDrive(),
+    ) -> None:
+        if not (timestep > 0 and math.isfinite(timestep)):
+            raise SimError(f"timestep must be a positive number of seconds, got {timestep!r}")
+        self.scenario = scenario
+        self.timestep = float(timestep)
+        self.drive_limits = drive
+        self.gui = gui
+        self.urdf = Path(urdf) if urdf is not None else robot.urdf_path(scenario.hip_length)
+        self.footprint_radius = robot.physical_footprint_radius(scenario.hip_length)
+        self._client = None
+        self._client = _connect(gui)
+        try:
+            self._build(start_yaw)
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ construction
+
+    def _build(self, start_yaw: float) -> None:
+        import pybullet
+
+        c = self._client
+        c.setTimeStep(self.timestep)
+        c.setGravity(0.0, 0.0, -9.81)
+        if self.gui:
+            c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
+        self.ground_id = self._add_ground()
+        self.obstacle_ids: tuple[int, ...] = tuple(self._add_obstacle(x, y, r) for x, y, r in self.scenario.obstacles)
+        self.robot_id = load_robot(c, self.urdf)
+        infos = {info.name: info for info in bullet.joint_infos(c, self.robot_id)}
+        missing = [name for name in robot.BASE_JOINTS if name not in infos]
+        if missing:
+            raise SimError(f"{self.urdf}: joints: missing planar base joint(s) {', '.join(missing)}")
+        self.base_joints = tuple(infos[name].index for name in robot.BASE_JOINTS)
+        self.n_links = c.getNumJoints(self.robot_id)
+        for link in range(-1, self.n_links):
+            c.setCollisionFilterPair(self.robot_id, self.ground_id, link, -1, 0)
+        self.reset_pose(Pose(float(self.scenario.start[0]), float(self.scenario.start[1]), float(start_yaw)))
+
+    def _add_ground(self) -> int:
+        import pybullet
+
+        c = self._client
+        xs = [self.scenario.start[0], self.scenario.goal[0]] + [x for x, _, _ in self.scenario.obstacles]
+        ys = [self.scenario.start[1], self.scenario.goal[1]] + [y for _, y, _ in self.scenario.obstacles]
+        rs = [0.0] + [r for _, _, r in self.scenario.obstacles]
+        half = (
+            (max(xs) - min(xs)) / 2 + max(rs) + GROUND_PADDING,
+            (max(ys) - min(ys)) / 2 + max(rs) + GROUND_PADDING,
+            GROUND_THICKNESS / 2,
+        )
+        centre = ((max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2, -GROUND_THICKNESS / 2)
+        shape = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+        visual = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=(0.85, 0.85, 0.8, 1.0))
+        return c.createMultiBody(0.0, shape, visual, centre)
+
+    def _add_obstacle(self, x: float, y: float, r: float) -> int:
+        import pybullet
+
+        c = self._client
+        radius = max(r, 1e-4)  # a zero-radius obstacle (valid in a file) still needs a body
+        shape = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=OBSTACLE_HEIGHT)
+        visual = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=OBSTACLE_HEIGHT, rgbaColor=(0.75, 0.3, 0.25, 1.0))
+        return c.createMultiBody(0.0, shape, visual, (x, y, OBSTACLE_HEIGHT / 2))
+
+    # ------------------------------------------------------------------ use
+
+    @property
+    def client(self):
+        if self._client is None:
+            raise SimError("the scene is closed")
+        return self._client
+
+    def pose(self) -> Pose:
+        x, y, yaw = bullet.joint_states(self.client, self.robot_id, self.base_joints)
+        return Pose(x.position, y.position, yaw.position)
+
+    def reset_pose(self, pose: Pose) -> None:
+        """Teleport the base to `pose` at rest (also used to replay a trajectory for video)."""
+        c = self.client
+        for joint, value in zip(self.base_joints, (pose.x, pose.y, pose.yaw)):
+            c.resetJointState(self.robot_id, joint, value, 0.0)
+
+    def command(self, forward: float, turn: float, yaw: float) -> None:
+        """Ask the base for `forward` speed (m/s) along heading `yaw` and `turn` rate (rad/s);
+        the drives apply at most `BaseDrive`'s force and torque to get there."""
+        import pybullet
+
+        vx, vy = forward * math.cos(yaw), forward * math.sin(yaw)
+        f, t = self.drive_limits.max_force_n, self.drive_limits.max_torque_nm
+        self.client.setJointMotorControlArray(
+            self.robot_id,
+            list(self.base_joints),
+            pybullet.VELOCITY_CONTROL,
+            targetVelocities=[vx, vy, turn],
+            forces=[f, f, t],
+        )
+
+    def step(self) -> None:
+        self.client.stepSimulation()
+
+    def close(self) -> None:
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            except Exception:  # noqa: BLE001 - already gone
+                pass
+            self._client = None
+
+    def __enter__(self) -> "Scene":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # a forgotten close() must not leak the physics server
+        self.close()
