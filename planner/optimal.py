@@ -397,9 +397,16 @@ class _Search:
                     disks.append(None)
             else:
                 _, i, angle, sweep = item
-                if abs(sweep) * self.rl[i] > 1e-12:
-                    pieces.append(Arc(self.c[i], self.rl[i], angle, sweep))
-                    disks.append(i)
+                if abs(sweep) * self.rl[i] <= 1e-12:
+                    continue
+                if disks and disks[-1] == i and pieces[-1].sweep * sweep > 0:
+                    # consecutive arcs on one circle (through departures not taken): one arc
+                    sweep += pieces[-1].sweep
+                    angle = pieces[-1].start_angle
+                    pieces.pop()
+                    disks.pop()
+                pieces.append(Arc(self.c[i], self.rl[i], angle, sweep))
+                disks.append(i)
         if not pieces:
             pieces.append(Segment(self.start, self.goal))
             disks.append(None)
