@@ -1,0 +1,121 @@
+"""The layout of a sweep's output folder, and reading/writing its side files.
+
+::
+
+    DIR/results.csv                      one row per scenario x planner (the contract)
+    DIR/meta.json                        provenance
+    DIR/paths.jsonl                      one JSON object per line: the scenario itself
+                                         ("kind": "scenario"), its optimum ("reference") and
+                                         every planner's waypoints ("path")
+    DIR/trajectories/<scenario>__<planner>.csv   executed trajectory: t (s), x, y (m), yaw (rad)
+    DIR/summary.csv, DIR/plots/*.png, DIR/index.html   the report
+
+Every file is appended to and flushed as results arrive; readers skip a truncated last line,
+so an interrupted sweep leaves readable files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from archie_sim.scenario import Scenario, scenario_from_dict
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+
+
+def safe_name(text: str) -> str:
+    """A file-name-safe form of a scenario or planner label (``a:b=1`` -> ``a_b_1``)."""
+    return _UNSAFE.sub("_", text).strip("_") or "_"
+
+
+@dataclass(frozen=True)
+class SweepDir:
+    root: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "root", Path(self.root))
+
+    results = property(lambda self: self.root / "results.csv")
+    meta = property(lambda self: self.root / "meta.json")
+    paths = property(lambda self: self.root / "paths.jsonl")
+    trajectories = property(lambda self: self.root / "trajectories")
+    plots = property(lambda self: self.root / "plots")
+    summary = property(lambda self: self.root / "summary.csv")
+    index = property(lambda self: self.root / "index.html")
+
+    def trajectory_file(self, scenario: str, planner: str) -> Path:
+        return self.trajectories / f"{safe_name(scenario)}__{safe_name(planner)}.csv"
+
+    def scenario_plot(self, scenario: str) -> Path:
+        return self.plots / f"scenario-{safe_name(scenario)}.png"
+
+
+def append_jsonl(path: Path, records: Iterable[dict]) -> None:
+    with open(path, "a") as handle:
+        for record in records:
+            handle.write(json.dumps(record, separators=(",", ":")) + "\n")
+        handle.flush()
+
+
+def read_jsonl(path: Path) -> Iterator[dict]:
+    """Every complete JSON line (a truncated or broken line is skipped)."""
+    if not Path(path).exists():
+        return
+    with open(path) as handle:
+        for line in handle:
+            if not line.endswith("\n"):
+                return
+            try:
+                yield json.loads(line)
+            except json.JSONDecodeError:
+                continue
+
+
+def rewrite_jsonl(path: Path, records: Iterable[dict]) -> None:
+    """Replace the file atomically (used to drop a truncated line before resuming)."""
+    tmp = Path(str(path) + ".tmp")
+    with open(tmp, "w") as handle:
+        for record in records:
+            handle.write(json.dumps(record, separators=(",", ":")) + "\n")
+    os.replace(tmp, path)
+
+
+def write_trajectory(path: Path, trajectory) -> None:
+    """A (T, 4) array of t (s), x, y (m), yaw (rad) as CSV with a header."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    array = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+    np.savetxt(path, array, fmt="%.5f", delimiter=",", header="t,x,y,yaw", comments="")
+
+
+def read_trajectory(path: Path) -> np.ndarray:
+    return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2).reshape(-1, 4)
+
+
+@dataclass
+class Artifacts:
+    """What a report needs besides results.csv, read back from paths.jsonl."""
+
+    scenarios: dict[str, Scenario] = field(default_factory=dict)
+    references: dict[str, dict] = field(default_factory=dict)  # scenario -> {status, length, waypoints}
+    paths: dict[str, dict[str, list]] = field(default_factory=dict)  # scenario -> planner -> waypoints
+
+
+def read_artifacts(sweep: SweepDir) -> Artifacts:
+    found = Artifacts()
+    for record in read_jsonl(sweep.paths):
+        kind = record.get("kind")
+        name = record.get("scenario", "")
+        if kind == "scenario":
+            found.scenarios[name] = scenario_from_dict(record["data"], record.get("file") or name)
+        elif kind == "reference":
+            found.references[name] = record
+        elif kind == "path":
+            found.paths.setdefault(name, {})[record.get("planner", "")] = record.get("waypoints") or []
+    return found

@@ -1,0 +1,76 @@
+"""Tiny planners for testing the machinery around planners (sweeps, reports, the gate).
+
+They are NOT in the default registry: a test adds them with
+``monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})`` or, in a
+subprocess, with `install()`. Worker processes never need the registry entry: sweep tasks
+carry each planner's ``module:Class`` target, and this module is importable everywhere.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from typing import ClassVar
+
+from planner.problem import Plan, PlanStatus, Problem
+from planner.registry import SPECS as REGISTRY_SPECS
+from planner.registry import PlannerSpec
+
+
+@dataclass(frozen=True)
+class StraightPlanner:
+    """The straight segment start -> goal, whatever is in the way (collides on purpose).
+    `detour` (metres) lifts a middle waypoint sideways, to make paths longer in tests;
+    `time_limit` (seconds) is accepted and ignored, so budgets expand over it."""
+
+    name: ClassVar[str] = "testing-straight"
+    detour: float = 0.0
+    time_limit: float = 1.0
+
+    def plan(self, problem: Problem) -> Plan:
+        status = problem.endpoint_status()
+        if status is not None:
+            return Plan.failed(status)
+        if self.detour:
+            middle = (problem.start + problem.goal) / 2 + [0.0, self.detour]
+            return Plan(PlanStatus.SOLVED, [problem.start, middle, problem.goal], stats={"nodes": 3})
+        return Plan(PlanStatus.SOLVED, [problem.start, problem.goal], stats={"nodes": 2})
+
+
+@dataclass(frozen=True)
+class RaisingPlanner:
+    """Raises on every call (a planner bug)."""
+
+    name: ClassVar[str] = "testing-raise"
+
+    def plan(self, problem: Problem) -> Plan:
+        raise RuntimeError("testing-raise always raises")
+
+
+@dataclass(frozen=True)
+class SleepingPlanner:
+    """Sleeps `seconds`, then plans the straight line; `crash` ends the process instead
+    (a worker dying in native code)."""
+
+    name: ClassVar[str] = "testing-sleep"
+    seconds: float = 0.2
+    crash: bool = False
+
+    def plan(self, problem: Problem) -> Plan:
+        if self.crash:
+            os._exit(3)
+        time.sleep(self.seconds)
+        return StraightPlanner().plan(problem)
+
+
+SPECS: dict[str, PlannerSpec] = {
+    "testing-straight": PlannerSpec("testing-straight", "planner.testing:StraightPlanner", "test: straight line", safe=False, complete=False),
+    "testing-raise": PlannerSpec("testing-raise", "planner.testing:RaisingPlanner", "test: always raises", safe=False, complete=False),
+    "testing-sleep": PlannerSpec("testing-sleep", "planner.testing:SleepingPlanner", "test: sleeps or crashes", safe=False, complete=False),
+}
+
+
+def install() -> None:
+    """Add the testing planners to the registry of THIS process (for subprocess tests)."""
+    REGISTRY_SPECS.update(SPECS)
