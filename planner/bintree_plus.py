@@ -1,0 +1,583 @@
+"""`bintree-plus`: the seed's tree planner, made safe, complete and near-optimal.
+
+Metres and radians; angles counter-clockwise from +x. An orientation ``s`` is ``+1`` for
+counter-clockwise travel around a disk's centre and ``-1`` for clockwise.
+
+The seed's idea is kept: from a tree node X heading for the goal G, the obstacle in the way
+is avoided on its left and on its right through waypoints built from tangents, and the
+shortest branch to reach G wins. Each known flaw of the seed (`docs`: the algorithm note,
+flaws 1-6) has its fix, and each fix can be switched off to measure its gain:
+
+1. `check_legs`: every new leg X -> waypoint is checked against all disks; a blocked leg
+   avoids its blocker on the way to that waypoint (left and right again, up to
+   `max_leg_depth` nested blockers) instead of being accepted.
+2. `first_entered`: the obstacle chosen is the one segment X -> G enters first (smallest
+   entry parameter), not the one whose centre is nearest to X.
+3. `multi_waypoints`: instead of the single apex of two tangent lines, a disk is wrapped by
+   as many circumscribed waypoints as the swept arc needs: the vertices of a fixed regular
+   `polygon_sides`-gon circumscribed about each disk (so no Figure 93 overshoot and no
+   parallel-tangent degeneracy at 180 degrees; fixed vertices also let branches merge).
+   `tighten` then shortens the final path: shortcuts where a straight leg is free, and each
+   run of waypoints around one disk is rebuilt from the exact tangent points of its
+   neighbours with pieces of at most `tight_step` radians. Every change is checked against
+   all disks and kept only if collision-free and shorter.
+4. `clusters`: a connected cluster of overlapping disks is one obstacle: its left and right
+   extremes seen from X (the angular extent of the whole cluster) are the waypoints, taken
+   among the cluster's polygon vertices that lie outside every disk. Where a cluster
+   surrounds X (a pocket), the extreme *visible* vertices are used.
+5. `bound`: best-first expansion by ``length so far + straight distance to G`` with
+   branch-and-bound (a branch that cannot beat the best complete path is dropped; the first
+   complete path taken off the queue is the best of the tree) and merging of branches that
+   reach the same polygon vertex (only the shorter is kept). Off, the tree is expanded level
+   by level like the seed's, every complete leaf is kept, and the shortest is chosen.
+6. `fallback`: the search is capped at `max_nodes` expansions; when it hits the cap or runs
+   out of branches (which proves nothing), the exact `planner.optimal` search answers
+   instead, and ``stats["fallback"] = 1`` with ``stats["fallback_reason"]`` says so. A path
+   that failed the final exact clearance check (which should never happen) also falls back.
+   `no_path` is reported only when that exact search proves it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from planner.check import polyline_clearance
+from planner.clusters import TWO_PI, DiskClusters, angular_extent
+from planner.geometry import segments_points_distance
+from planner.problem import TOL, Plan, PlanStatus, Problem, polyline_length
+
+LEFT = 0
+"""Pass the obstacle on the left of the way (counter-clockwise-most seen from X): the path
+then travels clockwise around the disk."""
+RIGHT = 1
+_ORIENTATION = {LEFT: -1, RIGHT: +1}
+_SAME_POINT = 1e-9
+
+
+@dataclass(frozen=True)
+class BintreePlusPlanner:
+    """The seed's binary-tree planner with flaws 1-6 fixed (see the module docstring).
+
+    - `polygon_sides`: vertices of the circumscribed polygon of every disk (search
+      waypoints); 24 keeps a wrapped arc within 0.6 % of its length before tightening.
+    - `tight_step`: largest angle (radians) of one circumscribed piece after tightening.
+    - `max_nodes`: node expansions before the search gives up (then `fallback`).
+    - `max_leg_depth`: nested blockers a leg may avoid on the way to its waypoint.
+    - `check_legs`, `first_entered`, `multi_waypoints`, `tighten`, `clusters`, `bound`,
+      `fallback`: the fixes, each on by default; switch one off to measure its gain.
+    """
+
+    name: ClassVar[str] = "bintree-plus"
+    polygon_sides: int = 24
+    tight_step: float = 0.05
+    max_nodes: int = 4000
+    max_leg_depth: int = 4
+    check_legs: bool = True
+    first_entered: bool = True
+    multi_waypoints: bool = True
+    tighten: bool = True
+    clusters: bool = True
+    bound: bool = True
+    fallback: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.polygon_sides, int) and self.polygon_sides >= 6):
+            raise ValueError(f"polygon_sides must be an integer >= 6, got {self.polygon_sides!r}")
+        if not (0.0 < self.tight_step <= math.pi / 4):
+            raise ValueError(f"tight_step must be in (0, pi/4] radians, got {self.tight_step}")
+        if not (isinstance(self.max_nodes, int) and self.max_nodes >= 1):
+            raise ValueError(f"max_nodes must be a positive integer, got {self.max_nodes!r}")
+        if not (isinstance(self.max_leg_depth, int) and self.max_leg_depth >= 0):
+            raise ValueError(f"max_leg_depth must be a non-negative integer, got {self.max_leg_depth!r}")
+
+    def plan(self, problem: Problem) -> Plan:
+        status = problem.endpoint_status()
+        if status is not None:
+            return Plan.failed(status, "start or goal inside a planning disk or not finite")
+        try:
+            return _Search(self, problem).run()
+        except Exception as exc:  # a bug: reported, never raised
+            return Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
+
+
+class _Search:
+    """One planning call: the disks, lazy polygon vertices and clusters, and the tree."""
+
+    def __init__(self, planner: BintreePlusPlanner, problem: Problem) -> None:
+        self.p = planner
+        self.problem = problem
+        self.start = np.asarray(problem.start, dtype=float)
+        self.goal = np.asarray(problem.goal, dtype=float)
+        self.centres = np.asarray(problem.centres, dtype=float)
+        self.radii = np.asarray(problem.radii, dtype=float)
+        self.n = len(self.radii)
+        limits = self.radii - TOL
+        self.limits = limits
+        self.limit2 = np.where(limits > 0.0, limits * limits, -1.0)
+        m = planner.polygon_sides
+        self.m = m
+        angles = TWO_PI * np.arange(m) / m
+        self.unit = np.column_stack([np.cos(angles), np.sin(angles)])
+        self.rho = self.radii / math.cos(math.pi / m)
+        self._vertices: dict[int, np.ndarray] = {}
+        self._valid: dict[int, np.ndarray] = {}
+        self._cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.clusters = DiskClusters(self.centres, self.radii)
+        self.checks = 0
+        self.expanded = 0
+        self.pushed = 0
+
+    # ----------------------------------------------------------------- blocking tests
+    def first_blocker(self, a: np.ndarray, b: np.ndarray) -> int:
+        """The disk segment a -> b enters (closer than ``R - TOL``) first, or -1. With
+        `first_entered` off, the seed's rule: the blocker whose centre is nearest to a."""
+        self.checks += 1
+        if self.n == 0:
+            return -1
+        d = b - a
+        dd = float(d @ d)
+        rel = self.centres - a
+        if dd > 0.0:
+            proj = rel @ d
+            t = np.clip(proj / dd, 0.0, 1.0)
+            ex = rel[:, 0] - t * d[0]
+            ey = rel[:, 1] - t * d[1]
+        else:
+            proj = np.zeros(self.n)
+            ex, ey = rel[:, 0], rel[:, 1]
+        blocked = ex * ex + ey * ey < self.limit2
+        if not blocked.any():
+            return -1
+        idx = np.flatnonzero(blocked)
+        if len(idx) == 1:
+            return int(idx[0])
+        if not self.p.first_entered or dd == 0.0:
+            near = np.hypot(rel[idx, 0], rel[idx, 1])
+            return int(idx[np.argmin(near)])
+        length = math.sqrt(dd)
+        along = proj[idx] / length
+        perp2 = np.maximum(rel[idx, 0] ** 2 + rel[idx, 1] ** 2 - along**2, 0.0)
+        entry = along - np.sqrt(np.maximum(self.radii[idx] ** 2 - perp2, 0.0))
+        return int(idx[np.argmin(entry)])
+
+    def legs_blocked(self, points: np.ndarray) -> np.ndarray:
+        """For the polyline `points` ``(K+1, 2)``: ``(K,)`` booleans, leg k enters a disk."""
+        self.checks += len(points) - 1
+        if self.n == 0 or len(points) < 2:
+            return np.zeros(max(len(points) - 1, 0), dtype=bool)
+        dist = segments_points_distance(points[:-1], points[1:], self.centres)
+        return np.any(dist < self.limits[None, :], axis=1)
+
+    def fan_blocked(self, a: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """``(K,)`` booleans: segment a -> ends[k] enters a disk."""
+        self.checks += len(ends)
+        if self.n == 0 or len(ends) == 0:
+            return np.zeros(len(ends), dtype=bool)
+        starts = np.broadcast_to(a, ends.shape)
+        dist = segments_points_distance(starts, ends, self.centres)
+        return np.any(dist < self.limits[None, :], axis=1)
+
+    # ----------------------------------------------------------------- polygon vertices
+    def vertices(self, disk: int) -> np.ndarray:
+        """``(M, 2)`` vertices of the circumscribed polygon of `disk` (vertex j at angle
+        ``2 pi j / M``, distance ``R / cos(pi / M)`` from the centre)."""
+        v = self._vertices.get(disk)
+        if v is None:
+            v = self.centres[disk] + self.rho[disk] * self.unit
+            self._vertices[disk] = v
+        return v
+
+    def valid(self, disk: int) -> np.ndarray:
+        """``(M,)`` booleans: vertex j of `disk` lies outside every disk (touching allowed)."""
+        ok = self._valid.get(disk)
+        if ok is None:
+            v = self.vertices(disk)
+            gap = np.hypot(*(self.centres - self.centres[disk]).T) - self.radii - self.rho[disk]
+            near = np.flatnonzero(gap < 0.0)
+            dist = np.hypot(v[:, None, 0] - self.centres[near, 0], v[:, None, 1] - self.centres[near, 1])
+            ok = ~np.any(dist < self.limits[near][None, :], axis=1)
+            self._valid[disk] = ok
+        return ok
+
+    def group(self, disk: int) -> np.ndarray:
+        """The disks treated as one obstacle with `disk`: its cluster, or itself alone."""
+        if self.p.clusters:
+            return self.clusters.cluster_of(disk)
+        return np.array([disk])
+
+    def group_vertices(self, disk: int):
+        """Valid vertices of the group of `disk`: points ``(K, 2)``, owner disks, indices."""
+        label = self.clusters.label(disk) if self.p.clusters else -1 - disk
+        cached = self._cluster_vertices.get(label)
+        if cached is None:
+            members = self.group(disk)
+            pts, owners, idx = [], [], []
+            for i in members.tolist():
+                if self.radii[i] <= TOL:
+                    continue
+                ok = self.valid(i) if self.p.clusters else np.ones(self.m, dtype=bool)
+                js = np.flatnonzero(ok)
+                pts.append(self.vertices(i)[js])
+                owners.append(np.full(len(js), i))
+                idx.append(js)
+            if pts:
+                cached = (np.vstack(pts), np.concatenate(owners), np.concatenate(idx))
+            else:
+                cached = (np.zeros((0, 2)), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+            self._cluster_vertices[label] = cached
+        return cached
+
+    # ----------------------------------------------------------------- avoidance choices
+    def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int):
+        """The left and right avoidance waypoints of the obstacle `blocker` (with its
+        cluster) seen from `x` on the way to `target`: a list of ``(side, disk, j)``."""
+        pts, owners, idx = self.group_vertices(blocker)
+        if len(pts) == 0:
+            return []
+        rel = pts - x
+        far = np.hypot(rel[:, 0], rel[:, 1]) > _SAME_POINT
+        if not far.all():
+            pts, owners, idx, rel = pts[far], owners[far], idx[far], rel[far]
+            if len(pts) == 0:
+                return []
+        members = self.group(blocker)
+        angle = np.arctan2(rel[:, 1], rel[:, 0])
+        extent = angular_extent(x, self.centres[members], self.radii[members])
+        if extent is not None:
+            right, left = extent
+            cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
+            key = np.mod(angle - cut, TWO_PI)
+            picks = [(LEFT, int(np.argmax(key))), (RIGHT, int(np.argmin(key)))]
+        else:  # surrounded (x in a pocket): the extreme vertices x can see
+            sub = members
+            dist = segments_points_distance(np.broadcast_to(x, pts.shape), pts, self.centres[sub])
+            seen = np.flatnonzero(~np.any(dist < self.limits[sub][None, :], axis=1))
+            if len(seen) == 0:
+                return []
+            heading = math.atan2(target[1] - x[1], target[0] - x[0])
+            key = np.mod(angle[seen] - heading + math.pi, TWO_PI) - math.pi
+            picks = [(LEFT, int(seen[np.argmax(key)])), (RIGHT, int(seen[np.argmin(key)]))]
+        out = []
+        for side, k in picks:
+            disk, j = int(owners[k]), int(idx[k])
+            if not self.p.clusters and not self.valid(disk)[j]:
+                continue  # the seed's step 3.4: a waypoint inside another disk is deleted
+            out.append((side, disk, j))
+        return out
+
+    def reach(self, x, target, blocker: int, depth: int, seen: set) -> list:
+        """Waypoints ``(side, disk, j, target)`` around `blocker` whose leg from `x` is free;
+        a blocked leg avoids its own blocker on the way (fix 1)."""
+        out = []
+        for side, disk, j in self.extremes(x, target, blocker):
+            point = self.vertices(disk)[j]
+            hit = self.first_blocker(x, point) if self.p.check_legs else -1
+            if hit < 0:
+                key = (disk, j, side)
+                if key not in seen:
+                    seen.add(key)
+                    out.append((side, disk, j, target))
+            elif depth < self.p.max_leg_depth and hit not in self.group(blocker):
+                out.extend(self.reach(x, point, hit, depth + 1, seen))
+        return out
+
+    def chain(self, x, side: int, disk: int, j: int, target) -> tuple[np.ndarray, int]:
+        """Circumscribed waypoints around `disk` from vertex j, in the travel direction of
+        `side`, until `target` is in view of the disk (or a vertex is inside a neighbour, or
+        a leg is blocked): points ``(K, 2)`` and the last vertex index."""
+        s = _ORIENTATION[side]
+        order = (j + s * np.arange(self.m)) % self.m
+        pts = self.vertices(disk)[order]
+        ok = self.valid(disk)[order]
+        stop = len(order) if ok.all() else int(np.argmin(ok))
+        stop = max(stop, 1)
+        # first vertex from which target no longer needs this disk
+        rel_c = self.centres[disk] - pts[:stop]
+        d = target - pts[:stop]
+        dd = np.einsum("ij,ij->i", d, d)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.where(dd > 0, np.clip(np.einsum("ij,ij->i", rel_c, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0), 0.0)
+        gap = np.hypot(rel_c[:, 0] - t * d[:, 0], rel_c[:, 1] - t * d[:, 1])
+        clear = gap >= self.limits[disk]
+        if clear.any():
+            stop = int(np.argmax(clear)) + 1
+        pts = pts[:stop]
+        if len(pts) > 1 and self.p.check_legs:
+            blocked = self.legs_blocked(pts)
+            if blocked.any():
+                stop = int(np.argmax(blocked)) + 1
+                pts = pts[:stop]
+        return pts, int(order[len(pts) - 1])
+
+    def apexes(self, x, target, blocker: int) -> list:
+        """The seed's single apex per side (fix 3 off): the meeting point of the tangent from
+        x and the tangent from `target` on that side; ``(side, point)``, None beyond 180
+        degrees or inside a disk."""
+        c, r = self.centres[blocker], self.radii[blocker]
+        out = []
+        tx, ax = _tangent_angle(x, c, r)
+        tg, ag = _tangent_angle(target, c, r)
+        for side in (LEFT, RIGHT):
+            s = _ORIENTATION[side]
+            arrive = tx + s * ax
+            leave = tg - s * ag
+            sweep = np.mod(s * (leave - arrive), TWO_PI)
+            if sweep >= math.pi - 1e-9:
+                continue  # parallel tangents or beyond: the seed's apex is undefined or wrong
+            mid = arrive + s * sweep / 2
+            point = c + r / math.cos(sweep / 2) * np.array([math.cos(mid), math.sin(mid)])
+            if self.problem.inside(point):
+                continue
+            out.append((side, point))
+        return out
+
+    def reach_apex(self, x, target, blocker: int, depth: int) -> list:
+        out = []
+        for side, point in self.apexes(x, target, blocker):
+            hit = self.first_blocker(x, point) if self.p.check_legs else -1
+            if hit < 0:
+                out.append((blocker, point))
+            elif depth < self.p.max_leg_depth and hit != blocker:
+                out.extend(self.reach_apex(x, point, hit, depth + 1))
+        return out
+
+    # ----------------------------------------------------------------- the tree
+    def children(self, x: np.ndarray):
+        """``(points (K, 2), disk, key)`` for each child of a node at x, or None when x sees
+        the goal."""
+        blocker = self.first_blocker(x, self.goal)
+        if blocker < 0:
+            return None
+        out = []
+        if not self.p.multi_waypoints:
+            for disk, point in self.reach_apex(x, self.goal, blocker, 0):
+                out.append((point[None, :], disk, (disk, round(point[0], 9), round(point[1], 9))))
+            return out
+        for side, disk, j, target in self.reach(x, self.goal, blocker, 0, set()):
+            pts, last = self.chain(x, side, disk, j, target)
+            out.append((pts, disk, (disk, last)))
+        return out
+
+    def run(self) -> Plan:
+        if np.allclose(self.start, self.goal, atol=0.0, rtol=0.0) or self.first_blocker(self.start, self.goal) < 0:
+            return self.finish([self.start, self.goal], [-1, -1], coarse=None)
+        found = self.search_best_first() if self.p.bound else self.search_levels()
+        if isinstance(found, str):
+            return self.give_up(found)
+        points, labels = found
+        return self.finish(points, labels, coarse=polyline_length(np.array(points)))
+
+    def _path(self, nodes, k):
+        points, labels = [self.goal], [-1]
+        while k > 0:
+            pts, disk, parent, _g = nodes[k]
+            points.extend(pts[::-1])
+            labels.extend([disk] * len(pts))
+            k = parent
+        points.append(self.start)
+        labels.append(-1)
+        return points[::-1], labels[::-1]
+
+    def search_best_first(self):
+        # node: (points leading to it (K, 2), disk, parent, g); node 0 is the start
+        nodes = [(self.start[None, :], -1, -1, 0.0)]
+        best_g: dict = {}
+        heap = [(float(np.hypot(*(self.goal - self.start))), 0.0, 0, False)]
+        best_total = math.inf
+        while heap:
+            f, g, k, done = heapq.heappop(heap)
+            if f >= best_total and not done:
+                continue
+            if done:
+                return self._path(nodes, k)
+            if self.expanded >= self.p.max_nodes:
+                return "node cap reached"
+            self.expanded += 1
+            x = nodes[k][0][-1]
+            kids = self.children(x)
+            if kids is None:
+                total = g + float(np.hypot(*(self.goal - x)))
+                if total < best_total:
+                    best_total = total
+                    heapq.heappush(heap, (total, total, k, True))
+                continue
+            for pts, disk, key in kids:
+                legs = np.vstack([x[None, :], pts])
+                g2 = g + polyline_length(legs)
+                prior = best_g.get(key)
+                if prior is not None and g2 >= prior - 1e-12:
+                    continue
+                f2 = g2 + float(np.hypot(*(self.goal - pts[-1])))
+                if f2 >= best_total:
+                    continue
+                best_g[key] = g2
+                nodes.append((pts, disk, k, g2))
+                self.pushed += 1
+                heapq.heappush(heap, (f2, g2, len(nodes) - 1, False))
+        return "search ran out of branches"
+
+    def search_levels(self):
+        """Fix 5 off: the seed's level-by-level expansion of every leaf, no bound, no merge."""
+        nodes = [(self.start[None, :], -1, -1, 0.0)]
+        frontier = deque([0])
+        best, best_total = None, math.inf
+        while frontier:
+            if self.expanded >= self.p.max_nodes:
+                return "node cap reached"
+            k = frontier.popleft()
+            self.expanded += 1
+            x = nodes[k][0][-1]
+            g = nodes[k][3]
+            kids = self.children(x)
+            if kids is None:
+                total = g + float(np.hypot(*(self.goal - x)))
+                if total < best_total:
+                    best, best_total = k, total
+                continue
+            for pts, disk, _key in kids:
+                g2 = g + polyline_length(np.vstack([x[None, :], pts]))
+                nodes.append((pts, disk, k, g2))
+                self.pushed += 1
+                frontier.append(len(nodes) - 1)
+        if best is None:
+            return "search ran out of branches"
+        return self._path(nodes, best)
+
+    # ----------------------------------------------------------------- tightening
+    def shortcut(self, points: list, labels: list):
+        """Greedy: from each kept point, jump to the farthest later point in free view."""
+        pts = np.array(points)
+        out_p, out_l = [points[0]], [labels[0]]
+        i, n = 0, len(points)
+        while i < n - 1:
+            if i + 2 <= n - 1:
+                ends = pts[i + 2 :]
+                blocked = self.fan_blocked(pts[i], ends)
+                free = np.flatnonzero(~blocked)
+                j = i + 2 + int(free[-1]) if len(free) else i + 1
+            else:
+                j = i + 1
+            out_p.append(points[j])
+            out_l.append(labels[j])
+            i = j
+        return out_p, out_l
+
+    def rewrap(self, points: list, labels: list):
+        """Rebuild every run of waypoints around one disk from the exact tangent points of
+        the run's neighbours, with pieces of at most `tight_step`; keep it if free and
+        shorter."""
+        out_p, out_l = [points[0]], [labels[0]]
+        i, n = 1, len(points)
+        while i < n - 1:
+            disk = labels[i]
+            k = i
+            while k + 1 < n - 1 and labels[k + 1] == disk:
+                k += 1
+            run = points[i : k + 1]
+            prev, nxt = out_p[-1], points[k + 1]
+            new = self.wrap(prev, nxt, disk, run) if disk >= 0 else None
+            if new is not None:
+                old = polyline_length(np.vstack([prev, *run, nxt]))
+                cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
+                if polyline_length(cand) < old - 1e-12 and not self.legs_blocked(cand).any():
+                    run = list(new)
+            out_p.extend(run)
+            out_l.extend([disk] * len(run))
+            i = k + 1
+        out_p.append(points[-1])
+        out_l.append(labels[-1])
+        return out_p, out_l
+
+    def wrap(self, prev, nxt, disk: int, run) -> np.ndarray | None:
+        c, r = self.centres[disk], self.radii[disk]
+        path = np.vstack([prev, *run, nxt]) - c
+        ang = np.arctan2(path[:, 1], path[:, 0])
+        turns = np.mod(np.diff(ang) + math.pi, TWO_PI) - math.pi
+        total = float(turns.sum())
+        if abs(total) < 1e-12:
+            return None
+        s = 1 if total > 0 else -1
+        tp, ap = _tangent_angle(prev, c, r)
+        tn, an = _tangent_angle(nxt, c, r)
+        arrive = tp + s * ap
+        leave = tn - s * an
+        sweep = float(np.mod(s * (leave - arrive), TWO_PI))
+        estimate = abs(total) - ap - an
+        if abs(sweep - TWO_PI - estimate) < abs(sweep - estimate):
+            sweep -= TWO_PI
+        if sweep <= 1e-12:
+            return np.zeros((0, 2))
+        pieces = max(1, math.ceil(sweep / self.p.tight_step))
+        h = sweep / pieces
+        if h >= math.pi / 2:
+            return None
+        mids = arrive + s * (np.arange(pieces) + 0.5) * h
+        return c + (r / math.cos(h / 2)) * np.column_stack([np.cos(mids), np.sin(mids)])
+
+    # ----------------------------------------------------------------- answers
+    def stats(self, **extra) -> dict:
+        out = {
+            "nodes_expanded": self.expanded,
+            "nodes_pushed": self.pushed,
+            "segment_checks": self.checks,
+            "clusters_found": self.clusters.found,
+            "fallback": 0,
+        }
+        out.update(extra)
+        return out
+
+    def finish(self, points: list, labels: list, coarse) -> Plan:
+        if self.p.tighten and len(points) > 2:
+            points, labels = self.shortcut(points, labels)
+            for _ in range(3):
+                before = len(points), polyline_length(np.array(points))
+                points, labels = self.rewrap(points, labels)
+                points, labels = self.shortcut(points, labels)
+                if (len(points), polyline_length(np.array(points))) == before:
+                    break
+        waypoints = np.array(points, dtype=float)
+        waypoints[0], waypoints[-1] = self.start, self.goal
+        clearance = polyline_clearance(waypoints, self.centres, self.radii)
+        if clearance.collides and self.p.check_legs:
+            return self.give_up(f"internal: path entered disk {clearance.disk} by {-clearance.value:.3g} m")
+        extra = {"coarse_length": coarse} if coarse is not None else {}
+        return Plan(
+            status=PlanStatus.SOLVED,
+            waypoints=waypoints,
+            length=polyline_length(waypoints),
+            stats=self.stats(**extra),
+        )
+
+    def give_up(self, reason: str) -> Plan:
+        if not self.p.fallback:
+            status = PlanStatus.LIMIT if "cap" in reason else PlanStatus.ABORTED
+            return Plan.failed(status, reason, **self.stats())
+        from planner.optimal import OptimalPlanner
+
+        exact = OptimalPlanner().plan(self.problem)
+        stats = self.stats(fallback=1, fallback_reason=reason)
+        stats.update({f"optimal_{k}": v for k, v in exact.stats.items()})
+        return Plan(
+            status=exact.status,
+            waypoints=exact.waypoints,
+            length=exact.length,
+            pieces=exact.pieces,
+            stats=stats,
+            message=exact.message or f"fallback to optimal: {reason}",
+        )
+
+
+def _tangent_angle(point, centre, radius: float) -> tuple[float, float]:
+    """``theta`` (direction centre -> point) and ``alpha = arccos(R / d)`` (0 on or inside
+    the circle): the tangent points from `point` are at ``theta -+ alpha``."""
+    dx, dy = float(point[0] - centre[0]), float(point[1] - centre[1])
+    d = math.hypot(dx, dy)
+    theta = math.atan2(dy, dx)
+    alpha = math.acos(min(1.0, radius / d)) if d > 0 else 0.0
+    return theta, alpha

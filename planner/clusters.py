@@ -1,0 +1,112 @@
+"""Connected clusters of overlapping disks, found lazily, and their angular extent.
+
+Metres and radians, angles counter-clockwise. Two planning disks belong to one cluster when
+they overlap (``|C_i - C_j| < R_i + R_j``); a cluster is a connected component of that
+relation. Components are found on demand by a breadth-first search from one disk (one
+vectorised distance pass per member), so a planner pays only for the clusters near its path,
+not for the whole map.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+
+
+class DiskClusters:
+    """Lazy connected components of overlapping disks ``centres (N, 2)``, ``radii (N,)``.
+
+    A per-call helper with caches (not a value): make one per planning problem.
+    """
+
+    def __init__(self, centres: np.ndarray, radii: np.ndarray) -> None:
+        self.centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+        self.radii = np.asarray(radii, dtype=float).reshape(-1)
+        self._label = np.full(len(self.radii), -1, dtype=int)
+        self._members: list[np.ndarray] = []
+
+    def label(self, disk: int) -> int:
+        """Cluster number of `disk` (numbers are given in the order clusters are found)."""
+        if self._label[disk] < 0:
+            self._grow(disk)
+        return int(self._label[disk])
+
+    def members(self, label: int) -> np.ndarray:
+        """Disk indices of cluster `label` (sorted)."""
+        return self._members[label]
+
+    def cluster_of(self, disk: int) -> np.ndarray:
+        return self.members(self.label(disk))
+
+    @property
+    def found(self) -> int:
+        """How many clusters have been found so far."""
+        return len(self._members)
+
+    def _grow(self, seed: int) -> None:
+        label = len(self._members)
+        self._label[seed] = label
+        stack = [seed]
+        found = [seed]
+        centres, radii = self.centres, self.radii
+        while stack:
+            i = stack.pop()
+            gap = np.hypot(centres[:, 0] - centres[i, 0], centres[:, 1] - centres[i, 1]) - (radii + radii[i])
+            new = np.flatnonzero((gap < 0.0) & (self._label < 0))
+            if len(new):
+                self._label[new] = label
+                stack.extend(new.tolist())
+                found.extend(new.tolist())
+        self._members.append(np.array(sorted(found), dtype=int))
+
+
+def angular_extent(point, centres: np.ndarray, radii: np.ndarray) -> tuple[float, float] | None:
+    """The directions from `point` that hit a connected set of disks, as one counter-clockwise
+    interval ``(right, left)`` of absolute angles (radians, ``left >= right``, ``left - right
+    < 2 pi``); None when the disks surround `point` (every direction hits one).
+
+    Each disk hides the directions within ``asin(R / d)`` of its centre's direction. The
+    union of these intervals on the circle is taken; if it leaves a gap, the interval returned
+    runs from the end of the largest gap counter-clockwise to its start. `point` must not be
+    inside a disk (a disk that touches it hides a half-plane).
+    """
+    rel = np.asarray(centres, dtype=float).reshape(-1, 2) - np.asarray(point, dtype=float)
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        half = np.where(d > 0.0, np.arcsin(np.clip(np.asarray(radii) / np.where(d > 0, d, 1.0), 0.0, 1.0)), math.pi)
+    if np.any(half >= math.pi):
+        return None
+    centre_angle = np.arctan2(rel[:, 1], rel[:, 0])
+    starts = np.mod(centre_angle - half, TWO_PI)
+    order = np.argsort(starts)
+    starts = starts[order]
+    ends = starts + 2.0 * half[order]
+    merged: list[list[float]] = []
+    for s, e in zip(starts.tolist(), ends.tolist()):
+        if merged and s <= merged[-1][1]:
+            if e > merged[-1][1]:
+                merged[-1][1] = e
+        else:
+            merged.append([s, e])
+    # the last interval may wrap past 2 pi onto the first ones
+    while len(merged) > 1 and merged[-1][1] >= merged[0][0] + TWO_PI:
+        first = merged.pop(0)
+        merged[-1][1] = max(merged[-1][1], first[1] + TWO_PI)
+    if merged[-1][1] - merged[0][0] >= TWO_PI and len(merged) == 1:
+        return None
+    best_gap, best = -1.0, 0
+    for k in range(len(merged)):
+        nxt = merged[(k + 1) % len(merged)][0] + (TWO_PI if k + 1 == len(merged) else 0.0)
+        gap = nxt - merged[k][1]
+        if gap > best_gap:
+            best_gap, best = gap, k
+    if best_gap <= 0.0:
+        return None
+    right = merged[(best + 1) % len(merged)][0]
+    left = merged[best][1]
+    while left < right:
+        left += TWO_PI
+    return right, left
