@@ -1,0 +1,134 @@
+"""Planning time of every registered planner on the seed maps and on seeded random maps.
+
+    python bench/plan_time.py [--repeats 5] [--cases 8] [--sizes 10,30,60,120,250,1000]
+                              [--planners optimal,bintree] [--seed 0] [--budget 15]
+
+For each planner and map set it prints the number of cases, how many were solved, the median
+planning time (milliseconds; per case the median of `--repeats` calls timed with
+``time.perf_counter``, then the median over cases), the slowest case, and the median ratio of
+the path length to the optimum (`optimal`'s exact length) over the cases both solved.
+Random maps come from `archie_sim.generate` (square field growing with sqrt(N) so the density
+stays passable, radii 0.2-0.6 m, start and goal at opposite corners outside every disk).
+`--budget` (seconds) bounds the time spent on one planner and one map size: once exceeded, the
+remaining cases of that row are left out (the cases column says how many ran). Timings on a
+shared machine are noisy: compare rows of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from planner import registry
+from planner.problem import Problem
+
+REPO = Path(__file__).resolve().parents[1]
+SEED_DIR = REPO / "scenarios" / "seed"
+
+
+def seed_problems() -> list[Problem]:
+    from archie_sim.scenario import load_scenarios
+
+    return [scenario.problem() for scenario in load_scenarios([SEED_DIR])]
+
+
+def random_problems(n_disks: int, cases: int, seed: int) -> list[Problem]:
+    from archie_sim.generate import generate_scenarios
+
+    return [scenario.problem() for scenario in generate_scenarios(cases, n_disks, seed=seed + n_disks)]
+
+
+def time_plan(planner, problem: Problem, repeats: int, budget_left: float):
+    """(median seconds, last plan). Stops repeating once one call takes over a quarter of
+    the remaining budget."""
+    times = []
+    plan = None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        plan = planner.plan(problem)
+        times.append(time.perf_counter() - t0)
+        if times[-1] > budget_left / 4:
+            break
+    return statistics.median(times), plan
+
+
+def load_planners(names: list[str]) -> dict[str, object]:
+    planners = {}
+    for name in names:
+        try:
+            planners[name] = registry.make(name)
+        except Exception as exc:  # not installed, not written yet, import error: say so, go on
+            print(f"note: skipping planner '{name}': {type(exc).__name__}: {exc}", file=sys.stderr)
+    return planners
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=5, help="timed calls per case (median)")
+    parser.add_argument("--cases", type=int, default=8, help="random maps per size")
+    parser.add_argument("--sizes", default="10,30,60,120,250,1000", help="comma-separated disk counts")
+    parser.add_argument("--planners", default=None, help="comma-separated names (default: every available planner)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random maps")
+    parser.add_argument("--budget", type=float, default=15.0, help="seconds per planner and map size")
+    parser.add_argument("--no-seed-maps", action="store_true", help="leave out the seed maps")
+    args = parser.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
+    names = args.planners.split(",") if args.planners else registry.available()
+    for name in registry.names():
+        if name not in registry.available() and (args.planners is None or name in names):
+            print(f"note: planner '{name}' is registered but its dependencies are not installed", file=sys.stderr)
+    if "optimal" not in names:
+        names = names + ["optimal"]  # the reference for every ratio
+        report_optimal = False
+    else:
+        report_optimal = True
+    planners = load_planners(names)
+    if "optimal" not in planners:
+        print("error: the reference planner 'optimal' cannot be loaded", file=sys.stderr)
+        return 2
+    reference = planners["optimal"]
+
+    suites: list[tuple[str, list[Problem]]] = []
+    if not args.no_seed_maps:
+        suites.append(("seed", seed_problems()))
+    for n in sizes:
+        suites.append((str(n), random_problems(n, args.cases, args.seed)))
+
+    header = f"{'planner':<14} {'obstacles':>9} {'cases':>5} {'solved':>6} {'median ms':>10} {'max ms':>10} {'median ratio':>12}"
+    print(header)
+    print("-" * len(header))
+    order = [n for n in names if n in planners and (n != "optimal" or report_optimal)]
+    order = (["optimal"] if report_optimal else []) + [n for n in order if n != "optimal"]
+    optima: dict[tuple[str, int], object] = {}
+    for name in order:
+        planner = planners[name]
+        for label, problems in suites:
+            started = time.perf_counter()
+            medians, ratios, solved, ran = [], [], 0, 0
+            for index, problem in enumerate(problems):
+                left = args.budget - (time.perf_counter() - started)
+                if ran and left <= 0:
+                    break
+                seconds, plan = time_plan(planner, problem, args.repeats, max(left, 1e-3))
+                ran += 1
+                medians.append(seconds)
+                key = (label, index)
+                if key not in optima:
+                    optima[key] = plan if name == "optimal" else reference.plan(problem)
+                best = optima[key]
+                if plan.solved:
+                    solved += 1
+                    if best.solved and best.length > 0:
+                        ratios.append(plan.length / best.length)
+            ms = 1000 * statistics.median(medians)
+            worst = 1000 * max(medians)
+            ratio = f"{statistics.median(ratios):.4f}" if ratios else "-"
+            print(f"{name:<14} {label:>9} {ran:>5} {solved:>6} {ms:>10.3f} {worst:>10.3f} {ratio:>12}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
