@@ -38,7 +38,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from planner.geometry import angle_in_sweep, cross
-from planner.problem import TOL, Arc, Plan, Segment
+from planner.problem import Arc, Plan, PlanStatus, Segment
 
 DIFFICULTY_FILE = "difficulty.csv"
 
@@ -116,28 +116,60 @@ def path_pieces(plan: Plan) -> tuple:
     return tuple(Segment(points[k], points[k + 1]) for k in range(len(points) - 1))
 
 
+def _piece_box(piece) -> tuple[float, float, float, float]:
+    """A bounding box ``(xmin, ymin, xmax, ymax)`` of a piece (an arc's whole circle)."""
+    if isinstance(piece, Arc):
+        cx, cy = float(piece.centre[0]), float(piece.centre[1])
+        r = float(piece.radius)
+        return cx - r, cy - r, cx + r, cy + r
+    a, b = np.asarray(piece.a, float), np.asarray(piece.b, float)
+    return min(a[0], b[0]), min(a[1], b[1]), max(a[0], b[0]), max(a[1], b[1])
+
+
+def _pairs_met(pieces, boxes, a, b) -> np.ndarray:
+    """``(K,)`` booleans: the path meets centre segment ``a[k] -> b[k]``."""
+    lo = np.minimum(a, b)
+    hi = np.maximum(a, b)
+    met = np.zeros(len(a), dtype=bool)
+    pad = 1e-9
+    for piece, (x0, y0, x1, y1) in zip(pieces, boxes):
+        near = np.flatnonzero(
+            ~met & (lo[:, 0] <= x1 + pad) & (hi[:, 0] >= x0 - pad) & (lo[:, 1] <= y1 + pad) & (hi[:, 1] >= y0 - pad)
+        )
+        if len(near) == 0:
+            continue
+        if isinstance(piece, Arc):
+            met[near] = _arc_meets(piece, a[near], b[near])
+        else:
+            met[near] = _segments_meet(np.asarray(piece.a, float), np.asarray(piece.b, float), a[near], b[near])
+    return met
+
+
 def narrowest_gap(pieces: Sequence, obstacles) -> tuple[float, tuple[int, int] | None]:
     """Smallest physical gap ``|C_i - C_j| - r_i - r_j`` (metres) over the pairs of obstacles
     ``(x, y, r)`` whose centre segment the path `pieces` meets, and that pair (``i < j``);
-    ``(inf, None)`` when the path passes between no pair."""
+    ``(inf, None)`` when the path passes between no pair.
+
+    Pairs are tested in order of growing gap, in chunks, so the search usually stops after
+    the first chunk; a bounding-box test skips pairs far from each piece."""
     disks = np.asarray(obstacles, dtype=float).reshape(-1, 3)
     n = len(disks)
     if n < 2 or not pieces:
         return math.inf, None
     i, j = np.triu_indices(n, k=1)
-    a, b = disks[i, :2], disks[j, :2]
-    gaps = np.hypot(*(b - a).T) - disks[i, 2] - disks[j, 2]
-    met = np.zeros(len(i), dtype=bool)
-    for piece in pieces:
-        if isinstance(piece, Arc):
-            met |= _arc_meets(piece, a, b)
-        else:
-            met |= _segments_meet(np.asarray(piece.a, float), np.asarray(piece.b, float), a, b)
-    if not met.any():
-        return math.inf, None
-    candidates = np.where(met, gaps, np.inf)
-    k = int(np.argmin(candidates))
-    return float(candidates[k]), (int(i[k]), int(j[k]))
+    gaps = np.hypot(*(disks[j, :2] - disks[i, :2]).T) - disks[i, 2] - disks[j, 2]
+    order = np.argsort(gaps, kind="stable")
+    boxes = [_piece_box(piece) for piece in pieces]
+    chunk, begin = 512, 0
+    while begin < len(order):
+        part = order[begin : begin + chunk]
+        met = _pairs_met(pieces, boxes, disks[i[part], :2], disks[j[part], :2])
+        if met.any():
+            k = int(part[int(np.argmax(met))])  # first met in gap order: the narrowest
+            return float(gaps[k]), (int(i[k]), int(j[k]))
+        begin += chunk
+        chunk *= 4
+    return math.inf, None
 
 
 def scenario_difficulty(scenario, reference: Plan | None = None) -> Difficulty:
@@ -402,3 +434,48 @@ def strata_text(table) -> str:
                 f" success {100 * row['success_rate']:5.1f}%  ratio {_ratio(row['ratio_median'])} / {_ratio(row['ratio_p95'])}"
             )
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------
+# A sweep folder
+
+
+def sweep_difficulty(sweep_dir, write: bool = True) -> list[Difficulty]:
+    """Difficulty of every scenario of a sweep, read from its ``paths.jsonl`` (the scenario
+    and its optimum's waypoints, as stored by the sweep: no planning again), streamed line
+    by line; written to ``DIR/difficulty.csv`` when `write`. The optimum's waypoint polyline
+    (arcs replaced by circumscribed polygon pieces) stands for its exact path here."""
+    from archie_sim.scenario import scenario_from_dict
+    from archie_sim.sweepdir import SweepDir, read_jsonl
+
+    sweep = SweepDir(sweep_dir)
+    pending: dict = {}
+    found: dict[str, Difficulty] = {}
+    for record in read_jsonl(sweep.paths):
+        kind = record.get("kind")
+        name = record.get("scenario", "")
+        if kind == "scenario":
+            pending[name] = scenario_from_dict(record["data"], record.get("file") or name)
+        elif kind == "reference" and name in pending:
+            scenario = pending.pop(name)
+            if record.get("status") == "solved" and len(record.get("waypoints") or []) >= 2:
+                plan = Plan(PlanStatus.SOLVED, waypoints=record["waypoints"], length=record.get("length"))
+            else:
+                plan = Plan.failed(PlanStatus(record.get("status") or "error"))
+            found[name] = scenario_difficulty(scenario, plan)
+    rows = list(found.values())
+    if write:
+        write_difficulty(sweep.root / DIFFICULTY_FILE, rows)
+    return rows
+
+
+def sweep_strata(sweep_dir):
+    """The strata table of a sweep folder (results.csv joined with its difficulty)."""
+    from archie_sim.results import iter_results
+
+    return strata_table(iter_results(sweep_dir), sweep_difficulty(sweep_dir))
+
+
+def strata_section(sweep_dir) -> str:
+    """The report page's strata section for a sweep folder (writes difficulty.csv)."""
+    return strata_html(sweep_strata(sweep_dir))

@@ -148,8 +148,8 @@ def test_polyline_gap_matches_shapely(obstacles, points):
                 if abs(u[0] * v[1] - u[1] * v[0]) < 1e-6:
                     return  # (nearly) parallel: collinear cases are documented as not counted
             # skip near-degenerate configurations where exact and shapely may disagree
-            if 1e-7 < path.distance(centre) < 1e-5:
-                return
+            if path.distance(centre) < 1e-6 and not path.crosses(centre):
+                return  # a touch or a near-miss: exact and shapely tolerances may disagree
             if path.intersects(centre):
                 if path.intersection(centre).geom_type not in ("Point", "MultiPoint"):
                     return  # collinear overlap: documented as not counted
