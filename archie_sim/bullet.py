@@ -75,6 +75,24 @@ class CameraImage:
     rgb: np.ndarray
 
 
+class BoundCalls:
+    """A client's PyBullet functions with the client id bound once.
+
+    `BulletClient` builds a new `functools.partial` on every attribute access; the control
+    loop calls a handful of functions thousands of times, so it uses this cache instead. The
+    functions of this module accept either a `BulletClient` or a `BoundCalls`."""
+
+    def __init__(self, client) -> None:
+        self._client = client
+
+    def __getattr__(self, name: str):
+        if name == "disconnect":
+            raise AttributeError("disconnect through the BulletClient itself")
+        function = getattr(self._client, name)
+        setattr(self, name, function)
+        return function
+
+
 def contact_points(client, body_a: int, body_b: int | None = None) -> list[ContactPoint]:
     """Contact manifold points of the last `stepSimulation` involving `body_a` (and `body_b`)."""
     raw = client.getContactPoints(bodyA=body_a) if body_b is None else client.getContactPoints(bodyA=body_a, bodyB=body_b)

@@ -9,7 +9,12 @@ footprint radius f around the base axis, so for an obstacle (c, r) at planar dis
 the axis the true distance is at least ``D - r - f`` (a lower bound) and, since the robot
 has geometry on its axis at obstacle height, at most ``D - r``. The checker queries the
 obstacle with the smallest lower bound, then only those whose lower bound beats the distance
-found. Units: metres.
+found.
+
+For the smallest clearance of a whole run, a tick need not query at all when every lower
+bound is already at least the run's minimum so far (`check(..., below=run_minimum)`): the
+run's minimum stays exact while most ticks, far from any obstacle, cost no query. Contacts
+are read every tick regardless. Units: metres.
 """
 
 from __future__ import annotations
@@ -43,7 +48,7 @@ class PhysicsChecker:
 
     def __init__(self, scene) -> None:
         self.scene = scene
-        self.client = scene.client
+        self.client = scene.calls
         self.robot_id = scene.robot_id
         self.obstacle_ids = scene.obstacle_ids
         self._index = {body: i for i, body in enumerate(self.obstacle_ids)}
@@ -56,15 +61,18 @@ class PhysicsChecker:
         """Manifold points between the robot and any obstacle after the last step."""
         return [p for p in bullet.contact_points(self.client, self.robot_id) if p.body_b in self._index]
 
-    def clearance(self, x: float, y: float) -> tuple[float | None, int | None]:
+    def clearance(self, x: float, y: float, below: float | None = None) -> tuple[float | None, int | None]:
         """Smallest signed distance (m) robot-obstacle with the base axis at (x, y), and the
-        index of that obstacle; (None, None) without obstacles."""
+        index of that obstacle; (None, None) without obstacles, or when `below` is given and
+        no obstacle can be closer than `below`."""
         if len(self.obstacle_ids) == 0:
             return None, None
         axis_gap = np.hypot(self.centres[:, 0] - x, self.centres[:, 1] - y) - self.radii
         lower = axis_gap - self.footprint
+        if below is not None and float(lower.min()) >= below:
+            return None, None
         order = np.argsort(lower, kind="stable")
-        best, best_i = None, None
+        best, best_i = below, None
         for i in order:
             i = int(i)
             if best is not None and lower[i] >= best:
@@ -74,13 +82,17 @@ class PhysicsChecker:
             d = bullet.min_distance(self.client, self.robot_id, self.obstacle_ids[i], max(reach, 0.01))
             if d is not None and (best is None or d < best):
                 best, best_i = d, i
-        if best is None:  # nothing within reach (cannot happen with geometry on the axis)
+        if best_i is None:
+            if below is not None:
+                return None, None
+            # Nothing within reach: cannot happen for a robot with geometry on its axis.
             i = int(order[0])
             best, best_i = float(axis_gap[i]), i
         return best, best_i
 
-    def check(self, x: float, y: float) -> TickCheck:
+    def check(self, x: float, y: float, below: float | None = None) -> TickCheck:
+        """Contacts after the last step and the clearance at (x, y) (see `clearance`)."""
         points = [p for p in self.contacts() if p.distance <= TOUCH_DISTANCE]
-        distance, nearest = self.clearance(x, y)
+        distance, nearest = self.clearance(x, y, below)
         touched = self._index[points[0].body_b] if points else None
         return TickCheck(touching=bool(points), n_points=len(points), min_distance=distance, nearest=nearest, touched=touched)

@@ -124,6 +124,7 @@ class Scene:
         import pybullet
 
         c = self._client
+        self.calls = bullet.BoundCalls(c)
         c.setTimeStep(self.timestep)
         c.setGravity(0.0, 0.0, -9.81)
         if self.gui:
@@ -137,8 +138,6 @@ class Scene:
             raise SimError(f"{self.urdf}: joints: missing planar base joint(s) {', '.join(missing)}")
         self.base_joints = tuple(infos[name].index for name in robot.BASE_JOINTS)
         self.n_links = c.getNumJoints(self.robot_id)
-        for link in range(-1, self.n_links):
-            c.setCollisionFilterPair(self.robot_id, self.ground_id, link, -1, 0)
         self.reset_pose(Pose(float(self.scenario.start[0]), float(self.scenario.start[1]), float(start_yaw)))
 
     def _add_ground(self) -> int:
@@ -156,7 +155,10 @@ class Scene:
         centre = ((max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2, -GROUND_THICKNESS / 2)
         shape = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
         visual = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=(0.85, 0.85, 0.8, 1.0))
-        return c.createMultiBody(0.0, shape, visual, centre)
+        ground = c.createMultiBody(0.0, shape, visual, centre)
+        # The ground collides with nothing: the base is planar and the feet hover.
+        c.setCollisionFilterGroupMask(ground, -1, 0, 0)
+        return ground
 
     def _add_obstacle(self, x: float, y: float, r: float) -> int:
         import pybullet
@@ -176,7 +178,7 @@ class Scene:
         return self._client
 
     def pose(self) -> Pose:
-        x, y, yaw = bullet.joint_states(self.client, self.robot_id, self.base_joints)
+        x, y, yaw = bullet.joint_states(self.calls, self.robot_id, self.base_joints)
         return Pose(x.position, y.position, yaw.position)
 
     def reset_pose(self, pose: Pose) -> None:
@@ -192,7 +194,7 @@ class Scene:
 
         vx, vy = forward * math.cos(yaw), forward * math.sin(yaw)
         f, t = self.drive_limits.max_force_n, self.drive_limits.max_torque_nm
-        self.client.setJointMotorControlArray(
+        self.calls.setJointMotorControlArray(
             self.robot_id,
             list(self.base_joints),
             pybullet.VELOCITY_CONTROL,
@@ -201,7 +203,7 @@ class Scene:
         )
 
     def step(self) -> None:
-        self.client.stepSimulation()
+        self.calls.stepSimulation()
 
     def close(self) -> None:
         if self._client is not None:
@@ -210,6 +212,7 @@ class Scene:
             except Exception:  # noqa: BLE001 - already gone
                 pass
             self._client = None
+            self.calls = None
 
     def __enter__(self) -> "Scene":
         return self

@@ -46,7 +46,8 @@ class SimOutcome:
     - `min_clearance_m`: smallest signed distance between the robot's collision geometry and
       any obstacle body over the run (negative = penetration); None without obstacles.
     - `path_length_m`: length of the executed base path; `duration_s`: simulated time;
-      `wall_s`: wall-clock time of the whole simulation (set-up included).
+      `wall_s`: wall-clock time of the whole simulation (set-up included, video
+      rendering excluded).
     - `tracking_error_max_m`: largest distance from an executed base position to the planned
       polyline.
     - `trajectory`: ``(T, 4)`` array of rows ``t, x, y, yaw`` (yaw unwrapped), one per tick
@@ -89,6 +90,7 @@ def simulate_plan(
     timestep: float = DEFAULT_TIMESTEP,
     drive: BaseDrive = BaseDrive(),
     stall_s: float = STALL_S,
+    exact_every_tick: bool = False,
     urdf=None,
     gui: bool = False,
     realtime: bool | None = None,
@@ -98,7 +100,9 @@ def simulate_plan(
     """Drive Archie along `waypoints` (``(K, 2)``, start to goal) in `scenario`'s world.
 
     `follower` is a mode of `archie_sim.follower.FOLLOWERS` with `follower_options` overriding
-    its parameters; `timeout_s` defaults to `default_timeout`. `urdf` replaces the generated
+    its parameters; `timeout_s` defaults to `default_timeout`. The clearance is queried only
+    where it can lower the run's minimum (exact for `min_clearance_m`); `exact_every_tick`
+    queries it on every tick instead (slower, same result). `urdf` replaces the generated
     model. `gui` opens a window (needs a display) and runs at real time unless `realtime` is
     False. `video` (a ``.gif`` path) renders the run headless afterwards (see
     `archie_sim.video.render_gif`, options in `video_options`). Set-up problems (bad follower,
@@ -117,12 +121,13 @@ def simulate_plan(
         realtime = gui
     yaw0 = initial_heading(np.vstack([scenario.start, points]))
     with Scene(scenario, start_yaw=yaw0, urdf=urdf, gui=gui, timestep=timestep, drive=drive) as scene:
-        run = _Run(scene, make_follower(mode, points, params), timeout_s, stall_s, realtime)
+        run = _Run(scene, make_follower(mode, points, params), timeout_s, stall_s, realtime, exact_every_tick)
         try:
             run.execute()
         except Exception as exc:  # noqa: BLE001 - a PyBullet failure mid-run is reported
             run.error = f"{type(exc).__name__}: {exc}"
         trajectory = np.array(run.rows, dtype=float).reshape(-1, 4)
+        wall_s = time.perf_counter() - began
         if video is not None and not run.error:
             from archie_sim.video import render_gif
 
@@ -136,7 +141,7 @@ def simulate_plan(
         min_clearance_m=run.min_clearance,
         path_length_m=path_length(xy),
         duration_s=float(trajectory[-1, 0]) if len(trajectory) else 0.0,
-        wall_s=time.perf_counter() - began,
+        wall_s=wall_s,
         tracking_error_max_m=tracking_error_max(points, xy),
         trajectory=trajectory,
         message=message,
@@ -146,7 +151,8 @@ def simulate_plan(
 class _Run:
     """The control loop of one simulation and what it has seen so far."""
 
-    def __init__(self, scene: Scene, follower, timeout_s: float, stall_s: float, realtime: bool) -> None:
+    def __init__(self, scene: Scene, follower, timeout_s: float, stall_s: float, realtime: bool, exact_every_tick: bool) -> None:
+        self.exact_every_tick = exact_every_tick
         self.scene = scene
         self.follower = follower
         self.checker = PhysicsChecker(scene)
@@ -184,7 +190,7 @@ class _Run:
             pose = scene.pose()
             x, y, yaw = pose.x, pose.y, pose.yaw
             self.rows.append((t, x, y, yaw))
-            check = checker.check(x, y)
+            check = checker.check(x, y, below=None if self.exact_every_tick else self.min_clearance)
             self._observe(t, x, y, touching=check.touching, obstacle=check.touched, distance=check.min_distance)
             if math.hypot(x - ref_x, y - ref_y) > STALL_MOVE_M or abs(yaw - ref_yaw) > STALL_TURN_RAD:
                 ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t
