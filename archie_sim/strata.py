@@ -23,13 +23,16 @@ tightest squeezes the inflation allows. For a point robot (``hip_length == 0``) 
 along a centre segment (collinear with it) is not counted as passing between that pair.
 
 Strata use fixed bin edges (not quantiles), so a baseline and a new sweep are cut the same
-way. Success is counted over *every* run of a stratum: a failed run is a failure there, never
-dropped; ratios (median, 95th percentile) are taken over solved runs.
+way. Within each stratum the report's per-planner summary is computed with the same
+definitions as the main table (`archie_sim.report_summary.summarize`): rates over every run
+of the stratum, and a run that fails a scenario with an optimum counts as an infinite ratio,
+so failures are never dropped.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -303,72 +306,59 @@ def stratum_of(difficulty: Difficulty, dimension: str) -> str:
 _EDGES = {"n_obstacles": OBSTACLE_EDGES, "optimal_length_m": LENGTH_EDGES, "narrowest_gap_over_width": GAP_EDGES}
 
 
-def run_succeeded(status: str, collides: bool, sim_status: str) -> bool:
-    """A run succeeds when it is solved, its path does not collide, and, if simulated, the
-    robot reached the goal (``sim_status`` ``reached``, or ``skipped`` when not simulated)."""
-    return status == "solved" and not collides and sim_status in ("reached", "skipped")
+def _as_results(results) -> Iterable:
+    """`RunResult` rows from RunResult rows or a pandas DataFrame of ``results.csv``."""
+    if not (hasattr(results, "to_dict") and hasattr(results, "columns")):
+        return results
+    from archie_sim.results import RunResult
+
+    def text(value) -> str:
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            return ""
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
+            return str(int(value))  # an int column read as float (pandas), or a round float
+        return str(value)
+
+    return (RunResult.from_row({k: text(v) for k, v in row.items()}, "results") for row in results.to_dict("records"))
 
 
-def _records(results) -> list[tuple[str, str, str, bool, str, float | None]]:
-    """(scenario, planner, status, collides, sim_status, ratio) from RunResult rows or a
-    pandas DataFrame of results.csv."""
-    if hasattr(results, "to_dict") and hasattr(results, "columns"):
-        out = []
-        for row in results.to_dict("records"):
-            ratio = row.get("ratio")
-            ratio = None if ratio is None or (isinstance(ratio, float) and math.isnan(ratio)) or ratio == "" else float(ratio)
-            collides = row.get("collides", False)
-            if isinstance(collides, str):
-                collides = collides.lower() == "true"
-            sim = row.get("sim_status", "skipped")
-            sim = "skipped" if sim is None or (isinstance(sim, float) and math.isnan(sim)) else str(sim)
-            out.append((str(row["scenario"]), str(row["planner"]), str(row["status"]), bool(collides), sim, ratio))
-        return out
-    return [(r.scenario, r.planner, r.status, bool(r.collides), r.sim_status, r.ratio) for r in results]
+STRATA_COLUMNS = ("dimension", "stratum")
 
 
 def strata_table(results, difficulties: Iterable[Difficulty], dimensions: Sequence[str] = DIMENSIONS):
-    """Per stratum and planner: runs, successes, success rate, median and 95th-percentile
-    ratio (over solved runs with a ratio). `results` are `RunResult` rows or a DataFrame of
-    ``results.csv``; a scenario without a difficulty row goes to the stratum ``"unknown"``.
-    Returns a pandas DataFrame with columns ``dimension, stratum, planner, runs, successes,
-    success_rate, ratio_median, ratio_p95``, sorted by dimension, bin and planner."""
+    """The sweep's per-planner summary (`archie_sim.report_summary.summarize`: the same
+    success, collision and contact rates and ratio quantiles as the main table, failures on a
+    scenario with an optimum counted as an infinite ratio) computed within each stratum.
+
+    `results` are `RunResult` rows or a DataFrame of ``results.csv``; a scenario without a
+    difficulty row goes to the stratum ``"unknown"``. Returns a pandas DataFrame with columns
+    ``dimension, stratum`` then the `PlannerSummary` fields, sorted by dimension, bin (in
+    increasing difficulty order of the values) and planner (in order of first appearance)."""
     import pandas as pd
 
+    from archie_sim.report_summary import SUMMARY_COLUMNS, summarize
+
     by_name = {d.scenario: d for d in difficulties}
-    groups: dict[tuple[str, str, str], list] = {}
-    for scenario, planner, status, collides, sim_status, ratio in _records(results):
-        difficulty = by_name.get(scenario)
+    groups: dict[tuple[str, str], list] = {}
+    planners: dict[str, None] = {}
+    for row in _as_results(results):
+        planners.setdefault(row.planner)
+        difficulty = by_name.get(row.scenario)
         for dimension in dimensions:
             label = stratum_of(difficulty, dimension) if difficulty else "unknown"
-            groups.setdefault((dimension, label, planner), []).append(
-                (run_succeeded(status, collides, sim_status), ratio if status == "solved" else None)
-            )
-    rows = []
-    for (dimension, label, planner), runs in groups.items():
-        ratios = np.array([r for _, r in runs if r is not None], dtype=float)
-        successes = sum(1 for ok, _ in runs if ok)
-        rows.append(
-            {
-                "dimension": dimension,
-                "stratum": label,
-                "planner": planner,
-                "runs": len(runs),
-                "successes": successes,
-                "success_rate": successes / len(runs),
-                "ratio_median": float(np.median(ratios)) if len(ratios) else None,
-                "ratio_p95": float(np.percentile(ratios, 95)) if len(ratios) else None,
-                "_order": (
-                    list(dimensions).index(dimension),
-                    _bin_order(label, _EDGES[dimension]) if label != "unknown" else math.inf,
-                    planner,
-                ),
-            }
-        )
-    rows.sort(key=lambda row: row["_order"])
-    for row in rows:
-        del row["_order"]
-    return pd.DataFrame(rows, columns=["dimension", "stratum", "planner", "runs", "successes", "success_rate", "ratio_median", "ratio_p95"])
+            groups.setdefault((dimension, label), []).append(row)
+    order = list(planners)
+    keys = sorted(
+        groups,
+        key=lambda k: (list(dimensions).index(k[0]), _bin_order(k[1], _EDGES[k[0]]) if k[1] != "unknown" else 2e300),
+    )
+    records = []
+    for dimension, label in keys:
+        for summary in summarize(groups[(dimension, label)], order):
+            records.append({"dimension": dimension, "stratum": label, **dataclasses.asdict(summary)})
+    return pd.DataFrame(records, columns=[*STRATA_COLUMNS, *SUMMARY_COLUMNS])
 
 
 _TITLES = {
@@ -378,62 +368,84 @@ _TITLES = {
 }
 
 
-def strata_html(table) -> str:
-    """The strata table as self-contained HTML: one table per dimension, a row per stratum,
-    a column pair (success, median / p95 ratio) per planner."""
-    import html
+def _summaries(frame) -> list:
+    from archie_sim.report_summary import SUMMARY_COLUMNS, PlannerSummary
 
-    if table is None or len(table) == 0:
-        return "<section class='strata'><h2>Difficulty strata</h2><p>No difficulty data.</p></section>"
-    parts = [
-        "<section class='strata'><h2>Difficulty strata</h2>",
-        "<p>Success = solved, no collision and (if simulated) goal reached, over every run of the "
-        "stratum. Ratio = path length / optimum, median and 95th percentile over solved runs. "
-        "Gap = narrowest space between two physical obstacles that the optimal path passes "
-        "through, divided by the robot's hip length; 'open' = it passes between none.</p>",
-    ]
-    planners = list(dict.fromkeys(table["planner"]))
+    out = []
+    for row in frame.to_dict("records"):
+        values = {}
+        for name in SUMMARY_COLUMNS:
+            value = row[name]
+            if isinstance(value, float) and math.isnan(value):
+                value = None
+            values[name] = value
+        out.append(PlannerSummary(**values))
+    return out
+
+
+def _display(table) -> list[tuple[str, list[str], list[tuple[str, list[str], object]]]]:
+    """Per dimension: its title, the header, and (stratum, displayed cells, summary) rows."""
+    from archie_sim.report_summary import display_rows
+
+    blocks = []
     for dimension in dict.fromkeys(table["dimension"]):
         sub = table[table["dimension"] == dimension]
-        parts.append(f"<h3>{html.escape(_TITLES.get(dimension, dimension))}</h3><table><tr><th>stratum</th>")
-        parts.extend(f"<th>{html.escape(p)}: success</th><th>{html.escape(p)}: ratio median / p95</th>" for p in planners)
-        parts.append("</tr>")
-        for label in dict.fromkeys(sub["stratum"]):
-            cells = [f"<td>{html.escape(str(label))}</td>"]
-            for planner in planners:
-                hit = sub[(sub["stratum"] == label) & (sub["planner"] == planner)]
-                if len(hit) == 0:
-                    cells.append("<td></td><td></td>")
-                    continue
-                row = hit.iloc[0]
-                cells.append(f"<td>{row['successes']}/{row['runs']} ({100 * row['success_rate']:.0f}%)</td>")
-                cells.append(f"<td>{_ratio(row['ratio_median'])} / {_ratio(row['ratio_p95'])}</td>")
-            parts.append("<tr>" + "".join(cells) + "</tr>")
+        summaries = _summaries(sub)
+        header, body = display_rows(summaries)
+        rows = [(label, cells, summary) for label, cells, summary in zip(sub["stratum"], body, summaries)]
+        blocks.append((_TITLES.get(dimension, dimension), ["stratum", *header], rows))
+    return blocks
+
+
+STRATA_NOTE = (
+    "The summary above, within bands of difficulty, so that a regression on hard maps is not "
+    "diluted by easy ones. Gap = the narrowest space between two physical obstacles that the "
+    "optimal path passes between (it meets the segment joining their centres), divided by the "
+    "robot's hip length; 'open' = it passes between none; 'no path' = no optimum. Per-scenario "
+    "values are in <code>difficulty.csv</code>."
+)
+
+
+def strata_html(table) -> str:
+    """The strata tables as self-contained HTML (one table per dimension, a row per stratum
+    and planner), styled like the report's summary table."""
+    import html
+
+    esc = html.escape
+    if table is None or len(table) == 0:
+        return "<h2>Difficulty strata</h2>\n<p>No difficulty data.</p>"
+    parts = ["<h2>Difficulty strata</h2>", f"<p>{STRATA_NOTE}</p>"]
+    for title, header, rows in _display(table):
+        parts.append(f"<h3>{esc(title)}</h3>")
+        parts.append("<table><tr>" + "".join(f"<th>{esc(h)}</th>" for h in header) + "</tr>")
+        previous = None
+        for label, cells, summary in rows:
+            bad = {2: summary.success_rate < 1, 4: summary.collision_rate > 0, 5: bool(summary.contact_rate)}
+            first = esc(label) if label != previous else ""
+            previous = label
+            parts.append(
+                f"<tr><td>{first}</td>"
+                + "".join(f"<td class='bad'>{esc(c)}</td>" if bad.get(i) else f"<td>{esc(c)}</td>" for i, c in enumerate(cells))
+                + "</tr>"
+            )
         parts.append("</table>")
-    parts.append("</section>")
     return "\n".join(parts)
 
 
-def _ratio(value) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    return f"{value:.3f}"
-
-
 def strata_text(table) -> str:
-    """The strata table as plain text (for a terminal)."""
+    """The strata tables as fixed-width text (for a terminal)."""
     if table is None or len(table) == 0:
         return "no difficulty data"
     lines = []
-    for dimension in dict.fromkeys(table["dimension"]):
-        lines.append(_TITLES.get(dimension, dimension))
-        sub = table[table["dimension"] == dimension]
-        for _, row in sub.iterrows():
-            lines.append(
-                f"  {row['stratum']:<14} {row['planner']:<16} {row['successes']:>5}/{row['runs']:<5}"
-                f" success {100 * row['success_rate']:5.1f}%  ratio {_ratio(row['ratio_median'])} / {_ratio(row['ratio_p95'])}"
-            )
-    return "\n".join(lines)
+    for title, header, rows in _display(table):
+        body = [[label, *cells] for label, cells, _ in rows]
+        widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(header)]
+        lines.append(title)
+        lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths)))
+        lines.append("  ".join("-" * w for w in widths))
+        lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in body]
+        lines.append("")
+    return "\n".join(lines).rstrip()
 
 
 # ---------------------------------------------------------------------------------------

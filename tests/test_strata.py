@@ -193,12 +193,12 @@ def test_difficulty_csv_round_trip(tmp_path):
 
 def _results():
     return [
-        RunResult("easy", "p", "solved", 2, ratio=1.0),
-        RunResult("easy", "q", "solved", 2, ratio=1.2),
-        RunResult("hard", "p", "solved", 60, ratio=1.5),
-        RunResult("hard", "q", "aborted", 60),
-        RunResult("hard2", "p", "solved", 60, ratio=1.1, collides=True),
-        RunResult("hard2", "q", "solved", 60, ratio=1.3, sim_status="contact"),
+        RunResult("easy", "p", "solved", 2, ratio=1.0, optimal_length_m=1.0),
+        RunResult("easy", "q", "solved", 2, ratio=1.2, optimal_length_m=1.0),
+        RunResult("hard", "p", "solved", 60, ratio=1.5, optimal_length_m=12.0),
+        RunResult("hard", "q", "aborted", 60, optimal_length_m=12.0),
+        RunResult("hard2", "p", "solved", 60, ratio=1.1, collides=True, optimal_length_m=11.0),
+        RunResult("hard2", "q", "solved", 60, ratio=1.3, sim_status="contact", sim_contacts=3, optimal_length_m=11.0),
         RunResult("nopath", "p", "no_path", 8),
     ]
 
@@ -212,25 +212,39 @@ def _difficulties():
     ]
 
 
-def test_strata_table_counts_failures_and_takes_ratio_over_solved():
+def test_strata_table_counts_failures_like_the_summary():
     table = strata_table(_results(), _difficulties())
     by = {(r.dimension, r.stratum, r.planner): r for r in table.itertuples()}
     hard_p = by[("n_obstacles", "[50, 100)", "p")]
-    assert (hard_p.runs, hard_p.successes) == (2, 1)  # hard2/p collides: a failure
-    assert hard_p.ratio_median == pytest.approx(1.3)
+    assert (hard_p.runs, hard_p.solved, hard_p.collisions) == (2, 2, 1)  # hard2/p collides
+    assert hard_p.ratio_median == pytest.approx(1.1)  # inverted-cdf median of (1.1, 1.5)
     hard_q = by[("n_obstacles", "[50, 100)", "q")]
-    assert (hard_q.runs, hard_q.successes) == (2, 0)  # aborted, and a sim contact
-    assert hard_q.ratio_median == pytest.approx(1.3)  # only the solved run has a ratio
+    assert (hard_q.runs, hard_q.solved, hard_q.failures) == (2, 1, "aborted=1")
+    assert hard_q.ratio_p95 == math.inf  # the aborted run counts as an infinite ratio
+    assert (hard_q.sim_runs, hard_q.contacts) == (1, 1)
     assert by[("narrowest_gap_over_width", "open", "q")].success_rate == 1.0
-    assert by[("narrowest_gap_over_width", "[0, 1.5)", "p")].successes == 1
+    assert by[("narrowest_gap_over_width", "[0, 1.5)", "p")].solved == 1
     no = by[("optimal_length_m", "no path", "p")]
-    assert (no.runs, no.successes) == (1, 0) and math.isnan(no.ratio_median)
+    assert (no.runs, no.solved) == (1, 0)
+    assert no.ratio_median is None or math.isnan(no.ratio_median)
     # every run appears once per dimension
     for dimension in ("n_obstacles", "optimal_length_m", "narrowest_gap_over_width"):
         assert table[table.dimension == dimension].runs.sum() == len(_results())
     # bins in order along each dimension
     gaps = list(dict.fromkeys(table[table.dimension == "narrowest_gap_over_width"].stratum))
     assert gaps == ["[0, 1.5)", "[2, 3)", "open", "no path"]
+
+
+def test_one_stratum_holding_everything_equals_the_summary():
+    from archie_sim.report_summary import summarize
+
+    everything = [Difficulty(r.scenario, 1, 1.0, math.inf, math.inf) for r in _results()]
+    table = strata_table(_results(), everything, dimensions=("n_obstacles",))
+    expected = summarize(_results(), ["p", "q"])
+    assert list(table.planner) == ["p", "q"]
+    for row, summary in zip(table.itertuples(), expected):
+        assert (row.runs, row.solved, row.collisions, row.contacts) == (summary.runs, summary.solved, summary.collisions, summary.contacts)
+        assert row.ratio_p95 == summary.ratio_p95
 
 
 def test_strata_table_from_a_dataframe_matches_rows(tmp_path):
@@ -254,4 +268,5 @@ def test_unknown_scenarios_and_html(tmp_path):
     assert "unknown" in set(table.stratum)
     page = strata_html(table)
     assert page.count("<table>") == 3 and "open" in page
-    assert "Number of obstacles" in strata_text(table)
+    text = strata_text(table)
+    assert "Number of obstacles" in text and "unknown" in text
