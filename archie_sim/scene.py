@@ -12,6 +12,7 @@ Units: metres, radians (counter-clockwise yaw from +x), seconds, newtons.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -56,18 +57,40 @@ def display_available() -> bool:
     return True
 
 
+@contextlib.contextmanager
+def _stdout_silenced():
+    """Silence the C-level standard output (PyBullet's connect prints ``argv[0]=`` there,
+    which would corrupt ``--json`` output)."""
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no file descriptor 1 (embedded interpreters): nothing to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def _connect(gui: bool):
+    if gui and not display_available():
+        raise SimError("--gui needs a display, but DISPLAY is not set; run without --gui (headless)")
     import pybullet
     from pybullet_utils import bullet_client
 
-    if gui:
-        if not display_available():
-            raise SimError("--gui needs a display, but DISPLAY is not set; run without --gui (headless)")
-        try:
-            return bullet_client.BulletClient(connection_mode=pybullet.GUI)
-        except pybullet.error as exc:
-            raise SimError(f"cannot open the PyBullet GUI: {exc}") from None
-    return bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+    mode = pybullet.GUI if gui else pybullet.DIRECT
+    try:
+        with _stdout_silenced():
+            client = bullet_client.BulletClient(connection_mode=mode)
+    except pybullet.error as exc:
+        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): {exc}") from None
+    if client._client < 0:  # GUI refused (e.g. one is open already)
+        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): connection refused")
+    return client
 
 
 def load_robot(client, urdf: Path) -> int:
