@@ -69,6 +69,8 @@ class BintreePlusPlanner:
     - `tight_step`: largest angle (radians) of one circumscribed piece after tightening.
     - `max_nodes`: node expansions before the search gives up (then `fallback`).
     - `max_leg_depth`: nested blockers a leg may avoid on the way to its waypoint.
+    - `tighten_passes`: rounds of rebuilding the runs around each disk (each round starts
+      from the tangent points the previous one found).
     - `check_legs`, `first_entered`, `multi_waypoints`, `tighten`, `clusters`, `bound`,
       `fallback`: the fixes, each on by default; switch one off to measure its gain.
     """
@@ -78,6 +80,7 @@ class BintreePlusPlanner:
     tight_step: float = 0.05
     max_nodes: int = 4000
     max_leg_depth: int = 4
+    tighten_passes: int = 2
     check_legs: bool = True
     first_entered: bool = True
     multi_waypoints: bool = True
@@ -93,6 +96,8 @@ class BintreePlusPlanner:
             raise ValueError(f"tight_step must be in (0, pi/4] radians, got {self.tight_step}")
         if not (isinstance(self.max_nodes, int) and self.max_nodes >= 1):
             raise ValueError(f"max_nodes must be a positive integer, got {self.max_nodes!r}")
+        if not (isinstance(self.tighten_passes, int) and self.tighten_passes >= 1):
+            raise ValueError(f"tighten_passes must be a positive integer, got {self.tighten_passes!r}")
         if not (isinstance(self.max_leg_depth, int) and self.max_leg_depth >= 0):
             raise ValueError(f"max_leg_depth must be a non-negative integer, got {self.max_leg_depth!r}")
 
@@ -120,6 +125,10 @@ class _Search:
         limits = self.radii - TOL
         self.limits = limits
         self.limit2 = np.where(limits > 0.0, limits * limits, -1.0)
+        self.cx = self.centres[:, 0].copy()
+        self.cy = self.centres[:, 1].copy()
+        self.cxl, self.cyl, self.liml = self.cx.tolist(), self.cy.tolist(), limits.tolist()
+        self._near: dict[int, list] = {}
         m = planner.polygon_sides
         self.m = m
         angles = TWO_PI * np.arange(m) / m
@@ -140,17 +149,20 @@ class _Search:
         self.checks += 1
         if self.n == 0:
             return -1
-        d = b - a
-        dd = float(d @ d)
-        rel = self.centres - a
+        ax, ay = float(a[0]), float(a[1])
+        dx, dy = float(b[0]) - ax, float(b[1]) - ay
+        dd = dx * dx + dy * dy
+        rx = self.cx - ax
+        ry = self.cy - ay
         if dd > 0.0:
-            proj = rel @ d
-            t = np.clip(proj / dd, 0.0, 1.0)
-            ex = rel[:, 0] - t * d[0]
-            ey = rel[:, 1] - t * d[1]
+            proj = rx * dx + ry * dy
+            t = proj * (1.0 / dd)
+            np.clip(t, 0.0, 1.0, out=t)
+            ex = rx - t * dx
+            ey = ry - t * dy
         else:
             proj = np.zeros(self.n)
-            ex, ey = rel[:, 0], rel[:, 1]
+            ex, ey = rx, ry
         blocked = ex * ex + ey * ey < self.limit2
         if not blocked.any():
             return -1
@@ -158,30 +170,28 @@ class _Search:
         if len(idx) == 1:
             return int(idx[0])
         if not self.p.first_entered or dd == 0.0:
-            near = np.hypot(rel[idx, 0], rel[idx, 1])
+            near = rx[idx] ** 2 + ry[idx] ** 2
             return int(idx[np.argmin(near)])
-        length = math.sqrt(dd)
-        along = proj[idx] / length
-        perp2 = np.maximum(rel[idx, 0] ** 2 + rel[idx, 1] ** 2 - along**2, 0.0)
+        along = proj[idx] / math.sqrt(dd)
+        perp2 = np.maximum(rx[idx] ** 2 + ry[idx] ** 2 - along**2, 0.0)
         entry = along - np.sqrt(np.maximum(self.radii[idx] ** 2 - perp2, 0.0))
         return int(idx[np.argmin(entry)])
 
-    def legs_blocked(self, points: np.ndarray) -> np.ndarray:
-        """For the polyline `points` ``(K+1, 2)``: ``(K,)`` booleans, leg k enters a disk."""
-        self.checks += len(points) - 1
-        if self.n == 0 or len(points) < 2:
-            return np.zeros(max(len(points) - 1, 0), dtype=bool)
-        dist = segments_points_distance(points[:-1], points[1:], self.centres)
-        return np.any(dist < self.limits[None, :], axis=1)
-
-    def fan_blocked(self, a: np.ndarray, ends: np.ndarray) -> np.ndarray:
-        """``(K,)`` booleans: segment a -> ends[k] enters a disk."""
-        self.checks += len(ends)
-        if self.n == 0 or len(ends) == 0:
-            return np.zeros(len(ends), dtype=bool)
-        starts = np.broadcast_to(a, ends.shape)
-        dist = segments_points_distance(starts, ends, self.centres)
-        return np.any(dist < self.limits[None, :], axis=1)
+    def local_free(self, ax: float, ay: float, bx: float, by: float, disks) -> bool:
+        """Segment a -> b enters none of `disks` (a short list: plain Python)."""
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        cx, cy, lim = self.cxl, self.cyl, self.liml
+        for k in disks:
+            if lim[k] <= 0.0:
+                continue
+            px, py = cx[k] - ax, cy[k] - ay
+            t = (px * dx + py * dy) / dd if dd > 0.0 else 0.0
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ex, ey = px - t * dx, py - t * dy
+            if ex * ex + ey * ey < lim[k] * lim[k]:
+                return False
+        return True
 
     # ----------------------------------------------------------------- polygon vertices
     def vertices(self, disk: int) -> np.ndarray:
@@ -193,15 +203,27 @@ class _Search:
             self._vertices[disk] = v
         return v
 
+    def near(self, disk: int) -> list:
+        """Other disks that a vertex or an edge of `disk`'s polygon can enter."""
+        out = self._near.get(disk)
+        if out is None:
+            gap = np.hypot(self.cx - self.cx[disk], self.cy - self.cy[disk]) - self.radii - self.rho[disk]
+            gap[disk] = 1.0
+            out = np.flatnonzero(gap < 0.0).tolist()
+            self._near[disk] = out
+        return out
+
     def valid(self, disk: int) -> np.ndarray:
         """``(M,)`` booleans: vertex j of `disk` lies outside every disk (touching allowed)."""
         ok = self._valid.get(disk)
         if ok is None:
             v = self.vertices(disk)
-            gap = np.hypot(*(self.centres - self.centres[disk]).T) - self.radii - self.rho[disk]
-            near = np.flatnonzero(gap < 0.0)
-            dist = np.hypot(v[:, None, 0] - self.centres[near, 0], v[:, None, 1] - self.centres[near, 1])
-            ok = ~np.any(dist < self.limits[near][None, :], axis=1)
+            near = self.near(disk)
+            if near:
+                dist = np.hypot(v[:, None, 0] - self.cx[near], v[:, None, 1] - self.cy[near])
+                ok = ~np.any(dist < self.limits[near][None, :], axis=1)
+            else:
+                ok = np.ones(self.m, dtype=bool)
             self._valid[disk] = ok
         return ok
 
@@ -212,16 +234,16 @@ class _Search:
         return np.array([disk])
 
     def group_vertices(self, disk: int):
-        """Valid vertices of the group of `disk`: points ``(K, 2)``, owner disks, indices."""
+        """Valid vertices of the group of `disk`: points ``(K, 2)``, owner disks, indices.
+        The first call for a group prepares `near` and `valid` of all its members at once."""
         label = self.clusters.label(disk) if self.p.clusters else -1 - disk
         cached = self._cluster_vertices.get(label)
         if cached is None:
-            members = self.group(disk)
+            members = [i for i in self.group(disk).tolist() if self.radii[i] > TOL]
+            self._prepare(members)
             pts, owners, idx = [], [], []
-            for i in members.tolist():
-                if self.radii[i] <= TOL:
-                    continue
-                ok = self.valid(i) if self.p.clusters else np.ones(self.m, dtype=bool)
+            for i in members:
+                ok = self._valid[i] if self.p.clusters else np.ones(self.m, dtype=bool)
                 js = np.flatnonzero(ok)
                 pts.append(self.vertices(i)[js])
                 owners.append(np.full(len(js), i))
@@ -232,6 +254,29 @@ class _Search:
                 cached = (np.zeros((0, 2)), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
             self._cluster_vertices[label] = cached
         return cached
+
+    def _prepare(self, members: list) -> None:
+        """`near` and `valid` for several disks in two vectorised passes."""
+        todo = [i for i in members if i not in self._valid]
+        if not todo:
+            return
+        rows = np.array(todo)
+        gap = np.hypot(self.cx[rows, None] - self.cx[None, :], self.cy[rows, None] - self.cy[None, :])
+        gap -= self.radii[None, :] + self.rho[rows, None]
+        gap[np.arange(len(rows)), rows] = 1.0
+        close = gap < 0.0
+        cols = np.flatnonzero(close.any(axis=0))
+        verts = self.centres[rows][:, None, :] + self.rho[rows][:, None, None] * self.unit[None, :, :]
+        if len(cols):
+            dist = np.hypot(verts[:, :, None, 0] - self.cx[cols], verts[:, :, None, 1] - self.cy[cols])
+            inside = (dist < self.limits[cols]) & close[:, cols][:, None, :]
+            ok_all = ~inside.any(axis=2)
+        else:
+            ok_all = np.ones((len(rows), self.m), dtype=bool)
+        for k, i in enumerate(todo):
+            self._vertices[i] = verts[k]
+            self._near[i] = np.flatnonzero(close[k]).tolist()
+            self._valid[i] = ok_all[k]
 
     # ----------------------------------------------------------------- avoidance choices
     def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int):
@@ -289,31 +334,35 @@ class _Search:
 
     def chain(self, x, side: int, disk: int, j: int, target) -> tuple[np.ndarray, int]:
         """Circumscribed waypoints around `disk` from vertex j, in the travel direction of
-        `side`, until `target` is in view of the disk (or a vertex is inside a neighbour, or
-        a leg is blocked): points ``(K, 2)`` and the last vertex index."""
+        `side`, until `target` is in view of the disk (or the next vertex is inside a
+        neighbour, or the next leg is blocked): points ``(K, 2)`` and the last vertex index.
+        Polygon edges can only enter the disks `near` this one."""
         s = _ORIENTATION[side]
-        order = (j + s * np.arange(self.m)) % self.m
-        pts = self.vertices(disk)[order]
-        ok = self.valid(disk)[order]
-        stop = len(order) if ok.all() else int(np.argmin(ok))
-        stop = max(stop, 1)
-        # first vertex from which target no longer needs this disk
-        rel_c = self.centres[disk] - pts[:stop]
-        d = target - pts[:stop]
-        dd = np.einsum("ij,ij->i", d, d)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.where(dd > 0, np.clip(np.einsum("ij,ij->i", rel_c, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0), 0.0)
-        gap = np.hypot(rel_c[:, 0] - t * d[:, 0], rel_c[:, 1] - t * d[:, 1])
-        clear = gap >= self.limits[disk]
-        if clear.any():
-            stop = int(np.argmax(clear)) + 1
-        pts = pts[:stop]
-        if len(pts) > 1 and self.p.check_legs:
-            blocked = self.legs_blocked(pts)
-            if blocked.any():
-                stop = int(np.argmax(blocked)) + 1
-                pts = pts[:stop]
-        return pts, int(order[len(pts) - 1])
+        verts = self.vertices(disk)
+        ok = self.valid(disk)
+        near = self.near(disk) if self.p.check_legs else []
+        cx, cy, lim = self.cxl[disk], self.cyl[disk], self.liml[disk]
+        tx, ty = float(target[0]), float(target[1])
+        picked = [j]
+        for step in range(self.m):
+            px, py = float(verts[j, 0]), float(verts[j, 1])
+            # does the disk still stand between this vertex and the target?
+            dx, dy = tx - px, ty - py
+            dd = dx * dx + dy * dy
+            qx, qy = cx - px, cy - py
+            t = (qx * dx + qy * dy) / dd if dd > 0.0 else 0.0
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ex, ey = qx - t * dx, qy - t * dy
+            if ex * ex + ey * ey >= lim * lim or step == self.m - 1:
+                break
+            nxt = (j + s) % self.m
+            if not ok[nxt]:
+                break
+            if near and not self.local_free(px, py, float(verts[nxt, 0]), float(verts[nxt, 1]), near):
+                break
+            j = nxt
+            picked.append(j)
+        return verts[picked], j
 
     def apexes(self, x, target, blocker: int) -> list:
         """The seed's single apex per side (fix 3 off): the meeting point of the tangent from
@@ -365,7 +414,7 @@ class _Search:
         return out
 
     def run(self) -> Plan:
-        if np.allclose(self.start, self.goal, atol=0.0, rtol=0.0) or self.first_blocker(self.start, self.goal) < 0:
+        if self.first_blocker(self.start, self.goal) < 0:
             return self.finish([self.start, self.goal], [-1, -1], coarse=None)
         found = self.search_best_first() if self.p.bound else self.search_levels()
         if isinstance(found, str):
@@ -408,8 +457,7 @@ class _Search:
                     heapq.heappush(heap, (total, total, k, True))
                 continue
             for pts, disk, key in kids:
-                legs = np.vstack([x[None, :], pts])
-                g2 = g + polyline_length(legs)
+                g2 = g + _length(x, pts)
                 prior = best_g.get(key)
                 if prior is not None and g2 >= prior - 1e-12:
                     continue
@@ -441,7 +489,7 @@ class _Search:
                     best, best_total = k, total
                 continue
             for pts, disk, _key in kids:
-                g2 = g + polyline_length(np.vstack([x[None, :], pts]))
+                g2 = g + _length(x, pts)
                 nodes.append((pts, disk, k, g2))
                 self.pushed += 1
                 frontier.append(len(nodes) - 1)
@@ -450,19 +498,46 @@ class _Search:
         return self._path(nodes, best)
 
     # ----------------------------------------------------------------- tightening
+    def polyline_free(self, points: np.ndarray) -> bool:
+        """No leg of the polyline ``(K, 2)`` enters a disk (disks culled by bounding box on
+        large maps)."""
+        self.checks += len(points) - 1
+        if self.n == 0:
+            return True
+        centres, limits = self.centres, self.limits
+        if self.n > 64:
+            lo = points.min(axis=0)
+            hi = points.max(axis=0)
+            keep = (
+                (self.cx + self.radii > lo[0])
+                & (self.cx - self.radii < hi[0])
+                & (self.cy + self.radii > lo[1])
+                & (self.cy - self.radii < hi[1])
+            )
+            if not keep.any():
+                return True
+            centres, limits = centres[keep], limits[keep]
+        dist = segments_points_distance(points[:-1], points[1:], centres)
+        return not bool(np.any(dist < limits[None, :]))
+
     def shortcut(self, points: list, labels: list):
-        """Greedy: from each kept point, jump to the farthest later point in free view."""
+        """Greedy: from each kept point, jump to the farthest later point in free view (all
+        pairs tested in one vectorised pass)."""
+        n = len(points)
+        if n <= 2:
+            return points, labels
         pts = np.array(points)
+        ii, jj = np.triu_indices(n, k=2)
+        self.checks += len(ii)
+        dist = segments_points_distance(pts[ii], pts[jj], self.centres)
+        free = np.ones((n, n), dtype=bool)
+        free[ii, jj] = ~np.any(dist < self.limits[None, :], axis=1)
         out_p, out_l = [points[0]], [labels[0]]
-        i, n = 0, len(points)
+        i = 0
         while i < n - 1:
-            if i + 2 <= n - 1:
-                ends = pts[i + 2 :]
-                blocked = self.fan_blocked(pts[i], ends)
-                free = np.flatnonzero(~blocked)
-                j = i + 2 + int(free[-1]) if len(free) else i + 1
-            else:
-                j = i + 1
+            j = n - 1
+            while j > i + 1 and not free[i, j]:
+                j -= 1
             out_p.append(points[j])
             out_l.append(labels[j])
             i = j
@@ -471,9 +546,10 @@ class _Search:
     def rewrap(self, points: list, labels: list):
         """Rebuild every run of waypoints around one disk from the exact tangent points of
         the run's neighbours, with pieces of at most `tight_step`; keep it if free and
-        shorter."""
+        shorter. Returns the new path and whether anything changed."""
         out_p, out_l = [points[0]], [labels[0]]
         i, n = 1, len(points)
+        changed = False
         while i < n - 1:
             disk = labels[i]
             k = i
@@ -483,16 +559,17 @@ class _Search:
             prev, nxt = out_p[-1], points[k + 1]
             new = self.wrap(prev, nxt, disk, run) if disk >= 0 else None
             if new is not None:
-                old = polyline_length(np.vstack([prev, *run, nxt]))
+                old = np.vstack([prev, *run, nxt])
                 cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
-                if polyline_length(cand) < old - 1e-12 and not self.legs_blocked(cand).any():
+                if polyline_length(cand) < polyline_length(old) - 1e-12 and self.polyline_free(cand):
                     run = list(new)
+                    changed = True
             out_p.extend(run)
             out_l.extend([disk] * len(run))
             i = k + 1
         out_p.append(points[-1])
         out_l.append(labels[-1])
-        return out_p, out_l
+        return out_p, out_l, changed
 
     def wrap(self, prev, nxt, disk: int, run) -> np.ndarray | None:
         c, r = self.centres[disk], self.radii[disk]
@@ -535,11 +612,9 @@ class _Search:
     def finish(self, points: list, labels: list, coarse) -> Plan:
         if self.p.tighten and len(points) > 2:
             points, labels = self.shortcut(points, labels)
-            for _ in range(3):
-                before = len(points), polyline_length(np.array(points))
-                points, labels = self.rewrap(points, labels)
-                points, labels = self.shortcut(points, labels)
-                if (len(points), polyline_length(np.array(points))) == before:
+            for _ in range(self.p.tighten_passes):
+                points, labels, changed = self.rewrap(points, labels)
+                if not changed:
                     break
         waypoints = np.array(points, dtype=float)
         waypoints[0], waypoints[-1] = self.start, self.goal
@@ -581,3 +656,12 @@ def _tangent_angle(point, centre, radius: float) -> tuple[float, float]:
     theta = math.atan2(dy, dx)
     alpha = math.acos(min(1.0, radius / d)) if d > 0 else 0.0
     return theta, alpha
+
+
+def _length(x: np.ndarray, pts: np.ndarray) -> float:
+    """Length of the polyline from x through `pts` ``(K, 2)`` (metres)."""
+    total = math.hypot(pts[0, 0] - x[0], pts[0, 1] - x[1])
+    if len(pts) > 1:
+        d = np.diff(pts, axis=0)
+        total += float(np.hypot(d[:, 0], d[:, 1]).sum())
+    return total

@@ -65,6 +65,7 @@ SPECS: dict[str, PlannerSpec] = {
             safe=False,
             complete=False,
         ),
+        PlannerSpec("bintree-plus", "planner.bintree_plus:BintreePlusPlanner", "the seed's tree planner made safe, complete and near-optimal"),
         PlannerSpec(
             "optimal",
             "planner.optimal:OptimalPlanner",
