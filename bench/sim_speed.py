@@ -1,0 +1,64 @@
+"""Real-time factor of the simulation (simulated seconds per wall second), headless.
+
+For every seed map: plan with `optimal` (or, if that planner is not available, a straight
+start-goal line), simulate with the default follower, the physical checker running every
+control tick, and print simulated s, wall s and their ratio; then the overall figure. Run:
+
+    python bench/sim_speed.py [--maps scenarios/seed] [--follower turn-walk] [--exact] [--repeats 3]
+
+`--exact` queries the clearance on every tick instead of only where it can lower the run's
+minimum (same result, slower). The machine is shared: compare figures within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+
+from archie_sim.scenario import load_scenarios
+from archie_sim.simulate import simulate_plan
+
+
+def reference_waypoints(scenario):
+    try:
+        from planner.registry import parse_config
+
+        plan = parse_config("optimal").make().plan(scenario.problem())
+        if plan.solved:
+            return plan.waypoints, "optimal"
+        return None, f"optimal: {plan.status.value}"
+    except Exception as exc:  # noqa: BLE001 - fall back when the planner is missing
+        return [scenario.start, scenario.goal], f"straight line ({type(exc).__name__})"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--maps", default="scenarios/seed")
+    parser.add_argument("--follower", default="turn-walk")
+    parser.add_argument("--exact", action="store_true", help="clearance query on every tick")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per map; the fastest wall time counts")
+    args = parser.parse_args(argv)
+    total_sim = total_wall = 0.0
+    print(f"{'map':<8} {'path':<9} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'ticks/s':>8} {'rtf':>6}")
+    for scenario in load_scenarios([args.maps]):
+        waypoints, source = reference_waypoints(scenario)
+        if waypoints is None:
+            print(f"{scenario.name:<8} skipped ({source})")
+            continue
+        runs = [simulate_plan(scenario, waypoints, follower=args.follower, exact_every_tick=args.exact) for _ in range(args.repeats)]
+        best = min(runs, key=lambda r: r.wall_s)
+        ticks = len(best.trajectory) - 1
+        total_sim += best.duration_s
+        total_wall += best.wall_s
+        print(f"{scenario.name:<8} {source:<9} {best.status:<8} {best.duration_s:7.2f} {best.wall_s:7.3f} "
+              f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x", flush=True)
+    if total_wall:
+        mode = "clearance every tick" if args.exact else "clearance where it can lower the minimum"
+        print(f"overall real-time factor: {total_sim / total_wall:.0f}x ({total_sim:.1f} simulated s in {total_wall:.2f} wall s;"
+              f" contacts every tick, {mode})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
