@@ -103,7 +103,10 @@ def plot_time(path: Path, rows: Sequence[RunResult], planners: Sequence[str], co
         ax.set_ylabel("planning time, median (ms)")
         ax.set_title("Planning time against obstacle count", fontsize=10)
         ax.grid(True, which="both", lw=0.3, alpha=0.5)
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        else:
+            ax.text(0.5, 0.5, "no timed runs", transform=ax.transAxes, ha="center")
         return _save(fig, path)
     finally:
         plt.close(fig)

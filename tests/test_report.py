@@ -1,0 +1,83 @@
+"""The report: renders with Agg from the folder's files; the HTML references only files that exist."""
+
+import html.parser
+import io
+import shutil
+
+import pytest
+
+from archie_sim.cli import main
+from archie_sim.report import write_report
+from archie_sim.report_summary import summarize
+from archie_sim.results import RunResult
+from archie_sim.sweep import SweepOptions, run_sweep
+
+
+class _Sources(html.parser.HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.refs = []
+
+    def handle_starttag(self, tag, attrs):
+        for name, value in attrs:
+            if name in ("src", "href"):
+                self.refs.append(value)
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory, repo_root):
+    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario import save_scenario
+    from planner.registry import available
+
+    if not {"bintree", "optimal"} <= set(available()):
+        pytest.skip("bintree and optimal are not registered")
+    root = tmp_path_factory.mktemp("report")
+    for scenario in generate_scenarios(2, 6, clusters=1, seed=11):
+        save_scenario(scenario, root / "maps" / f"{scenario.name}.yaml")
+    shutil.copy(repo_root / "scenarios" / "seed" / "fig87.yaml", root / "maps" / "fig87.yaml")
+    options = SweepOptions(paths=(str(root / "maps"),), planners=("bintree", "optimal"), out=root / "out",
+                           simulate=False, repeats=1, jobs=2, tree=True, plots="all")
+    run_sweep(options, report=lambda s, **k: write_report(s, stream=io.StringIO(), **k), stream=io.StringIO())
+    return root / "out"
+
+
+def _refs(index):
+    parser = _Sources()
+    parser.feed(index.read_text())
+    return parser.refs
+
+
+def test_html_references_only_existing_local_files(swept):
+    refs = _refs(swept / "index.html")
+    assert len([r for r in refs if r.startswith("plots/scenario-")]) == 3
+    assert len([r for r in refs if r.startswith("plots/summary-")]) == 4
+    for ref in refs:
+        assert "://" not in ref and not ref.startswith("/")
+        assert (swept / ref).is_file(), ref
+    for png in (swept / "plots").glob("*.png"):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_command_redraws_from_files(swept, capsys):
+    shutil.rmtree(swept / "plots")
+    (swept / "index.html").unlink()
+    assert main(["report", str(swept), "--plots", "failures"]) == 0
+    out = capsys.readouterr().out
+    assert "bintree" in out and "optimal" in out and "ratio p95" in out
+    for ref in _refs(swept / "index.html"):
+        assert (swept / ref).is_file(), ref
+    assert main(["report", str(swept / "nothing")]) == 2
+
+
+def test_summary_counts_failures_honestly():
+    rows = [RunResult(f"s{i}", "p", "solved", 3, optimal_length_m=1.0, ratio=1.0 + i / 100, plan_ms_median=1.0)
+            for i in range(9)]
+    rows.append(RunResult("s9", "p", "aborted", 3, optimal_length_m=1.0, plan_ms_median=1.0))
+    rows.append(RunResult("s10", "p", "solved", 3, optimal_length_m=1.0, ratio=1.2, collides=True,
+                          sim_status="contact", sim_contacts=3))
+    (summary,) = summarize(rows)
+    assert summary.runs == 11 and summary.solved == 10 and summary.failures == "aborted=1"
+    assert summary.collision_rate == pytest.approx(1 / 11) and summary.contact_rate == 1.0
+    assert summary.ratio_p95 == float("inf")  # the failure is never averaged away
+    assert summary.ratio_median == pytest.approx(1.05)
