@@ -5,7 +5,7 @@
 
 For each planner and map set it prints the number of cases, how many were solved, the median
 planning time (milliseconds; per case the median of `--repeats` calls timed with
-``time.perf_counter``, then the median over cases), the slowest case, and the median ratio of
+``time.perf_counter``, then the median over cases), how many solved paths enter a disk (exact checker), the slowest case, and the median ratio of
 the path length to the optimum (`optimal`'s exact length) over the cases both solved.
 Random maps come from `archie_sim.generate` (square field growing with sqrt(N) so the density
 stays passable, radii 0.2-0.6 m, start and goal at opposite corners outside every disk).
@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 from planner import registry
+from planner.check import polyline_clearance
 from planner.problem import Problem
 
 REPO = Path(__file__).resolve().parents[1]
@@ -97,7 +98,10 @@ def main(argv=None) -> int:
     for n in sizes:
         suites.append((str(n), random_problems(n, args.cases, args.seed)))
 
-    header = f"{'planner':<14} {'obstacles':>9} {'cases':>5} {'solved':>6} {'median ms':>10} {'max ms':>10} {'median ratio':>12}"
+    header = (
+        f"{'planner':<14} {'obstacles':>9} {'cases':>5} {'solved':>6} {'collides':>8} "
+        f"{'median ms':>10} {'max ms':>10} {'median ratio':>12}"
+    )
     print(header)
     print("-" * len(header))
     order = [n for n in names if n in planners and (n != "optimal" or report_optimal)]
@@ -107,7 +111,7 @@ def main(argv=None) -> int:
         planner = planners[name]
         for label, problems in suites:
             started = time.perf_counter()
-            medians, ratios, solved, ran = [], [], 0, 0
+            medians, ratios, solved, collides, ran = [], [], 0, 0, 0
             for index, problem in enumerate(problems):
                 left = args.budget - (time.perf_counter() - started)
                 if ran and left <= 0:
@@ -121,12 +125,16 @@ def main(argv=None) -> int:
                 best = optima[key]
                 if plan.solved:
                     solved += 1
+                    collides += polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides
                     if best.solved and best.length > 0:
                         ratios.append(plan.length / best.length)
             ms = 1000 * statistics.median(medians)
             worst = 1000 * max(medians)
             ratio = f"{statistics.median(ratios):.4f}" if ratios else "-"
-            print(f"{name:<14} {label:>9} {ran:>5} {solved:>6} {ms:>10.3f} {worst:>10.3f} {ratio:>12}", flush=True)
+            print(
+                f"{name:<14} {label:>9} {ran:>5} {solved:>6} {collides:>8} {ms:>10.3f} {worst:>10.3f} {ratio:>12}",
+                flush=True,
+            )
     return 0
 
 

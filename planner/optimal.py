@@ -285,14 +285,28 @@ class _Search:
         orient = np.repeat([1, -1], self.n)
         valid, _, phi2, _, p2 = directed_tangents(start, 0.0, 1, np.tile(self.c, (2, 1)), np.tile(self.r, 2), orient)
         sx, sy = float(start[0]), float(start[1])
+        rows = np.flatnonzero(valid)
+        # eager blocking test against the disks near the start (all disks on small maps)
+        if self.eager:
+            local = np.arange(self.n)
+        else:
+            local = np.flatnonzero(np.hypot(*(self.c - start).T) - self.r < self.reach)
+        ends = p2[rows]
+        free = _segments_free(np.repeat(start[None, :], len(rows), axis=0), ends, self.c[local], self.r[local] - TOL)
+        self.stats["edges_checked"] += len(rows)
+        if self.eager:
+            verified = np.ones(len(rows), dtype=bool)
+        else:
+            verified = np.hypot(ends[:, 0] - sx, ends[:, 1] - sy) <= self.reach
+        rows, verified = rows[free].tolist(), verified[free].tolist()
         phi2 = np.mod(phi2, TWO_PI).tolist()
         p2l = p2.tolist()
-        for row in np.flatnonzero(valid).tolist():
+        for row, checked in zip(rows, verified):
             x2, y2 = p2l[row]
             g = math.hypot(x2 - sx, y2 - sy)
             f = g + math.hypot(x2 - gx, y2 - gy)
             j, s2 = row % self.n, (1 if row < self.n else -1)
-            payload = (j, s2, phi2[row], (x2, y2), (sx, sy), -1, False)
+            payload = (j, s2, phi2[row], (x2, y2), (sx, sy), -1, checked)
             heap.append((f, counter, g, 0, payload, None))
             counter += 1
             self.stats["nodes"] += 1
