@@ -176,11 +176,18 @@ class LocalExecutor:
                 worker.stop(kill=worker.job is not None)
 
 
-EXECUTORS = ("local", "serial")
+EXECUTORS = ("local", "serial", "dask", "dask-local")
 
 
 def make_executor(kind: str = "local", jobs: int | None = None, **options) -> Executor:
-    """An executor by name: ``local`` (process pool, default) or ``serial``."""
+    """An executor by name: ``local`` (process pool, default), ``serial``, or, with the
+    ``dask`` extra, ``dask`` (``scheduler="tcp://HOST:PORT"``) and ``dask-local``
+    (`archie_sim.executors_dask`)."""
+    if kind in ("dask", "dask-local"):
+        from archie_sim.executors_dask import make_dask_executor
+
+        return make_dask_executor(kind, jobs, **options)
+    options.pop("scheduler", None)
     if kind == "local":
         return LocalExecutor(jobs, **options)
     if kind == "serial":

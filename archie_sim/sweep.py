@@ -263,6 +263,7 @@ class SweepOptions:
     time_limit: float | None = DEFAULT_TIME_LIMIT
     follower: str | None = None
     executor: str = "local"
+    scheduler: str | None = None  # tcp://HOST:PORT for executor "dask"
     plots: str = "auto"
     tree: bool = False
     argv: tuple[str, ...] | None = None
@@ -410,7 +411,7 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     hard_limit = None
     if options.time_limit:
         hard_limit = options.time_limit * (len(refs) + 1) + HARD_LIMIT_SLACK
-    executor = make_executor(options.executor, options.jobs)
+    executor = make_executor(options.executor, options.jobs, scheduler=options.scheduler)
     try:
         if tasks:
             for finished in executor.map_unordered(run_task, tasks, timeout=hard_limit):

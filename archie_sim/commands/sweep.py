@@ -41,7 +41,12 @@ def register(subparsers) -> None:
     parser.add_argument("--time-limit", type=positive_float, default=60.0, metavar="S",
                         help="per-run limit in seconds (planning repeats and simulation); past it the row is 'limit' (default 60)")
     parser.add_argument("--follower", default=None, metavar="MODE", help="path follower for the simulation")
-    parser.add_argument("--executor", default="local", help="local (process pool, default) or serial")
+    parser.add_argument("--executor", default="local", choices=("local", "serial", "dask", "dask-local"),
+                        help="local (process pool, default), serial, dask (an existing Dask cluster, with "
+                        "--scheduler) or dask-local (a Dask LocalCluster of --jobs workers on 127.0.0.1); "
+                        'the dask executors need pip install -e ".[dask]"')
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                        help="address of the Dask scheduler for --executor dask")
     add_report_options(parser)
     parser.set_defaults(func=run)
 
@@ -78,6 +83,7 @@ def run(args) -> int:
         time_limit=args.time_limit,
         follower=args.follower,
         executor=args.executor,
+        scheduler=args.scheduler,
         plots=args.plots,
         tree=args.tree,
         argv=tuple(sys.argv[1:]),
