@@ -117,8 +117,10 @@ class _Circle:
     angles: list  # departure angle on this circle, in [0, 2 pi)
     target: list  # circle index arrived on, or -1 for the goal
     s2: list  # orientation on the target circle
-    p1: list  # departure point (x, y)
-    p2: list  # arrival point (x, y)
+    x1: list  # departure point
+    y1: list
+    x2: list  # arrival point
+    y2: list
     phi2: list  # arrival angle on the target circle
     length: list  # segment length (m)
     verified: list  # segment already known to be free
@@ -243,8 +245,10 @@ class _Search:
                 angles=angles[order].tolist(),
                 target=target[rows[order]].tolist(),
                 s2=s2[rows[order]].tolist(),
-                p1=p1[order].tolist(),
-                p2=p2[order].tolist(),
+                x1=p1[order, 0].tolist(),
+                y1=p1[order, 1].tolist(),
+                x2=p2[order, 0].tolist(),
+                y2=p2[order, 1].tolist(),
                 phi2=arrive[order].tolist(),
                 length=seglen[order].tolist(),
                 verified=verified[order].tolist(),
@@ -334,11 +338,11 @@ class _Search:
                     g2 = g + self.rl[i] * sweep
                     if key2 not in closed and g2 < best.get(key2, math.inf) and self.arc_clear(i, lo, sweep):
                         best[key2] = g2
-                        x, y = circle.p1[k2]
+                        x, y = circle.x1[k2], circle.y1[k2]
                         counter += 1
                         push(heap, (g2 + math.hypot(x - gx, y - gy), counter, g2, 1, key2, (record, ("arc", i, a, s * sweep))))
-                x1, y1 = circle.p1[k]
-                x2, y2 = circle.p2[k]
+                x1, y1 = circle.x1[k], circle.y1[k]
+                x2, y2 = circle.x2[k], circle.y2[k]
                 g2 = g + circle.length[k]
                 j = circle.target[k]
                 counter += 1
@@ -380,7 +384,7 @@ class _Search:
                 if key2 in closed or g2 >= best.get(key2, math.inf) or not self.arc_clear(j, lo, sweep):
                     continue
                 best[key2] = g2
-                x, y = circle.p1[k]
+                x, y = circle.x1[k], circle.y1[k]
                 counter += 1
                 rec = ((record, ("seg", p1, p2)), ("arc", j, phi2, s2 * sweep))
                 push(heap, (g2 + math.hypot(x - gx, y - gy), counter, g2, 1, key2, rec))
