@@ -102,7 +102,9 @@ def load_robot(client, urdf: Path) -> int:
     if not urdf.is_file():
         raise SimError(f"{urdf}: (file): no such URDF file")
     try:
-        return client.loadURDF(str(urdf), basePosition=(0.0, 0.0, 0.0), useFixedBase=True)
+        # Implicit cylinders: exact shapes (by default PyBullet turns URDF cylinders into hulls).
+        return client.loadURDF(str(urdf), basePosition=(0.0, 0.0, 0.0), useFixedBase=True,
+                               flags=pybullet.URDF_USE_IMPLICIT_CYLINDER)
     except pybullet.error as exc:
         raise SimError(f"{urdf}: (file): PyBullet cannot load this URDF ({exc})") from None
 
