@@ -51,6 +51,7 @@ from planner.check import polyline_clearance
 from planner.clusters import TWO_PI, DiskClusters, angular_extent
 from planner.geometry import segments_points_distance
 from planner.problem import TOL, Plan, PlanStatus, Problem, polyline_length
+from planner.spatial import DiskGrid
 
 LEFT = 0
 """Pass the obstacle on the left of the way (counter-clockwise-most seen from X): the path
@@ -69,6 +70,8 @@ class BintreePlusPlanner:
     - `tight_step`: largest angle (radians) of one circumscribed piece after tightening.
     - `max_nodes`: node expansions before the search gives up (then `fallback`).
     - `max_leg_depth`: nested blockers a leg may avoid on the way to its waypoint.
+    - `grid_from`: from this many disks on, blocking tests walk a uniform grid
+      (`planner.spatial.DiskGrid`) instead of testing every disk with numpy.
     - `tighten_passes`: rounds of rebuilding the runs around each disk (each round starts
       from the tangent points the previous one found).
     - `check_legs`, `first_entered`, `multi_waypoints`, `tighten`, `clusters`, `bound`,
@@ -81,6 +84,7 @@ class BintreePlusPlanner:
     max_nodes: int = 4000
     max_leg_depth: int = 4
     tighten_passes: int = 2
+    grid_from: int = 150
     check_legs: bool = True
     first_entered: bool = True
     multi_waypoints: bool = True
@@ -129,6 +133,9 @@ class _Search:
         self.cy = self.centres[:, 1].copy()
         self.cxl, self.cyl, self.liml = self.cx.tolist(), self.cy.tolist(), limits.tolist()
         self._near: dict[int, list] = {}
+        self.rl = self.radii.tolist()
+        use_grid = planner.first_entered and self.n >= planner.grid_from
+        self.grid = DiskGrid.build(self.centres, self.radii) if use_grid else None
         m = planner.polygon_sides
         self.m = m
         angles = TWO_PI * np.arange(m) / m
@@ -149,6 +156,8 @@ class _Search:
         self.checks += 1
         if self.n == 0:
             return -1
+        if self.grid is not None:
+            return self._grid_first_blocker(a, b)
         ax, ay = float(a[0]), float(a[1])
         dx, dy = float(b[0]) - ax, float(b[1]) - ay
         dd = dx * dx + dy * dy
@@ -176,6 +185,55 @@ class _Search:
         perp2 = np.maximum(rx[idx] ** 2 + ry[idx] ** 2 - along**2, 0.0)
         entry = along - np.sqrt(np.maximum(self.radii[idx] ** 2 - perp2, 0.0))
         return int(idx[np.argmin(entry)])
+
+    def _grid_first_blocker(self, a: np.ndarray, b: np.ndarray) -> int:
+        """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
+        walked from a; once a blocker is found, the walk ends at the cell holding its entry
+        point, since a disk entered earlier is registered in a cell crossed before it."""
+        grid = self.grid
+        ax, ay = float(a[0]), float(a[1])
+        dx, dy = float(b[0]) - ax, float(b[1]) - ay
+        dd = dx * dx + dy * dy
+        length = math.sqrt(dd)
+        cx, cy, lim, rr = self.cxl, self.cyl, self.liml, self.rl
+        cells = grid.cells
+        seen: set = set()
+        walked: set = set()
+        best, best_entry, stop = -1, math.inf, None
+        for key in grid.walk((ax, ay), (ax + dx, ay + dy)):
+            walked.add(key)
+            members = cells.get(key)
+            if members:
+                for k in members:
+                    if k in seen:
+                        continue
+                    seen.add(k)
+                    limit = lim[k]
+                    if limit <= 0.0:
+                        continue
+                    px, py = cx[k] - ax, cy[k] - ay
+                    proj = px * dx + py * dy
+                    t = proj / dd if dd > 0.0 else 0.0
+                    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                    ex, ey = px - t * dx, py - t * dy
+                    if ex * ex + ey * ey >= limit * limit:
+                        continue
+                    if length > 0.0:
+                        along = proj / length
+                        perp2 = max(px * px + py * py - along * along, 0.0)
+                        entry = along - math.sqrt(max(rr[k] * rr[k] - perp2, 0.0))
+                    else:
+                        entry = 0.0
+                    if entry < best_entry:
+                        best, best_entry = k, entry
+                        s = min(max(entry / length, 0.0), 1.0) if length > 0.0 else 0.0
+                        stop = (
+                            math.floor((ax + s * dx - grid.origin[0]) / grid.cell),
+                            math.floor((ay + s * dy - grid.origin[1]) / grid.cell),
+                        )
+            if stop is not None and stop in walked:
+                break
+        return best
 
     def local_free(self, ax: float, ay: float, bx: float, by: float, disks) -> bool:
         """Segment a -> b enters none of `disks` (a short list: plain Python)."""
@@ -293,7 +351,18 @@ class _Search:
                 return []
         members = self.group(blocker)
         angle = np.arctan2(rel[:, 1], rel[:, 0])
-        extent = angular_extent(x, self.centres[members], self.radii[members])
+        if len(members) == 1:
+            i = int(members[0])
+            dx, dy = self.cxl[i] - float(x[0]), self.cyl[i] - float(x[1])
+            d = math.hypot(dx, dy)
+            r = float(self.radii[i])
+            if d <= r:
+                extent = None
+            else:
+                mid, half = math.atan2(dy, dx), math.asin(r / d)
+                extent = (mid - half, mid + half)
+        else:
+            extent = angular_extent(x, self.centres[members], self.radii[members])
         if extent is not None:
             right, left = extent
             cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
@@ -504,40 +573,48 @@ class _Search:
         self.checks += len(points) - 1
         if self.n == 0:
             return True
-        centres, limits = self.centres, self.limits
-        if self.n > 64:
-            lo = points.min(axis=0)
-            hi = points.max(axis=0)
-            keep = (
-                (self.cx + self.radii > lo[0])
-                & (self.cx - self.radii < hi[0])
-                & (self.cy + self.radii > lo[1])
-                & (self.cy - self.radii < hi[1])
-            )
-            if not keep.any():
-                return True
-            centres, limits = centres[keep], limits[keep]
+        centres, limits = self._culled(points.min(axis=0), points.max(axis=0))
+        if len(limits) == 0:
+            return True
         dist = segments_points_distance(points[:-1], points[1:], centres)
         return not bool(np.any(dist < limits[None, :]))
 
-    def shortcut(self, points: list, labels: list):
-        """Greedy: from each kept point, jump to the farthest later point in free view (all
-        pairs tested in one vectorised pass)."""
+    def _culled(self, lo: np.ndarray, hi: np.ndarray):
+        """Centres and limits of the disks whose bounding box meets the box ``lo, hi``."""
+        if self.n <= 64:
+            return self.centres, self.limits
+        keep = (
+            (self.cx + self.radii > lo[0])
+            & (self.cx - self.radii < hi[0])
+            & (self.cy + self.radii > lo[1])
+            & (self.cy - self.radii < hi[1])
+        )
+        return self.centres[keep], self.limits[keep]
+
+    def shortcut(self, points: list, labels: list, window: int = 8):
+        """Greedy: from each kept point, jump to the farthest of the next `window` points in
+        free view (tested in one vectorised pass per point, against the disks near them)."""
         n = len(points)
         if n <= 2:
             return points, labels
         pts = np.array(points)
-        ii, jj = np.triu_indices(n, k=2)
-        self.checks += len(ii)
-        dist = segments_points_distance(pts[ii], pts[jj], self.centres)
-        free = np.ones((n, n), dtype=bool)
-        free[ii, jj] = ~np.any(dist < self.limits[None, :], axis=1)
         out_p, out_l = [points[0]], [labels[0]]
         i = 0
         while i < n - 1:
-            j = n - 1
-            while j > i + 1 and not free[i, j]:
-                j -= 1
+            j = i + 1
+            last = min(n - 1, i + window)
+            if last >= i + 2:
+                block = pts[i : last + 1]
+                centres, limits = self._culled(block.min(axis=0), block.max(axis=0))
+                ends = pts[i + 2 : last + 1]
+                self.checks += len(ends)
+                if len(limits):
+                    dist = segments_points_distance(np.broadcast_to(pts[i], ends.shape), ends, centres)
+                    free = np.flatnonzero(~np.any(dist < limits[None, :], axis=1))
+                else:
+                    free = np.arange(len(ends))
+                if len(free):
+                    j = i + 2 + int(free[-1])
             out_p.append(points[j])
             out_l.append(labels[j])
             i = j
