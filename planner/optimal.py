@@ -45,6 +45,8 @@ from planner.spatial import DiskGrid
 from planner.tangents import directed_tangents
 
 TWO_PI = 2.0 * math.pi
+REVERSE_AFTER = 256
+REVERSE_EVERY = 8
 ANGLE_EPS = 1e-12
 """Angles closer than this (radians) are one point: a departure this far behind an arrival
 is taken with a zero arc, not a full turn."""
@@ -129,27 +131,34 @@ class _Circle:
 class _Search:
     """One planning call (mutable working state, never shared)."""
 
-    def __init__(self, planner: OptimalPlanner, problem: Problem) -> None:
+    def __init__(self, planner: OptimalPlanner, problem: Problem, shared: "_Search | None" = None) -> None:
+        """A search from `problem.start` to `problem.goal`; with `shared`, the search from the
+        goal back to the start over the same prepared disks (for early `no_path`)."""
         self.planner = planner
         self.problem = problem
-        self.start = problem.start.astype(float)
-        self.goal = problem.goal.astype(float)
-        index = reduce_disks(problem.centres, problem.radii)
-        self.index = index
-        self.c = problem.centres[index]
-        self.r = problem.radii[index]
-        self.n = len(index)
-        self.rmax = float(self.r.max()) if self.n else 0.0
-        self.eager = self.n <= planner.eager_disks
-        reach = planner.local_reach if planner.local_reach is not None else 4.0 * self.rmax
-        self.reach = float(reach)
-        self.grid = None if self.eager else DiskGrid.build(self.c, self.r)
-        self.cx = self.c[:, 0].tolist()
-        self.cy = self.c[:, 1].tolist()
-        self.rl = self.r.tolist()
+        ends = (problem.start, problem.goal) if shared is None else (problem.goal, problem.start)
+        self.start = np.array(ends[0], dtype=float)
+        self.goal = np.array(ends[1], dtype=float)
+        if shared is not None:
+            for name in ("index", "c", "r", "n", "rmax", "eager", "reach", "grid", "cx", "cy", "rl", "_neighbours"):
+                setattr(self, name, getattr(shared, name))
+        else:
+            index = reduce_disks(problem.centres, problem.radii)
+            self.index = index
+            self.c = problem.centres[index]
+            self.r = problem.radii[index]
+            self.n = len(index)
+            self.rmax = float(self.r.max()) if self.n else 0.0
+            self.eager = self.n <= planner.eager_disks
+            reach = planner.local_reach if planner.local_reach is not None else 4.0 * self.rmax
+            self.reach = float(reach)
+            self.grid = None if self.eager else DiskGrid.build(self.c, self.r)
+            self.cx = self.c[:, 0].tolist()
+            self.cy = self.c[:, 1].tolist()
+            self.rl = self.r.tolist()
+            self._neighbours: dict[int, tuple] = {}
         self.circles: dict[tuple[int, int], _Circle] = {}
         self.made: set[int] = set()
-        self._neighbours: dict[int, tuple] = {}
         self._target_arrays = None
         self.stats = {"disks_used": self.n, "nodes": 2, "expanded": 0, "edges_checked": 0, "circles": 0}
 
@@ -272,6 +281,10 @@ class _Search:
     # ----------------------------------------------------------------- search
 
     def run(self) -> Plan:
+        """The straight line if it is free, else A*. Once the forward search has made
+        `REVERSE_AFTER` pops, a search from the goal back to the start advances by one pop
+        every `REVERSE_EVERY` forward pops: an enclosed goal is then proved unreachable after
+        exhausting its small pocket rather than everything reachable from the start."""
         start, goal = self.start, self.goal
         if self.n == 0 or self.segment_free(start, goal, ()):
             length = float(math.hypot(*(goal - start)))
@@ -282,6 +295,31 @@ class _Search:
                 pieces=(Segment(start, goal),),
                 stats=self.stats,
             )
+        forward = self.steps()
+        backward = None
+        backward_search = None
+        pops = 0
+        while True:
+            try:
+                next(forward)
+            except StopIteration as stop:
+                return stop.value
+            pops += 1
+            if pops == REVERSE_AFTER:
+                backward_search = _Search(self.planner, self.problem, shared=self)
+                backward_search.stats = self.stats  # one set of counters
+                backward = backward_search.steps()
+            if backward is not None and pops % REVERSE_EVERY == 0:
+                try:
+                    next(backward)
+                except StopIteration as stop:
+                    if stop.value.status is PlanStatus.NO_PATH:
+                        return Plan.failed(PlanStatus.NO_PATH, "the start is not reachable from the goal", **self.stats)
+                    backward = None  # the goal reaches the start: let the forward search finish
+
+    def steps(self):
+        """A* from `start` to `goal`, one pop per `yield`; returns the `Plan`."""
+        start, goal = self.start, self.goal
         gx, gy = float(goal[0]), float(goal[1])
         heap: list = []
         counter = 0
@@ -319,6 +357,7 @@ class _Search:
         closed: set[tuple[int, int, int]] = set()
         pop, push = heapq.heappop, heapq.heappush
         while heap:
+            yield
             f, _, g, kind, payload, record = pop(heap)
             if kind == 1:  # departure (i, s, k)
                 key = payload

@@ -96,6 +96,22 @@ def test_enclosed_goal_is_no_path():
     assert result.status is PlanStatus.NO_PATH
 
 
+def test_enclosed_goal_in_a_large_map_is_no_path():
+    # the search from the goal exhausts the pocket long before the forward search would
+    # exhaust the whole field
+    ring = [(1.5 * math.cos(a), 1.5 * math.sin(a), 0.4) for a in np.linspace(0, 2 * math.pi, 20, endpoint=False)]
+    rng = np.random.default_rng(0)
+    extra = np.column_stack([rng.uniform(3, 20, (300, 2)), rng.uniform(0.2, 0.5, 300)])
+    problem = Problem.from_disks((25.0, 25.0), (0.0, 0.3), np.vstack([ring, extra]))
+    assert problem.endpoint_status() is None
+    result = PLANNER.plan(problem)
+    assert result.status is PlanStatus.NO_PATH
+    # open the ring: now there is a path, and it is found
+    opened = Problem.from_disks((25.0, 25.0), (0.0, 0.3), np.vstack([ring[1:], extra]))
+    problem, result = opened, PLANNER.plan(opened)
+    assert_valid(problem, result)
+
+
 def test_invalid_endpoints():
     _, result = plan((0.0, 0.0), (5.0, 0.0), [(0.2, 0.0, 1.0)])
     assert result.status is PlanStatus.INVALID_START
