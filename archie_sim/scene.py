@@ -136,6 +136,7 @@ class Scene:
         self.urdf = Path(urdf) if urdf is not None else robot.urdf_path(scenario.hip_length)
         self.footprint_radius = robot.physical_footprint_radius(scenario.hip_length)
         self._client = None
+        self._calls = None
         self._client = _connect(gui)
         try:
             self._build(start_yaw)
@@ -149,7 +150,7 @@ class Scene:
         import pybullet
 
         c = self._client
-        self.calls = bullet.BoundCalls(c)
+        self._calls = bullet.BoundCalls(c)
         c.setTimeStep(self.timestep)
         c.setGravity(0.0, 0.0, -9.81)
         if self.gui:
@@ -198,9 +199,17 @@ class Scene:
 
     @property
     def client(self):
+        """The scene's `BulletClient`."""
         if self._client is None:
             raise SimError("the scene is closed")
         return self._client
+
+    @property
+    def calls(self) -> bullet.BoundCalls:
+        """The client's functions with the client id bound (for the control loop)."""
+        if self._client is None:
+            raise SimError("the scene is closed")
+        return self._calls
 
     def pose(self) -> Pose:
         x, y, yaw = bullet.joint_states(self.calls, self.robot_id, self.base_joints)
@@ -237,7 +246,7 @@ class Scene:
             except Exception:  # noqa: BLE001 - already gone
                 pass
             self._client = None
-            self.calls = None
+            self._calls = None
 
     def __enter__(self) -> "Scene":
         return self
