@@ -100,28 +100,31 @@ class Avoider:
         points = np.asarray(points, dtype=float).reshape(-1, 2)
         chosen = np.asarray(chosen, dtype=np.intp).reshape(-1)
         px, py = points[:, 0], points[:, 1]
-        cx, cy = self.centres[chosen, 0], self.centres[chosen, 1]
+        cx, cy = self.centres[chosen].T
         radii = self.radii[chosen]
         theta, alpha, inside = _tangent_angles(px - cx, py - cy, radii)
         no_tangent = inside | self.goal_inside[chosen]
-        angles = theta[:, None] + _SIGNS[None, :] * alpha[:, None]  # (M, 2): -alpha for k=0
+        angles = theta[:, None] + _SIGNS * alpha[:, None]  # (M, 2): -alpha for k=0
         tx = cx[:, None] + radii[:, None] * np.cos(angles)
         ty = cy[:, None] + radii[:, None] * np.sin(angles)
         px, py = px[:, None], py[:, None]
         a1, b1, c1 = py - ty, tx - px, px * ty - py * tx  # line X -> X's tangent point
-        goal_lines = self.goal_lines[chosen]  # (M, 2, 3)
-        a2, b2, c2 = goal_lines[..., 0], goal_lines[..., 1], goal_lines[..., 2]
+        lines = self.goal_lines[chosen]  # (M, 2, 3)
+        a2, b2, c2 = lines[..., 0], lines[..., 1], lines[..., 2]
         x = b1 * c2 - c1 * b2
         y = c1 * a2 - a1 * c2
         w = a1 * b2 - b1 * a2
         scale = np.maximum(np.maximum(np.abs(x), np.abs(y)), 1.0) * _PARALLEL_SCALE
-        degenerate = ~(np.abs(w) > scale) | ~np.isfinite(w)
-        parallel = degenerate & ~no_tangent[:, None]
+        degenerate = ~(np.abs(w) > scale)  # also True where w is NaN
+        no_tangent_2 = no_tangent[:, None]
+        parallel = degenerate & ~no_tangent_2
+        w[degenerate] = 1.0
+        result = np.empty(x.shape + (2,))
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            safe_w = np.where(degenerate, 1.0, w)
-            wx, wy = x / safe_w, y / safe_w
-        valid = ~degenerate & ~no_tangent[:, None] & np.isfinite(wx) & np.isfinite(wy)
-        result = np.stack([np.where(valid, wx, 0.0), np.where(valid, wy, 0.0)], axis=-1)
+            np.divide(x, w, out=result[..., 0])
+            np.divide(y, w, out=result[..., 1])
+        valid = ~(degenerate | no_tangent_2) & np.isfinite(result).all(axis=-1)
+        result[~valid] = 0.0
         return Waypoints(points=result, no_tangent=no_tangent, parallel=parallel, valid=valid)
 
 

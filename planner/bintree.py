@@ -163,17 +163,17 @@ class Tree:
                 yield self._node(level, row)
 
     def best_leaf(self) -> tuple[int, int] | None:
-        """Key of the complete leaf with the shortest total (ties: the lowest level, then the
-        lowest id), or None when no leaf is complete."""
-        best = None
+        """Key of the complete leaf with the shortest total, or None when no leaf is complete.
+        Totals within `TOL` of the shortest count as ties (so that rounding does not pick
+        between mirror-image paths); a tie goes to the lowest level, then the lowest id."""
+        shortest = min((float(level.totals.min()) for level in self.levels if len(level)), default=math.inf)
+        if not math.isfinite(shortest):
+            return None
         for level in self.levels:
-            if len(level) == 0:
-                continue
-            row = int(np.argmin(level.totals))
-            total = float(level.totals[row])
-            if math.isfinite(total) and (best is None or total < best[0]):
-                best = (total, int(level.ids[row]), level.level)
-        return None if best is None else (best[1], best[2])
+            rows = np.flatnonzero(level.totals <= shortest + TOL)
+            if rows.size:
+                return (int(level.ids[rows[0]]), level.level)
+        return None
 
     def read_path(self, leaf_id: int, leaf_level: int) -> list[TreeNode]:
         """The nodes from the root to leaf ``(leaf_id, leaf_level)``, found through the ids as

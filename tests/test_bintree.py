@@ -152,6 +152,14 @@ def test_one_disk_both_sides_tie_and_left_wins():
     assert growth.best == (1, 2)  # left child of the root: id 1 * 1 + 0 at level 2
 
 
+def test_mirror_image_ties_go_to_the_left_child():
+    # Symmetric about x = 0: both sides have the same total up to rounding; the tie rule
+    # (totals within TOL) picks the lowest id, the left (+x seen going from (0, 3) to (0, 0)).
+    disks = [[0, 2.25, 0.30456573], [0, 1.25, 1], [0, 1, 0.5], [2, 0, 1]]
+    plan = BintreePlanner().plan(Problem.from_disks([0, 3], [0, 0], disks))
+    assert plan.status is PlanStatus.SOLVED and plan.waypoints[1, 0] > 0
+
+
 def test_parallel_child_is_dropped_and_counted():
     plan = BintreePlanner().plan(Problem.from_disks([-1, 0.5], [1, 0.5], [[0, 0, 1]]))
     assert plan.status is PlanStatus.SOLVED and plan.stats["parallel"] == 1
@@ -313,7 +321,8 @@ def reference_plan(problem, max_nodes):
         leaves = [key for key, _ in children]
     if not complete:
         return PlanStatus.ABORTED, None, len(nodes)
-    _, level, node_id = min(complete)
+    shortest = min(complete)[0]
+    _, level, node_id = min((0.0, lvl, i) for total, lvl, i in complete if total <= shortest + TOL)
     path, key = [problem.goal], (node_id, level)
     while key is not None:
         path.append(nodes[key][0])
