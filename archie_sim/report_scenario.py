@@ -16,6 +16,7 @@ from archie_sim.results import RunResult
 from archie_sim.scenario import Scenario
 
 OPTIMAL_LABEL = "optimal"
+TREE_MAX_NODES = 5000  # the drawn tree is grown to at most this many nodes
 
 
 def pyplot():
@@ -50,16 +51,18 @@ def legend_text(row: RunResult) -> str:
     return text
 
 
-def tree_edges(scenario: Scenario) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """bintree's tree (parent waypoint -> child waypoint), from its public `grow`."""
+def tree_edges(scenario: Scenario, max_nodes: int = TREE_MAX_NODES) -> tuple[list, bool]:
+    """bintree's tree as (parent waypoint, child waypoint) pairs, from its public `grow`
+    (default parameters except `max_nodes`), and whether that cap cut it short."""
     from planner.bintree import BintreePlanner
 
-    growth = BintreePlanner().grow(scenario.problem())
+    growth = BintreePlanner(max_nodes=max_nodes).grow(scenario.problem())
     if growth.tree is None:
-        return []
+        return [], False
     nodes = list(growth.tree.nodes())
     where = {node.key: node.waypoint for node in nodes}
-    return [(where[node.parent], node.waypoint) for node in nodes if node.parent in where]
+    edges = [(where[node.parent], node.waypoint) for node in nodes if node.parent in where]
+    return edges, growth.status.value == "limit"
 
 
 def draw_scenario(
@@ -83,12 +86,14 @@ def draw_scenario(
             ax.add_patch(Circle((x, y), r, facecolor="#9e9e9e", edgecolor="#616161", lw=0.8, zorder=1))
             ax.add_patch(Circle((x, y), r + inflation, fill=False, edgecolor="#616161", lw=0.7, ls="--", zorder=1))
         if tree and any(row.planner.split(":")[0] == "bintree" for row in rows):
-            try:
-                for a, b in tree_edges(scenario):
-                    ax.plot([a[0], b[0]], [a[1], b[1]], color="#c8c8c8", lw=0.6, zorder=2)
-                    ax.plot([b[0]], [b[1]], ".", color="#b0b0b0", ms=3, zorder=2)
-            except ImportError:
-                pass
+            from matplotlib.collections import LineCollection
+
+            edges, cut = tree_edges(scenario)
+            if edges:
+                ax.add_collection(LineCollection(edges, colors="#c8c8c8", linewidths=0.6, zorder=2))
+                ends = np.array([b for _, b in edges])
+                ax.plot(ends[:, 0], ends[:, 1], ".", color="#b0b0b0", ms=3, zorder=2,
+                        label=f"bintree tree ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})")
         if reference and reference.get("waypoints") and reference.get("status") == "solved":
             ref = np.asarray(reference["waypoints"], dtype=float)
             ax.plot(ref[:, 0], ref[:, 1], color="black", lw=2.6, alpha=0.45, zorder=3,

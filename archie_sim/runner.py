@@ -31,8 +31,11 @@ class RunOutcome:
     timings_ms: tuple[float, ...] = field(default=())
 
 
-def timed_plan(config: PlannerConfig, problem: Problem, repeats: int = 1) -> tuple[Plan, list[float]]:
+def timed_plan(
+    config: PlannerConfig, problem: Problem, repeats: int = 1, repeat_budget_s: float | None = None
+) -> tuple[Plan, list[float]]:
     """Plan `repeats` times (at least once); return the first plan and every wall time (ms).
+    With `repeat_budget_s`, no further call starts once the calls so far took that long.
     A planner that raises gives an `error` plan carrying the message: a bug, reported."""
     planner = config.make()
     timings: list[float] = []
@@ -47,6 +50,8 @@ def timed_plan(config: PlannerConfig, problem: Problem, repeats: int = 1) -> tup
         if first is None:
             first = plan
         if plan.status is PlanStatus.ERROR:
+            break
+        if repeat_budget_s is not None and sum(timings) >= repeat_budget_s * 1000.0:
             break
     return first, timings
 
@@ -66,13 +71,14 @@ def run_one(
     follower: str | None = None,
     reference: Plan | None = None,
     sim_options: dict | None = None,
+    repeat_budget_s: float | None = None,
 ) -> RunOutcome:
     """Plan `scenario` with `planner` (timed over `repeats` calls), score the plan against the
     optimum (computed unless `reference` is given), check it exactly, and simulate it when
     asked and there is something to follow."""
     config = parse_config(planner) if isinstance(planner, str) else planner
     problem = scenario.problem()
-    plan, timings = timed_plan(config, problem, repeats)
+    plan, timings = timed_plan(config, problem, repeats, repeat_budget_s)
     if reference is None:
         reference = plan if config == OPTIMAL else reference_plan(problem)
     optimal_length = reference.length if reference.solved else None

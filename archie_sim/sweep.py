@@ -6,7 +6,8 @@ the optimum once (the reference of every ratio) and runs each config through
 ``module:Class`` target, so they run on any machine that has the code (see
 `archie_sim.executors`).
 
-Time limits: each run (its repeats and its simulation) is stopped after `time_limit` seconds
+Time limits: a slow planner is timed over fewer repeats (none starts once a quarter of the
+limit is used; the `repeats` column says how many ran). Each run (its repeats and its simulation) is stopped after `time_limit` seconds
 inside the worker (SIGALRM where available) and becomes a `limit` row; as a backstop the
 executor kills a worker whose whole task overruns, and those runs become `limit` rows too. A
 worker that dies turns its scenario's unfinished runs into `error` rows. Finished rows are
@@ -43,6 +44,7 @@ DEFAULT_PATHS = ("scenarios/seed",)
 DEFAULT_REPEATS = 5
 DEFAULT_TIME_LIMIT = 60.0  # seconds per run
 HARD_LIMIT_SLACK = 60.0  # seconds added to a task's backstop limit
+REPEAT_SHARE = 0.25  # no further timed repeat starts once planning used this share of the limit
 
 
 class RunTimeLimit(BaseException):
@@ -145,6 +147,7 @@ def run_task(task: SweepTask) -> TaskOutput:
                 outcome = run_one(
                     scenario, ref, repeats=task.repeats, simulate=task.simulate,
                     follower=task.follower, reference=reference,
+                    repeat_budget_s=task.time_limit * REPEAT_SHARE if task.time_limit else None,
                 )
         except RunTimeLimit as exc:
             runs.append(RunRecord(failed_result(scenario, ref.label, "limit", f"run {exc}", optimal_length), []))
