@@ -106,9 +106,12 @@ def simulate_plan(
     model. `gui` opens a window (needs a display) and runs at real time unless `realtime` is
     False. `video` (a ``.gif`` path) renders the run headless afterwards (see
     `archie_sim.video.render_gif`, options in `video_options`). Set-up problems (bad follower,
-    missing or broken URDF, no display) raise `SimError`; a failure during the run gives
-    status ``error``.
+    missing or broken URDF, no display) raise `SimError`; a PyBullet failure during the run
+    gives status ``error``; any other exception (e.g. a caller's time limit) propagates, and
+    the scene is closed either way.
     """
+    import pybullet
+
     began = time.perf_counter()
     mode = follower or DEFAULT_FOLLOWER
     params = follower_params(mode, **(follower_options or {}))
@@ -124,8 +127,8 @@ def simulate_plan(
         run = _Run(scene, make_follower(mode, points, params), timeout_s, stall_s, realtime, exact_every_tick)
         try:
             run.execute()
-        except Exception as exc:  # noqa: BLE001 - a PyBullet failure mid-run is reported
-            run.error = f"{type(exc).__name__}: {exc}"
+        except pybullet.error as exc:  # a PyBullet failure mid-run is reported, not raised
+            run.error = f"pybullet: {exc}"
         trajectory = np.array(run.rows, dtype=float).reshape(-1, 4)
         wall_s = time.perf_counter() - began
         if video is not None and not run.error:

@@ -201,3 +201,22 @@ def test_runner_fills_the_simulation_columns():
     assert row.sim_status == "reached" and row.sim_contacts == 0
     assert row.sim_duration_s == outcome.sim.duration_s and row.tracking_error_max_m < 0.02
     assert row.sim_path_length_m == pytest.approx(row.path_length_m, rel=0.02)
+
+
+def test_a_pybullet_failure_mid_run_is_status_error(monkeypatch):
+    import pybullet
+
+    calls = {"n": 0}
+    original = Scene.step
+
+    def flaky(self):
+        calls["n"] += 1
+        if calls["n"] == 50:
+            raise pybullet.error("lost the physics server")
+        original(self)
+
+    monkeypatch.setattr(Scene, "step", flaky)
+    scenario = Scenario(name="flaky", start=(0.0, 0.0), goal=(1.0, 0.0))
+    sim = simulate_plan(scenario, [(0.0, 0.0), (1.0, 0.0)])
+    assert sim.status == "error" and "lost the physics server" in sim.message
+    assert len(sim.trajectory) == 50  # t = 0 and the 49 ticks before the failure
