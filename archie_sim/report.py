@@ -88,6 +88,8 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
         note = f"{missing} scenarios have no stored geometry in paths.jsonl and are not drawn."
     if mode != "all":
         note += f" Scenario pictures: {mode} (of {len(by_scenario)} scenarios)."
-    write_index(sweep.index, table, summary_plots, scenario_plots, meta, note.strip())
+    from archie_sim.strata import strata_section
+
+    write_index(sweep.index, table, summary_plots, scenario_plots, meta, note.strip(), sections=[strata_section(sweep.root)])
     print(format_table(table), file=stream)
     return table

@@ -33,9 +33,11 @@ def write_index(
     scenario_plots: Sequence[tuple[str, Path, str]],
     meta: dict | None,
     note: str = "",
+    sections: Sequence[str] = (),
 ) -> Path:
     """`summary_plots`: (title, png); `scenario_plots`: (scenario, png, caption). Only images
-    that exist are referenced."""
+    that exist are referenced. `sections`: ready-made HTML blocks placed after the summary
+    (e.g. the difficulty strata of `archie_sim.strata.strata_section`)."""
     root = path.parent
     esc = html.escape
     parts = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
@@ -66,6 +68,7 @@ def write_index(
                  "<code>summary.csv</code>; every run is in <code>results.csv</code>.</p>")
     if note:
         parts.append(f"<p>{esc(note)}</p>")
+    parts.extend(sections)
     plots = [(t, p) for t, p in summary_plots if p.exists()]
     if plots:
         parts.append("<h2>Summary plots</h2>")
