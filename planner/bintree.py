@@ -230,7 +230,9 @@ def _new_level(level, waypoints, avoided, lengths, ids, sides, parents) -> TreeL
 
 def _child_ids(parent_ids: np.ndarray, parent_level: int, sides: np.ndarray) -> np.ndarray:
     """Equation (93) over an array, in int64 while the result fits, else Python ints."""
-    if parent_ids.dtype != object and parent_ids.size and int(parent_ids.max()) > (_INT64_MAX - 1) // parent_level:
+    # The largest id at level L is m(L) = m(L-1) (L-1) + 1: m(19) ~ 1.7e16 fits easily, so only
+    # children at level 20 and beyond need the overflow check.
+    if parent_level >= 19 and parent_ids.dtype != object and int(parent_ids.max()) > (_INT64_MAX - 1) // parent_level:
         parent_ids = parent_ids.astype(object)
     if parent_ids.dtype == object:
         return parent_ids * parent_level + sides.astype(object)
