@@ -129,7 +129,8 @@ class _Circle:
 
 
 class _Search:
-    """One planning call (mutable working state, never shared)."""
+    """One planning call (mutable working state; a backward search shares only the prepared
+    disks and the neighbour cache of its forward search)."""
 
     def __init__(self, planner: OptimalPlanner, problem: Problem, shared: "_Search | None" = None) -> None:
         """A search from `problem.start` to `problem.goal`; with `shared`, the search from the
