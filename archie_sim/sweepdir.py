@@ -7,7 +7,8 @@
     DIR/paths.jsonl                      one JSON object per line: the scenario itself
                                          ("kind": "scenario"), its optimum ("reference") and
                                          every planner's waypoints ("path")
-    DIR/trajectories/<scenario>__<planner>.csv   executed trajectory: t (s), x, y (m), yaw (rad)
+    DIR/trajectories/<scenario>__<planner>.csv   executed trajectory: t (s), x, y (m), yaw (rad),
+                                         one sample per 0.02 s
     DIR/summary.csv, DIR/plots/*.png, DIR/index.html   the report
 
 Every file is appended to and flushed as results arrive; readers skip a truncated last line,
@@ -87,10 +88,28 @@ def rewrite_jsonl(path: Path, records: Iterable[dict]) -> None:
     os.replace(tmp, path)
 
 
-def write_trajectory(path: Path, trajectory) -> None:
-    """A (T, 4) array of t (s), x, y (m), yaw (rad) as CSV with a header."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+TRAJECTORY_DT = 0.02  # seconds between stored trajectory samples (the first and last are kept)
+
+
+def decimate(trajectory, min_dt: float = TRAJECTORY_DT) -> np.ndarray:
+    """Keep samples at least `min_dt` seconds apart (by the t column), plus the last one."""
     array = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+    if len(array) <= 2 or min_dt <= 0:
+        return array
+    keep = [0]
+    for i in range(1, len(array)):
+        if array[i, 0] - array[keep[-1], 0] >= min_dt - 1e-12:
+            keep.append(i)
+    if keep[-1] != len(array) - 1:
+        keep.append(len(array) - 1)
+    return array[keep]
+
+
+def write_trajectory(path: Path, trajectory, min_dt: float = TRAJECTORY_DT) -> None:
+    """A (T, 4) array of t (s), x, y (m), yaw (rad) as CSV with a header, thinned to one
+    sample per `min_dt` seconds."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    array = decimate(trajectory, min_dt)
     np.savetxt(path, array, fmt="%.5f", delimiter=",", header="t,x,y,yaw", comments="")
 
 
