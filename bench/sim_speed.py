@@ -13,7 +13,6 @@ minimum (same result, slower). The machine is shared: compare figures within one
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 
 from archie_sim.scenario import load_scenarios
