@@ -252,6 +252,17 @@ def test_fig86b_goes_along_the_elongated_obstacle():
     plan = BintreePlanner().plan(problem)
     assert plan.status is PlanStatus.SOLVED
     assert not polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides
+    # Over the chain (centres at y = 0.5, planning radius 0.5): the path runs along y = 1.
+    np.testing.assert_allclose(plan.waypoints[1:, 1], 1.0, atol=1e-9)
+    assert len(plan.waypoints) == 3
+
+
+def test_fig86a_wall_aborts_at_the_root():
+    # Flaw 5: both root waypoints (3, +-0.507) fall inside the neighbouring disks (3, +-0.4),
+    # so the tree aborts although a path around the ends of the wall exists.
+    plan = BintreePlanner().plan(seed_problem("fig86a"))
+    assert plan.status is PlanStatus.ABORTED
+    assert plan.stats["nodes"] == 1 and plan.stats["deleted"] == 2
 
 
 # --- the tree: ids, read-back, and an independent re-implementation -------------------------
