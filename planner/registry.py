@@ -35,8 +35,11 @@ class PlannerSpec:
     - `target`: ``"module:Class"``.
     - `requires`: top-level modules that must be importable (optional extras).
     - `install_hint`: what to tell a user who asks for it without them.
-    - `safe`: its paths never enter a disk (False only for the faithful seed).
+    - `safe`: its paths never enter a disk (False for the faithful seed and for OMPL's planners,
+      whose discrete motion checks can miss a thin intrusion).
     - `complete`: it finds a path wherever `optimal` does (given its budget).
+    - `deterministic`: the same problem always gives the same plan (False for planners whose
+      result depends on how much work fits into a wall-clock budget, e.g. OMPL's).
     """
 
     name: str
@@ -46,6 +49,7 @@ class PlannerSpec:
     install_hint: str = ""
     safe: bool = True
     complete: bool = True
+    deterministic: bool = True
 
     def installed(self) -> bool:
         return all(importlib.util.find_spec(module) is not None for module in self.requires)
@@ -54,6 +58,11 @@ class PlannerSpec:
         module_name, _, class_name = self.target.partition(":")
         return getattr(importlib.import_module(module_name), class_name)
 
+
+# OMPL's sampling planners: optional extra; paths may enter a disk between OMPL's discrete
+# motion checks (re-checked exactly by the runner); probabilistically complete only; the result
+# depends on how many iterations fit into the time budget.
+_OMPL = dict(requires=("ompl",), install_hint='pip install -e ".[ompl]"', safe=False, complete=False, deterministic=False)
 
 SPECS: dict[str, PlannerSpec] = {
     spec.name: spec
@@ -70,6 +79,21 @@ SPECS: dict[str, PlannerSpec] = {
             "optimal",
             "planner.optimal:OptimalPlanner",
             "exact shortest path among the disks (tangent visibility graph + A*)",
+        ),
+        PlannerSpec(
+            "grid-astar",
+            "planner.peers.grid_astar:GridAStarPlanner",
+            "8-connected A* on an exact occupancy grid, line-of-sight smoothing (resolution-limited)",
+            complete=False,
+        ),
+        PlannerSpec("ompl-rrtstar", "planner.peers.ompl_planners:OmplRRTstarPlanner", "OMPL's RRT* (time budget)", **_OMPL),
+        PlannerSpec("ompl-prmstar", "planner.peers.ompl_planners:OmplPRMstarPlanner", "OMPL's PRM* (time budget)", **_OMPL),
+        PlannerSpec("ompl-bitstar", "planner.peers.ompl_planners:OmplBITstarPlanner", "OMPL's BIT* (time budget)", **_OMPL),
+        PlannerSpec(
+            "ompl-informedrrtstar",
+            "planner.peers.ompl_planners:OmplInformedRRTstarPlanner",
+            "OMPL's Informed RRT* (time budget)",
+            **_OMPL,
         ),
     ]
 }
