@@ -26,6 +26,7 @@ COMMANDS = (
     "archie_sim.commands.report",
     "archie_sim.commands.check",
     "archie_sim.commands.import_ompl",
+    "archie_sim.commands.export_ompl_db",
     "archie_sim.commands.run",
 )
 
