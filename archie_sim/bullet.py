@@ -1,7 +1,8 @@
 """The PyBullet calls archie-sim uses, each wrapped once into small named values.
 
 PyBullet returns positional tuples (a contact point is a 14-tuple); this module is the only
-place that knows their indices. Everything else reads named fields. Units are PyBullet's:
+place that knows their indices. Everything else reads named fields. Values read every tick
+are `NamedTuple`s (immutable and cheap to build); the others frozen dataclasses. Units are PyBullet's:
 metres, radians, seconds, newtons. Every function takes the `BulletClient` explicitly: there
 is no global client.
 """
@@ -9,12 +10,12 @@ is no global client.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class ContactPoint:
+class ContactPoint(NamedTuple):
     """One point of a contact manifold (``getContactPoints``) or a closest-point query
     (``getClosestPoints``) between body A (link `link_a`) and body B (link `link_b`).
     `distance` is negative when the bodies penetrate; link -1 is a body's base."""
@@ -31,21 +32,10 @@ class ContactPoint:
 
     @classmethod
     def from_tuple(cls, raw) -> "ContactPoint":
-        return cls(
-            body_a=raw[1],
-            body_b=raw[2],
-            link_a=raw[3],
-            link_b=raw[4],
-            position_on_a=tuple(raw[5]),
-            position_on_b=tuple(raw[6]),
-            normal_on_b=tuple(raw[7]),
-            distance=float(raw[8]),
-            normal_force=float(raw[9]),
-        )
+        return cls(raw[1], raw[2], raw[3], raw[4], tuple(raw[5]), tuple(raw[6]), tuple(raw[7]), float(raw[8]), float(raw[9]))
 
 
-@dataclass(frozen=True)
-class JointState:
+class JointState(NamedTuple):
     """Position (m or rad) and velocity (m/s or rad/s) of one joint."""
 
     position: float
@@ -115,7 +105,7 @@ def min_distance(client, body_a: int, body_b: int, max_distance: float) -> float
 
 
 def joint_states(client, body: int, joints) -> list[JointState]:
-    return [JointState(float(r[0]), float(r[1])) for r in client.getJointStates(body, list(joints))]
+    return [JointState(r[0], r[1]) for r in client.getJointStates(body, joints)]
 
 
 def joint_infos(client, body: int) -> list[JointInfo]:

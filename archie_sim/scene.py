@@ -4,8 +4,9 @@ A `Scene` owns exactly one `BulletClient` (DIRECT by default, GUI on request); n
 global, so several scenes can live in one process. Obstacles are static cylinders of their
 *physical* radius (not the planning radius), `OBSTACLE_HEIGHT` tall, standing on the ground.
 Archie's base is driven in the plane through velocity control with finite forces (see
-`BaseDrive`); its feet hover just above the ground and robot-ground collisions are disabled,
-so the only contacts are with obstacles.
+`BaseDrive`); its feet hover just above the ground and the ground collides with nothing, so
+the only contacts are with obstacles. The body's fixed links are merged into the ``pelvis``
+link at load time (one compound collision shape), which halves the cost of a physics step.
 
 Units: metres, radians (counter-clockwise yaw from +x), seconds, newtons.
 """
@@ -18,6 +19,7 @@ import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from archie_sim import bullet, robot
 from archie_sim.errors import SimError
@@ -30,8 +32,7 @@ GROUND_THICKNESS = 0.1
 GROUND_PADDING = 3.0
 
 
-@dataclass(frozen=True)
-class Pose:
+class Pose(NamedTuple):
     """Planar pose of the base axis: x, y (m) and yaw (rad, counter-clockwise from +x,
     unwrapped: it keeps counting past +-pi)."""
 
@@ -103,8 +104,11 @@ def load_robot(client, urdf: Path) -> int:
         raise SimError(f"{urdf}: (file): no such URDF file")
     try:
         # Implicit cylinders: exact shapes (by default PyBullet turns URDF cylinders into hulls).
-        return client.loadURDF(str(urdf), basePosition=(0.0, 0.0, 0.0), useFixedBase=True,
-                               flags=pybullet.URDF_USE_IMPLICIT_CYLINDER)
+        # The body's fixed links are merged into one compound link (the pelvis): a 3-link
+        # multibody steps about twice as fast as a 12-link one. Merging prints to stdout.
+        with _stdout_silenced():
+            return client.loadURDF(str(urdf), basePosition=(0.0, 0.0, 0.0), useFixedBase=True,
+                                   flags=pybullet.URDF_USE_IMPLICIT_CYLINDER | pybullet.URDF_MERGE_FIXED_LINKS)
     except pybullet.error as exc:
         raise SimError(f"{urdf}: (file): PyBullet cannot load this URDF ({exc})") from None
 
@@ -230,7 +234,7 @@ class Scene:
         f, t = self.drive_limits.max_force_n, self.drive_limits.max_torque_nm
         self.calls.setJointMotorControlArray(
             self.robot_id,
-            list(self.base_joints),
+            self.base_joints,
             pybullet.VELOCITY_CONTROL,
             targetVelocities=[vx, vy, turn],
             forces=[f, f, t],

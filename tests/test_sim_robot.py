@@ -15,7 +15,10 @@ from archie_sim.scene import Scene, load_robot
 
 pytestmark = pytest.mark.sim
 
-FOOTPRINT_TOL = 1e-6  # metres; PyBullet's AABBs of these primitives carry no margin
+FOOTPRINT_TOL = 1e-6  # metres
+COMPOUND_AABB_MARGIN = 0.001
+"""The scene merges the body's fixed links into one compound link; PyBullet pads a compound's
+AABB by this collision margin (metres) on every side."""
 
 
 def test_committed_asset_is_the_generated_default():
@@ -84,17 +87,18 @@ HIP_LENGTHS = [0.0, 0.05, 0.3, 0.5, 1.2]
 
 @pytest.mark.parametrize("hip_length", HIP_LENGTHS)
 def test_loaded_model_aabbs_within_footprint(hip_length):
-    """Per-link collision AABBs of the loaded model, base facing +x and +y (where the AABBs of
-    these primitives are exact): every half-extent from the base axis is at most the footprint
-    radius max(hip_length / 2, MIN_HIP_LENGTH / 2), and the pelvis reaches it."""
+    """Per-link collision AABBs of the model as the scene loads it (the body merged into the
+    pelvis link), base facing +x and +y (where the AABBs of these primitives are tight): every
+    half-extent from the base axis, less the compound margin, is at most the footprint radius
+    max(hip_length / 2, MIN_HIP_LENGTH / 2), and the pelvis reaches it."""
     scenario = Scenario(name="probe", start=(0.0, 0.0), goal=(1.0, 0.0), hip_length=hip_length)
     footprint = robot.physical_footprint_radius(hip_length)
     with Scene(scenario) as scene:
         for yaw in (0.0, math.pi / 2):
             reach, top = _aabb_reach(scene, yaw)
-            assert reach <= footprint + FOOTPRINT_TOL
-            assert reach == pytest.approx(footprint, abs=1e-6)
-            assert top == pytest.approx(robot.HEIGHT, abs=1e-6)
+            assert reach - COMPOUND_AABB_MARGIN <= footprint + FOOTPRINT_TOL
+            assert reach - COMPOUND_AABB_MARGIN == pytest.approx(footprint, abs=1e-6)
+            assert top - COMPOUND_AABB_MARGIN == pytest.approx(robot.HEIGHT, abs=1e-6)
 
 
 @pytest.mark.parametrize("hip_length", [0.0, 0.3, 1.2])
