@@ -1,0 +1,214 @@
+"""bintree-plus: safe, complete and near-optimal on the seed maps and on random disks."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from archie_sim.scenario import load_scenario
+from planner import registry
+from planner.bintree import BintreePlanner
+from planner.bintree_plus import BintreePlusPlanner
+from planner.check import polyline_clearance
+from planner.clusters import DiskClusters, angular_extent
+from planner.errors import PlannerError
+from planner.optimal import OptimalPlanner
+from planner.problem import TOL, PlanStatus, Problem, polyline_length
+
+PLUS = BintreePlusPlanner()
+OPTIMAL = OptimalPlanner()
+
+
+def seed_problem(repo_root, name: str) -> Problem:
+    return load_scenario(repo_root / "scenarios" / "seed" / f"{name}.yaml").problem()
+
+
+def assert_sound(problem: Problem, plan, optimum=None) -> None:
+    """Solved, starts and ends where it should, never enters a disk, never beats the optimum."""
+    assert plan.status is PlanStatus.SOLVED, plan.message
+    assert np.allclose(plan.waypoints[0], problem.start, atol=1e-12)
+    assert np.allclose(plan.waypoints[-1], problem.goal, atol=1e-12)
+    clearance = polyline_clearance(plan.waypoints, problem.centres, problem.radii)
+    assert clearance.value >= -TOL, f"enters disk {clearance.disk} by {-clearance.value:.3g} m"
+    if not plan.pieces:  # own path: its length is the polyline's (a fallback keeps optimal's arcs)
+        assert plan.length == pytest.approx(polyline_length(plan.waypoints), abs=1e-12)
+    if optimum is not None:
+        assert optimum.solved
+        assert plan.length >= optimum.length * (1 - 1e-9) - TOL
+
+
+# ---------------------------------------------------------------- the seed maps
+SEED_NAMES = ["fig86a", "fig86b", "fig87", "fig88", "fig89", "fig90", "fig91", "fig92", "fig93", "fig94", "fig95"]
+
+
+@pytest.mark.parametrize("name", SEED_NAMES)
+def test_seed_map_is_safe_and_near_optimal(repo_root, name):
+    problem = seed_problem(repo_root, name)
+    optimum = OPTIMAL.plan(problem)
+    plan = PLUS.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0
+    assert plan.length <= optimum.length * 1.005
+
+
+def test_figure_93_has_no_detour(repo_root):
+    """The seed's single apex passes about half a metre from the disk at (0, -2); here every
+    waypoint lies within a few centimetres of a planning circle (the tangent construction)
+    and the path is within 0.1 % of the optimum, while the seed's is over 10 % longer."""
+    problem = seed_problem(repo_root, "fig93")
+    plan = PLUS.plan(problem)
+    optimum = OPTIMAL.plan(problem)
+    assert_sound(problem, plan, optimum)
+    interior = plan.waypoints[1:-1]
+    assert len(interior) > 0
+    gaps = np.hypot(interior[:, None, 0] - problem.centres[:, 0], interior[:, None, 1] - problem.centres[:, 1])
+    nearest_circle = np.min(np.abs(gaps - problem.radii[None, :]), axis=1)
+    assert nearest_circle.max() < 0.03
+    assert plan.length <= optimum.length * 1.001
+    seed = BintreePlanner().plan(problem)
+    assert seed.solved and seed.length > 1.1 * optimum.length
+
+
+def test_figure_86a_wall_is_passed_around_its_end(repo_root):
+    problem = seed_problem(repo_root, "fig86a")
+    plan = PLUS.plan(problem)
+    assert_sound(problem, plan, OPTIMAL.plan(problem))
+    wall_end = problem.centres[:, 1].max() + problem.radii.max()
+    ys = plan.waypoints[:, 1]
+    assert ys.max() >= wall_end - 1e-6 or ys.min() <= -wall_end + 1e-6
+    # the seed aborts here (flaw 5), and so does bintree-plus without the cluster fix
+    assert BintreePlanner().plan(problem).status is PlanStatus.ABORTED
+    assert BintreePlusPlanner(clusters=False, fallback=False).plan(problem).status is PlanStatus.ABORTED
+
+
+def test_synthetic_wall_of_overlapping_disks():
+    """A slanted wall of 15 overlapping disks across the way, reaching far on one side."""
+    ys = np.linspace(-1.5, 6.0, 16)
+    disks = [(5.0 + 0.1 * y, y, 0.45) for y in ys]
+    problem = Problem.from_disks([0.0, 0.0], [10.0, 0.5], disks)
+    assert DiskClusters(problem.centres, problem.radii).cluster_of(0).tolist() == list(range(16))
+    plan = PLUS.plan(problem)
+    optimum = OPTIMAL.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.waypoints[:, 1].min() <= -1.5 - 0.45 + 1e-6  # around the short end
+    assert plan.length <= optimum.length * 1.005
+    assert plan.stats["fallback"] == 0
+
+
+# ---------------------------------------------------------------- statuses
+def test_inside_start_and_goal():
+    problem = Problem.from_disks([1.0, 0.0], [5.0, 0.0], [(1.2, 0.0, 0.5)])
+    assert PLUS.plan(problem).status is PlanStatus.INVALID_START
+    problem = Problem.from_disks([0.0, 0.0], [5.0, 0.0], [(4.8, 0.1, 0.5)])
+    assert PLUS.plan(problem).status is PlanStatus.INVALID_GOAL
+
+
+def test_enclosed_goal_is_no_path_proved_by_the_fallback():
+    angles = np.linspace(0.0, 2 * math.pi, 12, endpoint=False)
+    ring = [(6.0 + 2.0 * math.cos(a), 2.0 * math.sin(a), 0.7) for a in angles]
+    problem = Problem.from_disks([0.0, 0.0], [6.0, 0.0], ring)
+    plan = PLUS.plan(problem)
+    assert plan.status is PlanStatus.NO_PATH
+    assert plan.stats["fallback"] == 1
+    assert plan.stats["fallback_reason"]
+    assert BintreePlusPlanner(fallback=False).plan(problem).status is PlanStatus.ABORTED
+
+
+def test_start_and_goal_on_boundaries_are_valid():
+    problem = Problem.from_disks([0.0, 0.0], [6.0, 0.0], [(-0.5, 0.0, 0.5), (3.0, 0.0, 1.0), (6.5, 0.0, 0.5)])
+    assert_sound(problem, PLUS.plan(problem), OPTIMAL.plan(problem))
+
+
+def test_no_disks_and_free_line():
+    problem = Problem.from_disks([0.0, 0.0], [3.0, 4.0], np.zeros((0, 3)))
+    plan = PLUS.plan(problem)
+    assert plan.solved and plan.length == pytest.approx(5.0)
+    same = Problem.from_disks([1.0, 1.0], [1.0, 1.0], [(3.0, 3.0, 1.0)])
+    assert PLUS.plan(same).length == 0.0
+
+
+def test_node_cap_falls_back_to_optimal(repo_root):
+    problem = seed_problem(repo_root, "fig86b")
+    plan = BintreePlusPlanner(max_nodes=1).plan(problem)
+    assert_sound(problem, plan)
+    assert plan.stats["fallback"] == 1 and "cap" in plan.stats["fallback_reason"]
+    assert BintreePlusPlanner(max_nodes=1, fallback=False).plan(problem).status is PlanStatus.LIMIT
+
+
+def test_unchecked_legs_show_the_seed_flaw(repo_root):
+    """Fix 1 off: a leg is accepted unchecked and the path enters a disk (fig94)."""
+    problem = seed_problem(repo_root, "fig94")
+    plan = BintreePlusPlanner(check_legs=False).plan(problem)
+    assert plan.solved
+    assert polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides
+    assert not polyline_clearance(PLUS.plan(problem).waypoints, problem.centres, problem.radii).collides
+
+
+def test_registry_and_parameters():
+    planner = registry.make("bintree-plus", polygon_sides=32)
+    assert isinstance(planner, BintreePlusPlanner) and planner.name == "bintree-plus"
+    with pytest.raises(PlannerError):
+        registry.make("bintree-plus", polygon_sides=3)
+    with pytest.raises(PlannerError):
+        registry.make("bintree-plus", tight_step=0.0)
+
+
+def test_deterministic(repo_root):
+    problem = seed_problem(repo_root, "fig90")
+    a, b = PLUS.plan(problem), PLUS.plan(problem)
+    assert np.array_equal(a.waypoints, b.waypoints)
+
+
+# ---------------------------------------------------------------- clusters helper
+def test_angular_extent_of_a_single_disk_and_a_surrounding_ring():
+    right, left = angular_extent([0.0, 0.0], np.array([[2.0, 0.0]]), np.array([1.0]))
+    assert math.cos(right - (-math.pi / 6)) == pytest.approx(1.0)
+    assert left - right == pytest.approx(math.pi / 3)
+    angles = np.linspace(0.0, 2 * math.pi, 10, endpoint=False)
+    ring = np.column_stack([2 * np.cos(angles), 2 * np.sin(angles)])
+    assert angular_extent([0.0, 0.0], ring, np.full(10, 0.8)) is None
+    # the same ring seen from outside: one interval narrower than pi
+    right, left = angular_extent([10.0, 0.0], ring, np.full(10, 0.8))
+    assert 0 < left - right < math.pi
+
+
+# ---------------------------------------------------------------- properties
+disk = st.tuples(
+    st.floats(0.5, 9.5), st.floats(-3.0, 3.0), st.floats(0.2, 1.2)
+)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(disks=st.lists(disk, min_size=0, max_size=14), gy=st.floats(-2.0, 2.0), clustered=st.booleans())
+def test_property_safe_complete_never_below_optimum(disks, gy, clustered):
+    if clustered and disks:  # pull the disks into a chain so that they overlap
+        x0, y0, _ = disks[0]
+        disks = [(x0 + 0.3 * k * math.cos(y), y0 + 0.5 * k * math.sin(y), r) for k, (_, y, r) in enumerate(disks)]
+    problem = Problem.from_disks([0.0, 0.0], [10.0, gy], np.array(disks).reshape(-1, 3))
+    plan = PLUS.plan(problem)
+    expected = problem.endpoint_status()
+    if expected is not None:
+        assert plan.status is expected
+        return
+    optimum = OPTIMAL.plan(problem)
+    if optimum.status is PlanStatus.NO_PATH:
+        assert plan.status is PlanStatus.NO_PATH
+        return
+    assert_sound(problem, plan, optimum)
+    assert plan.length <= optimum.length * 1.05 + 1e-9
+
+
+@pytest.mark.slow
+def test_generated_maps_with_clusters_are_safe_and_complete():
+    from archie_sim.generate import generate_scenarios
+
+    for scenario in generate_scenarios(40, (5, 120), clusters=3, seed=7):
+        problem = scenario.problem()
+        optimum = OPTIMAL.plan(problem)
+        plan = PLUS.plan(problem)
+        if optimum.solved:
+            assert_sound(problem, plan, optimum)
+        else:
+            assert plan.status is optimum.status
