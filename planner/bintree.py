@@ -23,7 +23,7 @@ Reproduced flaws (do not fix them here; `bintree-plus` does):
 - One waypoint per avoided disk overshoots (the seed's Figure 93 detour).
 - Parallel tangents (swept arc exactly 180 degrees): that child is dropped (counted in
   ``stats["parallel"]``), never NaN; beyond 180 degrees the waypoint lands on the far side.
-- The tree grows without bound: `max_nodes` (and optionally `max_depth`) caps it with status
+- The tree grows without bound (fig91 cycles forever at 0.7 m): `max_nodes` and `max_depth` cap it with status
   `limit`. A leaf inside its chosen disk (no tangent) gets no children; nothing raises.
 
 Metres throughout. The whole level is processed at once with numpy (blocking tests, the
@@ -246,6 +246,10 @@ class BintreePlanner:
     - `max_nodes`: cap on the nodes stored in the tree (root included); reaching it gives
       status `limit`.
     - `max_depth`: cap on the number of levels (None: no cap); reaching it gives `limit`.
+      The default, 1000, is far deeper than any finished tree seen (the seed maps finish
+      within 12 levels) but stops cycling branches early: ids at level L have about
+      ``L log2(L / e)`` bits (equation (93) multiplies by the level), so the 30 000-level
+      tree that fig91 grows before reaching 100 000 nodes holds about 2.7 GB of ids.
 
     ``stats``: ``nodes`` (stored), ``leaves_complete``, ``leaves_failed`` (dead ends),
     ``depth`` (levels), ``deleted`` (waypoints deleted as inside a disk), ``parallel``
@@ -254,7 +258,7 @@ class BintreePlanner:
     """
 
     max_nodes: int = 100_000
-    max_depth: int | None = None
+    max_depth: int | None = 1000
 
     name: ClassVar[str] = "bintree"
 
