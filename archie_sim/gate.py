@@ -148,7 +148,11 @@ def compare(
 
 def format_report(result: GateResult, show_all: bool = False) -> str:
     """A table of the rows that failed or changed (every row with `show_all`), then totals."""
-    shown = [r for r in result.rows if show_all or r.changed]
+    shown = [r for r in result.rows if show_all or (r.changed and r.verdict != "new")]
+    new_by_planner: dict[str, int] = {}
+    for r in result.rows:
+        if r.verdict == "new" and not show_all:
+            new_by_planner[r.planner] = new_by_planner.get(r.planner, 0) + 1
     header = ["verdict", "scenario", "planner", "status", "ratio", "plan ms", "what changed"]
     body = []
     for r in shown:
@@ -168,6 +172,9 @@ def format_report(result: GateResult, show_all: bool = False) -> str:
         lines.append("  ".join("-" * w for w in widths))
         lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in body]
         lines.append("")
+    if new_by_planner:
+        lines.append("new rows (not in the baseline, not gated): "
+                     + ", ".join(f"{planner} x{count}" for planner, count in new_by_planner.items()))
     factors = sorted(f for f in (r.time_factor for r in result.rows) if f is not None)
     compared = sum(1 for r in result.rows if r.base is not None and r.new is not None)
     lines.append(

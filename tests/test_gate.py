@@ -69,6 +69,7 @@ def test_missing_rows_fail_and_new_rows_are_reported():
     assert verdicts[("fig95", "bintree")] == "missing" and verdicts[("fig99", "bintree")] == "new"
     only_new = compare(BASE, BASE + [RunResult("fig99", "bintree", "solved", 1)])
     assert not only_new.failed and only_new.count("new") == 1
+    assert "new rows (not in the baseline, not gated): bintree x1" in format_report(only_new)
 
 
 def test_junit_has_one_testcase_per_row():
