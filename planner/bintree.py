@@ -23,8 +23,9 @@ Reproduced flaws (do not fix them here; `bintree-plus` does):
 - One waypoint per avoided disk overshoots (the seed's Figure 93 detour).
 - Parallel tangents (swept arc exactly 180 degrees): that child is dropped (counted in
   ``stats["parallel"]``), never NaN; beyond 180 degrees the waypoint lands on the far side.
-- The tree grows without bound (fig91 cycles forever at 0.7 m): `max_nodes` and `max_depth` cap it with status
-  `limit`. A leaf inside its chosen disk (no tangent) gets no children; nothing raises.
+- The tree grows without bound (fig91's branches cycle forever at 0.7 m): `max_nodes` and
+  `max_depth` cap it with status `limit`. A leaf inside its chosen disk (no tangent) gets no
+  children; nothing raises.
 
 Metres throughout. The whole level is processed at once with numpy (blocking tests, the
 choice of disk, waypoints and the inside test are ``(leaves, disks)`` arrays).
