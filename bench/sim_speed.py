@@ -7,13 +7,16 @@ control tick, and print simulated s, wall s and their ratio; then the overall fi
     python bench/sim_speed.py [--maps scenarios/seed] [--follower turn-walk] [--exact] [--repeats 3]
 
 `--exact` queries the clearance on every tick instead of only where it can lower the run's
-minimum (same result, slower). The machine is shared: compare figures within one run.
+minimum (same result, slower). The machine is shared: compare figures within one run. Beside
+the wall-clock factor it prints the CPU-time factor (simulated s per CPU s of this process,
+PyBullet DIRECT runs in it), which other processes competing for the cores disturb less.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from archie_sim.scenario import load_scenarios
 from archie_sim.simulate import simulate_plan
@@ -38,24 +41,30 @@ def main(argv=None) -> int:
     parser.add_argument("--exact", action="store_true", help="clearance query on every tick")
     parser.add_argument("--repeats", type=int, default=3, help="runs per map; the fastest wall time counts")
     args = parser.parse_args(argv)
-    total_sim = total_wall = 0.0
-    print(f"{'map':<8} {'path':<9} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'ticks/s':>8} {'rtf':>6}")
+    total_sim = total_wall = total_cpu = 0.0
+    print(f"{'map':<8} {'path':<9} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'ticks/s':>8} {'rtf':>6} {'cpu_s':>6} {'cpu_rtf':>7}")
     for scenario in load_scenarios([args.maps]):
         waypoints, source = reference_waypoints(scenario)
         if waypoints is None:
             print(f"{scenario.name:<8} skipped ({source})")
             continue
-        runs = [simulate_plan(scenario, waypoints, follower=args.follower, exact_every_tick=args.exact) for _ in range(args.repeats)]
+        runs, cpus = [], []
+        for _ in range(args.repeats):
+            cpu0 = time.process_time()
+            runs.append(simulate_plan(scenario, waypoints, follower=args.follower, exact_every_tick=args.exact))
+            cpus.append(time.process_time() - cpu0)
         best = min(runs, key=lambda r: r.wall_s)
+        cpu = min(cpus)
         ticks = len(best.trajectory) - 1
         total_sim += best.duration_s
         total_wall += best.wall_s
+        total_cpu += cpu
         print(f"{scenario.name:<8} {source:<9} {best.status:<8} {best.duration_s:7.2f} {best.wall_s:7.3f} "
-              f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x", flush=True)
+              f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x {cpu:6.3f} {best.duration_s / cpu:6.0f}x", flush=True)
     if total_wall:
         mode = "clearance every tick" if args.exact else "clearance where it can lower the minimum"
-        print(f"overall real-time factor: {total_sim / total_wall:.0f}x ({total_sim:.1f} simulated s in {total_wall:.2f} wall s;"
-              f" contacts every tick, {mode})")
+        print(f"overall real-time factor: {total_sim / total_wall:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
+              f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s); contacts every tick, {mode}")
     return 0
 
 
