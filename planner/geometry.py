@@ -73,8 +73,8 @@ def tangent_points(point, centre, radius: float):
 
     Returns ``(t_minus, t_plus)`` at angles ``theta - alpha`` and ``theta + alpha`` about the
     centre, with ``theta = atan2(point - centre)`` and ``alpha = arccos(R / |point - centre|)``.
-    Seen from `point` looking at the centre, `t_minus` is on the right and `t_plus` on the
-    left. Returns None when `point` is inside the circle (no tangent exists); a point on the
+    Seen from `point` looking at the centre, `t_minus` is on the left and `t_plus` on the
+    right. Returns None when `point` is inside the circle (no tangent exists); a point on the
     circle is its own tangent point.
     """
     point = np.asarray(point, dtype=float)
