@@ -203,7 +203,7 @@ def test_caps_give_limit():
 
 
 def test_parameters_are_checked_through_the_registry():
-    assert make("bintree").max_nodes == 100_000 and make("bintree").max_depth == 1000
+    assert make("bintree").max_nodes == 100_000 and make("bintree").max_depth == 100
     assert make("bintree", max_depth=None).max_depth is None
     assert make("bintree", max_depth=5).max_depth == 5
     for bad in (dict(max_nodes=0), dict(max_nodes=1.5), dict(max_depth=0), dict(max_depth=True)):
