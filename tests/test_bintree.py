@@ -192,7 +192,7 @@ def test_wall_of_overlapping_disks_aborts():
 
 def test_caps_give_limit():
     problem = seed_problem("fig91")
-    plan = BintreePlanner(max_nodes=500).plan(problem)
+    plan = BintreePlanner(max_nodes=500, max_depth=None).plan(problem)
     assert plan.status is PlanStatus.LIMIT and "max_nodes=500" in plan.message
     assert plan.stats["nodes"] <= 500 and plan.stats["open"] > 0
     plan = BintreePlanner(max_depth=6).plan(problem)
@@ -346,7 +346,7 @@ def reference_plan(problem, max_nodes):
 def test_seed_maps_match_the_reference(name):
     problem = seed_problem(name)
     status, waypoints, nodes = reference_plan(problem, 400)
-    plan = BintreePlanner(max_nodes=400).plan(problem)
+    plan = BintreePlanner(max_nodes=400, max_depth=None).plan(problem)
     assert plan.status is status and plan.stats["nodes"] == nodes
     if status is PlanStatus.SOLVED:
         np.testing.assert_allclose(plan.waypoints, waypoints, atol=1e-9)
