@@ -72,6 +72,7 @@ class BintreePlusPlanner:
     - `max_leg_depth`: nested blockers a leg may avoid on the way to its waypoint.
     - `grid_from`: from this many disks on, blocking tests walk a uniform grid
       (`planner.spatial.DiskGrid`) instead of testing every disk with numpy.
+    - `hull_steps`: legs along a cluster's hull made in one tree step.
     - `tighten_passes`: rounds of rebuilding the runs around each disk (each round starts
       from the tangent points the previous one found).
     - `check_legs`, `first_entered`, `multi_waypoints`, `tighten`, `clusters`, `bound`,
@@ -85,6 +86,7 @@ class BintreePlusPlanner:
     max_leg_depth: int = 4
     tighten_passes: int = 2
     grid_from: int = 150
+    hull_steps: int = 1
     check_legs: bool = True
     first_entered: bool = True
     multi_waypoints: bool = True
@@ -133,6 +135,8 @@ class _Search:
         self.cy = self.centres[:, 1].copy()
         self.cxl, self.cyl, self.liml = self.cx.tolist(), self.cy.tolist(), limits.tolist()
         self._near: dict[int, list] = {}
+        self._vlists: dict[int, tuple[list, list]] = {}
+        self._oklists: dict[int, list] = {}
         self.rl = self.radii.tolist()
         use_grid = planner.first_entered and self.n >= planner.grid_from
         self.grid = DiskGrid.build(self.centres, self.radii) if use_grid else None
@@ -271,6 +275,21 @@ class _Search:
             self._near[disk] = out
         return out
 
+    def _vertex_lists(self, disk: int) -> tuple[list, list]:
+        out = self._vlists.get(disk)
+        if out is None:
+            v = self.vertices(disk)
+            out = (v[:, 0].tolist(), v[:, 1].tolist())
+            self._vlists[disk] = out
+        return out
+
+    def _valid_list(self, disk: int) -> list:
+        out = self._oklists.get(disk)
+        if out is None:
+            out = self.valid(disk).tolist()
+            self._oklists[disk] = out
+        return out
+
     def valid(self, disk: int) -> np.ndarray:
         """``(M,)`` booleans: vertex j of `disk` lies outside every disk (touching allowed)."""
         ok = self._valid.get(disk)
@@ -367,7 +386,7 @@ class _Search:
             right, left = extent
             cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
             key = np.mod(angle - cut, TWO_PI)
-            picks = [(LEFT, int(np.argmax(key))), (RIGHT, int(np.argmin(key)))]
+            picks = [(LEFT, _extreme(key, rel, +1)), (RIGHT, _extreme(key, rel, -1))]
         else:  # surrounded (x in a pocket): the extreme vertices x can see
             sub = members
             dist = segments_points_distance(np.broadcast_to(x, pts.shape), pts, self.centres[sub])
@@ -376,7 +395,7 @@ class _Search:
                 return []
             heading = math.atan2(target[1] - x[1], target[0] - x[0])
             key = np.mod(angle[seen] - heading + math.pi, TWO_PI) - math.pi
-            picks = [(LEFT, int(seen[np.argmax(key)])), (RIGHT, int(seen[np.argmin(key)]))]
+            picks = [(LEFT, int(seen[_extreme(key, rel[seen], +1)])), (RIGHT, int(seen[_extreme(key, rel[seen], -1)]))]
         out = []
         for side, k in picks:
             disk, j = int(owners[k]), int(idx[k])
@@ -401,20 +420,53 @@ class _Search:
                 out.extend(self.reach(x, point, hit, depth + 1, seen))
         return out
 
-    def chain(self, x, side: int, disk: int, j: int, target) -> tuple[np.ndarray, int]:
-        """Circumscribed waypoints around `disk` from vertex j, in the travel direction of
-        `side`, until `target` is in view of the disk (or the next vertex is inside a
-        neighbour, or the next leg is blocked): points ``(K, 2)`` and the last vertex index.
-        Polygon edges can only enter the disks `near` this one."""
+    def chain(self, x, side: int, disk: int, j: int, target):
+        """Circumscribed waypoints from vertex j of `disk`, travelling in the direction of
+        `side`: along the disk's polygon until `target` is in view of the disk, the next leg
+        is blocked, or the next vertex lies inside a neighbour. In that last case (a notch
+        of a cluster) the walk jumps to the same side's extreme vertex of the cluster seen
+        from the current vertex (the next vertex of its hull) and goes on, at most
+        `hull_steps` times. Returns the points ``(K, 2)``, the disk of each point, and the
+        merge key ``(disk, j)`` of the last one."""
+        multi = self.p.clusters and len(self.group(disk)) > 1
+        members = self.group(disk).tolist() if multi else []
+        pts: list = []
+        labels: list = []
+        for jump in range(self.p.hull_steps + 1):
+            run, j, notch = self.polygon_steps(side, disk, j, target)
+            pts.extend(run)
+            labels.extend([disk] * len(run))
+            if not (multi and notch) or jump == self.p.hull_steps:
+                break
+            cur = pts[-1]
+            if self.local_free(cur[0], cur[1], float(target[0]), float(target[1]), members):
+                break
+            nxt = [e for e in self.extremes(np.array(cur), target, disk) if e[0] == side]
+            if not nxt:
+                break
+            _side, d2, j2 = nxt[0]
+            if (d2, j2) == (disk, j):
+                break
+            if self.p.check_legs and self.first_blocker(np.array(cur), self.vertices(d2)[j2]) >= 0:
+                break
+            disk, j = d2, j2
+        return np.array(pts), labels, (disk, j)
+
+    def polygon_steps(self, side: int, disk: int, j: int, target):
+        """Vertices of `disk`'s polygon from j on, in the travel direction of `side`, until
+        `target` is in view of the disk or the next vertex is invalid (`notch` True) or the
+        next edge is blocked. Polygon edges can only enter the disks `near` this one.
+        Returns ``[(x, y), ...]``, the last index and `notch`."""
         s = _ORIENTATION[side]
-        verts = self.vertices(disk)
-        ok = self.valid(disk)
+        vx, vy = self._vertex_lists(disk)
+        ok = self._valid_list(disk)
         near = self.near(disk) if self.p.check_legs else []
         cx, cy, lim = self.cxl[disk], self.cyl[disk], self.liml[disk]
         tx, ty = float(target[0]), float(target[1])
-        picked = [j]
-        for step in range(self.m):
-            px, py = float(verts[j, 0]), float(verts[j, 1])
+        picked = [(vx[j], vy[j])]
+        notch = False
+        for step in range(self.m - 1):
+            px, py = vx[j], vy[j]
             # does the disk still stand between this vertex and the target?
             dx, dy = tx - px, ty - py
             dd = dx * dx + dy * dy
@@ -422,16 +474,17 @@ class _Search:
             t = (qx * dx + qy * dy) / dd if dd > 0.0 else 0.0
             t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
             ex, ey = qx - t * dx, qy - t * dy
-            if ex * ex + ey * ey >= lim * lim or step == self.m - 1:
+            if ex * ex + ey * ey >= lim * lim:
                 break
             nxt = (j + s) % self.m
             if not ok[nxt]:
+                notch = True
                 break
-            if near and not self.local_free(px, py, float(verts[nxt, 0]), float(verts[nxt, 1]), near):
+            if near and not self.local_free(px, py, vx[nxt], vy[nxt], near):
                 break
             j = nxt
-            picked.append(j)
-        return verts[picked], j
+            picked.append((vx[j], vy[j]))
+        return picked, j, notch
 
     def apexes(self, x, target, blocker: int) -> list:
         """The seed's single apex per side (fix 3 off): the meeting point of the tangent from
@@ -475,11 +528,11 @@ class _Search:
         out = []
         if not self.p.multi_waypoints:
             for disk, point in self.reach_apex(x, self.goal, blocker, 0):
-                out.append((point[None, :], disk, (disk, round(point[0], 9), round(point[1], 9))))
+                out.append((point[None, :], [disk], (disk, round(point[0], 9), round(point[1], 9))))
             return out
         for side, disk, j, target in self.reach(x, self.goal, blocker, 0, set()):
-            pts, last = self.chain(x, side, disk, j, target)
-            out.append((pts, disk, (disk, last)))
+            pts, labels, key = self.chain(x, side, disk, j, target)
+            out.append((pts, labels, key))
         return out
 
     def run(self) -> Plan:
@@ -494,9 +547,9 @@ class _Search:
     def _path(self, nodes, k):
         points, labels = [self.goal], [-1]
         while k > 0:
-            pts, disk, parent, _g = nodes[k]
+            pts, disks, parent, _g = nodes[k]
             points.extend(pts[::-1])
-            labels.extend([disk] * len(pts))
+            labels.extend(disks[::-1])
             k = parent
         points.append(self.start)
         labels.append(-1)
@@ -591,6 +644,16 @@ class _Search:
         )
         return self.centres[keep], self.limits[keep]
 
+    def path_free(self, waypoints: np.ndarray, chunk: int = 16) -> bool:
+        """The final exact check: no leg enters a disk (``polyline_clearance >= -TOL``),
+        tested in chunks of legs against the disks whose bounding box meets the chunk's."""
+        if self.n <= 64:
+            return self.polyline_free(waypoints)
+        for k in range(0, len(waypoints) - 1, chunk):
+            if not self.polyline_free(waypoints[k : k + chunk + 1]):
+                return False
+        return True
+
     def shortcut(self, points: list, labels: list, window: int = 8):
         """Greedy: from each kept point, jump to the farthest of the next `window` points in
         free view (tested in one vectorised pass per point, against the disks near them)."""
@@ -599,6 +662,24 @@ class _Search:
             return points, labels
         pts = np.array(points)
         out_p, out_l = [points[0]], [labels[0]]
+        if n * n * max(self.n, 1) <= 40000:  # small: every pair in one pass
+            ii, jj = np.triu_indices(n, k=2)
+            self.checks += len(ii)
+            free = np.zeros((n, n), dtype=bool)
+            if self.n:
+                dist = segments_points_distance(pts[ii], pts[jj], self.centres)
+                free[ii, jj] = ~np.any(dist < self.limits[None, :], axis=1)
+            else:
+                free[ii, jj] = True
+            i = 0
+            while i < n - 1:
+                j = n - 1
+                while j > i + 1 and not free[i, j]:
+                    j -= 1
+                out_p.append(points[j])
+                out_l.append(labels[j])
+                i = j
+            return out_p, out_l
         i = 0
         while i < n - 1:
             j = i + 1
@@ -695,8 +776,8 @@ class _Search:
                     break
         waypoints = np.array(points, dtype=float)
         waypoints[0], waypoints[-1] = self.start, self.goal
-        clearance = polyline_clearance(waypoints, self.centres, self.radii)
-        if clearance.collides and self.p.check_legs:
+        if self.p.check_legs and not self.path_free(waypoints):
+            clearance = polyline_clearance(waypoints, self.centres, self.radii)
             return self.give_up(f"internal: path entered disk {clearance.disk} by {-clearance.value:.3g} m")
         extra = {"coarse_length": coarse} if coarse is not None else {}
         return Plan(
@@ -735,10 +816,22 @@ def _tangent_angle(point, centre, radius: float) -> tuple[float, float]:
     return theta, alpha
 
 
+def _extreme(key: np.ndarray, rel: np.ndarray, sign: int, eps: float = 1e-9) -> int:
+    """Index of the largest (`sign` +1) or smallest (-1) angle in `key`; among vertices
+    collinear with the extreme one (within `eps` radians), the farthest (`rel` are the
+    offsets from the viewpoint), so that a straight run of hull vertices is one leg."""
+    k = int(np.argmax(key)) if sign > 0 else int(np.argmin(key))
+    ties = np.flatnonzero(np.abs(key - key[k]) <= eps)
+    if len(ties) > 1:
+        k = int(ties[np.argmax(rel[ties, 0] ** 2 + rel[ties, 1] ** 2)])
+    return k
+
+
 def _length(x: np.ndarray, pts: np.ndarray) -> float:
     """Length of the polyline from x through `pts` ``(K, 2)`` (metres)."""
-    total = math.hypot(pts[0, 0] - x[0], pts[0, 1] - x[1])
-    if len(pts) > 1:
-        d = np.diff(pts, axis=0)
-        total += float(np.hypot(d[:, 0], d[:, 1]).sum())
+    px, py = float(x[0]), float(x[1])
+    total = 0.0
+    for qx, qy in pts.tolist():
+        total += math.hypot(qx - px, qy - py)
+        px, py = qx, qy
     return total
