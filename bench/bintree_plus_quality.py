@@ -18,7 +18,9 @@ it prints one row:
 - `fallback`: cases where `bintree-plus` handed over to `optimal` (``stats["fallback"]``).
 
 The ablation rows are `bintree-plus` with one fix switched off (``-check_legs`` etc.; see
-`planner.bintree_plus`). `--sizes` adds a timing table at fixed disk counts (no clusters,
+`planner.bintree_plus`; ``-bound`` runs with ``max_nodes=1000``); with a fix off the fallback
+still answers where the tree gives up, so compare their `fallback` counts, and the
+``-fallback`` row shows what the tree alone solves. `--sizes` adds a timing table at fixed disk counts (no clusters,
 `--size-cases` maps each). Timings on a shared machine are noisy: compare rows of one run.
 """
 
@@ -47,7 +49,9 @@ def planners(ablation: bool) -> dict[str, object]:
     out = {"bintree": BintreePlanner(), "bintree-plus": BintreePlusPlanner(), "optimal": OptimalPlanner()}
     if ablation:
         for fix in FIXES:
-            out[f"bintree-plus -{fix}"] = BintreePlusPlanner(**{fix: False})
+            # without the bound the tree grows exponentially: a smaller cap keeps the bench short
+            extra = {"max_nodes": 1000} if fix == "bound" else {}
+            out[f"bintree-plus -{fix}"] = BintreePlusPlanner(**{fix: False}, **extra)
         out["bintree-plus -fallback"] = BintreePlusPlanner(fallback=False)
     return out
 

@@ -356,9 +356,13 @@ class _Search:
             self._valid[i] = ok_all[k]
 
     # ----------------------------------------------------------------- avoidance choices
-    def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int):
+    def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False):
         """The left and right avoidance waypoints of the obstacle `blocker` (with its
-        cluster) seen from `x` on the way to `target`: a list of ``(side, disk, j)``."""
+        cluster) seen from `x` on the way to `target`: a list of ``(side, disk, j)``.
+
+        The extreme vertices are free of the group's disks when x lies outside every
+        polygon of the group. Where x is surrounded, or (`visible`) where x lies in the thin
+        band between a disk and its polygon, only the vertices x can see are considered."""
         pts, owners, idx = self.group_vertices(blocker)
         if len(pts) == 0:
             return []
@@ -386,16 +390,18 @@ class _Search:
             right, left = extent
             cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
             key = np.mod(angle - cut, TWO_PI)
-            picks = [(LEFT, _extreme(key, rel, +1)), (RIGHT, _extreme(key, rel, -1))]
-        else:  # surrounded (x in a pocket): the extreme vertices x can see
+        else:  # surrounded (x in a pocket): angles from the heading to the target
+            heading = math.atan2(target[1] - x[1], target[0] - x[0])
+            key = np.mod(angle - heading + math.pi, TWO_PI) - math.pi
+        if extent is None or visible:
             sub = members
             dist = segments_points_distance(np.broadcast_to(x, pts.shape), pts, self.centres[sub])
             seen = np.flatnonzero(~np.any(dist < self.limits[sub][None, :], axis=1))
             if len(seen) == 0:
                 return []
-            heading = math.atan2(target[1] - x[1], target[0] - x[0])
-            key = np.mod(angle[seen] - heading + math.pi, TWO_PI) - math.pi
-            picks = [(LEFT, int(seen[_extreme(key, rel[seen], +1)])), (RIGHT, int(seen[_extreme(key, rel[seen], -1)]))]
+            picks = [(LEFT, int(seen[_extreme(key[seen], rel[seen], +1)])), (RIGHT, int(seen[_extreme(key[seen], rel[seen], -1)]))]
+        else:
+            picks = [(LEFT, _extreme(key, rel, +1)), (RIGHT, _extreme(key, rel, -1))]
         out = []
         for side, k in picks:
             disk, j = int(owners[k]), int(idx[k])
@@ -408,15 +414,23 @@ class _Search:
         """Waypoints ``(side, disk, j, target)`` around `blocker` whose leg from `x` is free;
         a blocked leg avoids its own blocker on the way (fix 1)."""
         out = []
+        group = self.group(blocker)
         for side, disk, j in self.extremes(x, target, blocker):
             point = self.vertices(disk)[j]
             hit = self.first_blocker(x, point) if self.p.check_legs else -1
+            if hit >= 0 and hit in group:  # x is inside a polygon of the group: see above
+                alt = [e for e in self.extremes(x, target, blocker, visible=True) if e[0] == side]
+                if not alt:
+                    continue
+                _side, disk, j = alt[0]
+                point = self.vertices(disk)[j]
+                hit = self.first_blocker(x, point)
             if hit < 0:
                 key = (disk, j, side)
                 if key not in seen:
                     seen.add(key)
                     out.append((side, disk, j, target))
-            elif depth < self.p.max_leg_depth and hit not in self.group(blocker):
+            elif depth < self.p.max_leg_depth and hit not in group:
                 out.extend(self.reach(x, point, hit, depth + 1, seen))
         return out
 
