@@ -48,10 +48,10 @@ def test_cell_is_free_only_when_its_whole_square_is_outside():
     np.testing.assert_array_equal(free, expected)
 
 
-def test_walled_in_goal_is_no_path_and_says_it_is_not_a_proof():
+def test_walled_in_goal_is_limit_and_says_it_is_not_a_proof():
     ring = [[3 + 1.2 * np.cos(a), 1.2 * np.sin(a), 0.5] for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)]
     plan = GridAStarPlanner(resolution=0.05).plan(Problem.from_disks([0, 0], [3, 0], ring))
-    assert plan.status is PlanStatus.NO_PATH
+    assert plan.status is PlanStatus.LIMIT
     assert "not a proof" in plan.message and plan.stats["proof"] is False
 
 
@@ -110,4 +110,4 @@ def test_grid_astar_never_collides(disks, start, goal, resolution, smooth):
         np.testing.assert_array_equal(plan.waypoints[-1], problem.goal)
         assert not polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides
     else:
-        assert plan.status is PlanStatus.NO_PATH
+        assert plan.status is PlanStatus.LIMIT

@@ -57,6 +57,8 @@ def test_inside_start_and_goal_are_statuses(name, problems):
 
 @pytest.mark.parametrize("name", PLANNERS)
 def test_deterministic(name, problems):
+    if not registry.get_spec(name).deterministic:
+        pytest.skip(f"{name} depends on its wall-clock budget")
     planner = registry.make(name)
     for problem in problems[:4]:
         first, second = planner.plan(problem), planner.plan(problem)

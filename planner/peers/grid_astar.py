@@ -15,8 +15,9 @@ Safety, by construction:
   same exact test (without the tolerance, so the exact checker's ``TOL`` is pure slack).
 
 Completeness: resolution-limited. A gap narrower than about two cells is invisible to the
-grid, so `no_path` from this planner means "the grid search exhausted at this resolution",
-never a proof that no path exists (``stats["proof"]`` is False and the message says so).
+grid, so when the grid search exhausts the status is `limit` (the resolution is the cap),
+never `no_path`, which the contract keeps for proofs (``stats["proof"]`` is False and the
+message says so).
 """
 
 from __future__ import annotations
@@ -137,7 +138,7 @@ class GridAStarPlanner:
         if not sources or not targets:
             which = "start" if not sources else "goal"
             return Plan.failed(
-                PlanStatus.NO_PATH,
+                PlanStatus.LIMIT,
                 f"the {which} cannot be joined to a free grid cell at resolution {h} m (not a proof that no path exists)",
                 proof=False,
                 expanded=0,
@@ -148,7 +149,7 @@ class GridAStarPlanner:
         stats["expanded"] = expanded
         if cells is None:
             return Plan.failed(
-                PlanStatus.NO_PATH,
+                PlanStatus.LIMIT,
                 f"grid search exhausted at resolution {h} m (not a proof that no path exists)",
                 proof=False,
                 **stats,
