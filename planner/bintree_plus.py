@@ -73,6 +73,8 @@ class BintreePlusPlanner:
     - `grid_from`: from this many disks on, blocking tests walk a uniform grid
       (`planner.spatial.DiskGrid`) instead of testing every disk with numpy.
     - `hull_steps`: legs along a cluster's hull made in one tree step.
+    - `skip_corners`: a child whose first leg turns back sharply is tried straight from
+      the waypoint before its parent's (an any-angle repair, as in Theta*).
     - `tighten_passes`: rounds of rebuilding the runs around each disk (each round starts
       from the tangent points the previous one found).
     - `check_legs`, `first_entered`, `multi_waypoints`, `tighten`, `clusters`, `bound`,
@@ -87,6 +89,7 @@ class BintreePlusPlanner:
     tighten_passes: int = 2
     grid_from: int = 150
     hull_steps: int = 1
+    skip_corners: bool = True
     check_legs: bool = True
     first_entered: bool = True
     multi_waypoints: bool = True
@@ -411,28 +414,55 @@ class _Search:
         return out
 
     def reach(self, x, target, blocker: int, depth: int, seen: set) -> list:
-        """Waypoints ``(side, disk, j, target)`` around `blocker` whose leg from `x` is free;
-        a blocked leg avoids its own blocker on the way (fix 1)."""
-        out = []
+        """Waypoints ``(side, disk, j, target, prefix)`` around `blocker` whose leg from `x`
+        is free; a blocked leg avoids its own blocker on the way (fix 1). `prefix` is an
+        entry point (see `entry`) to pass before vertex j, or None."""
+        out: list = []
+        detours: list = []
         group = self.group(blocker)
         for side, disk, j in self.extremes(x, target, blocker):
             point = self.vertices(disk)[j]
             hit = self.first_blocker(x, point) if self.p.check_legs else -1
-            if hit >= 0 and hit in group:  # x is inside a polygon of the group: see above
-                alt = [e for e in self.extremes(x, target, blocker, visible=True) if e[0] == side]
-                if not alt:
+            if hit >= 0 and hit in group:
+                # x lies between a disk of the group and its polygon: enter that disk's
+                # polygon where the tangent from x meets it, then follow its vertices
+                point, j = self.entry(x, side, hit)
+                if self.first_blocker(x, point) >= 0:
                     continue
-                _side, disk, j = alt[0]
-                point = self.vertices(disk)[j]
-                hit = self.first_blocker(x, point)
+                key = (hit, j, side, "entry")
+                if key not in seen:
+                    seen.add(key)
+                    out.append((side, hit, j, target, point))
+                continue
             if hit < 0:
                 key = (disk, j, side)
                 if key not in seen:
                     seen.add(key)
-                    out.append((side, disk, j, target))
+                    out.append((side, disk, j, target, None))
             elif depth < self.p.max_leg_depth and hit not in group:
-                out.extend(self.reach(x, point, hit, depth + 1, seen))
+                detours.append((point, hit))
+        # detours last, so that a waypoint reached directly keeps its own target
+        for point, hit in detours:
+            out.extend(self.reach(x, point, hit, depth + 1, seen))
         return out
+
+    def entry(self, x, side: int, disk: int) -> tuple[np.ndarray, int]:
+        """Where the tangent from x to `disk` (travelling with `side`'s orientation) meets
+        the disk's polygon, for an x inside the polygon but outside the disk: the meeting
+        point of that tangent with the tangent of the next polygon edge, and the index of
+        the vertex that edge leads to."""
+        s = _ORIENTATION[side]
+        c, r = self.centres[disk], float(self.radii[disk])
+        theta, alpha = _tangent_angle(x, c, r)
+        arrive = theta + s * alpha
+        step = TWO_PI / self.m
+        edge = TWO_PI * np.arange(self.m) / self.m - s * step / 2  # tangent angle of the edge into vertex j
+        progress = np.mod(s * (edge - arrive), TWO_PI)
+        j = int(np.argmin(progress))
+        delta = float(progress[j])
+        mid = arrive + s * delta / 2
+        point = c + (r / math.cos(delta / 2)) * np.array([math.cos(mid), math.sin(mid)])
+        return point, j
 
     def chain(self, x, side: int, disk: int, j: int, target):
         """Circumscribed waypoints from vertex j of `disk`, travelling in the direction of
@@ -544,8 +574,17 @@ class _Search:
             for disk, point in self.reach_apex(x, self.goal, blocker, 0):
                 out.append((point[None, :], [disk], (disk, round(point[0], 9), round(point[1], 9))))
             return out
-        for side, disk, j, target in self.reach(x, self.goal, blocker, 0, set()):
+        for side, disk, j, target, prefix in self.reach(x, self.goal, blocker, 0, set()):
+            if prefix is not None and not (
+                self.valid(disk)[j]
+                and self.local_free(prefix[0], prefix[1], *self.vertices(disk)[j].tolist(), self.near(disk))
+            ):
+                out.append((prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9))))
+                continue
             pts, labels, key = self.chain(x, side, disk, j, target)
+            if prefix is not None:
+                pts = np.vstack([prefix[None, :], pts])
+                labels = [disk] + labels
             out.append((pts, labels, key))
         return out
 
@@ -592,8 +631,11 @@ class _Search:
                     best_total = total
                     heapq.heappush(heap, (total, total, k, True))
                 continue
+            kp = nodes[k][2]
             for pts, disk, key in kids:
-                g2 = g + _length(x, pts)
+                parent, g2 = k, g + _length(x, pts)
+                if self.p.skip_corners and kp >= 0:
+                    pts, disk, parent, g2 = self.skip_corner(nodes, k, pts, disk, parent, g2)
                 prior = best_g.get(key)
                 if prior is not None and g2 >= prior - 1e-12:
                     continue
@@ -601,10 +643,32 @@ class _Search:
                 if f2 >= best_total:
                     continue
                 best_g[key] = g2
-                nodes.append((pts, disk, k, g2))
+                nodes.append((pts, disk, parent, g2))
                 self.pushed += 1
                 heapq.heappush(heap, (f2, g2, len(nodes) - 1, False))
         return "search ran out of branches"
+
+    def skip_corner(self, nodes, k, pts, labels, parent, g2, bend: float = 0.35):
+        """Any-angle repair (as in Theta*): a child of node k whose first leg turns back
+        sharply (more than `bend` radians) at k's waypoint x is tried straight from the
+        waypoint before x; if that leg is free the child skips x. Returns the child's
+        (points, labels, parent, g)."""
+        own, own_labels, kp, _g = nodes[k]
+        x = own[-1]
+        before = own[-2] if len(own) > 1 else nodes[kp][0][-1]
+        a = x - before
+        b = pts[0] - x
+        na, nb = math.hypot(a[0], a[1]), math.hypot(b[0], b[1])
+        if na == 0.0 or nb == 0.0 or (a[0] * b[0] + a[1] * b[1]) > math.cos(bend) * na * nb:
+            return pts, labels, parent, g2
+        if self.first_blocker(before, pts[0]) >= 0:
+            return pts, labels, parent, g2
+        merged = np.vstack([own[:-1], pts]) if len(own) > 1 else pts
+        merged_labels = list(own_labels[:-1]) + list(labels) if len(own) > 1 else list(labels)
+        g_new = nodes[kp][3] + _length(nodes[kp][0][-1], merged)
+        if g_new < g2:
+            return merged, merged_labels, kp, g_new
+        return pts, labels, parent, g2
 
     def search_levels(self):
         """Fix 5 off: the seed's level-by-level expansion of every leaf, no bound, no merge."""
