@@ -786,6 +786,7 @@ class _Search:
         out_p, out_l = [points[0]], [labels[0]]
         i, n = 1, len(points)
         changed = False
+        last_start = None  # where the previous run begins in out_p
         while i < n - 1:
             disk = labels[i]
             k = i
@@ -793,6 +794,22 @@ class _Search:
                 k += 1
             run = points[i : k + 1]
             prev, nxt = out_p[-1], points[k + 1]
+            if disk >= 0 and last_start is not None and last_start >= 1:
+                # does the path still need the previous disk at all? wrap this one from
+                # the point before the previous run
+                before = out_p[last_start - 1]
+                skip = self.wrap(before, nxt, disk, run)
+                if skip is not None:
+                    old = np.vstack([*out_p[last_start - 1 :], *run, nxt])
+                    cand = np.vstack([before[None, :], skip, nxt[None, :]]) if len(skip) else np.vstack([before, nxt])
+                    if polyline_length(cand) < polyline_length(old) - 1e-12 and self.polyline_free(cand):
+                        del out_p[last_start:], out_l[last_start:]
+                        out_p.extend(skip)
+                        out_l.extend([disk] * len(skip))
+                        changed = True
+                        last_start = None if len(skip) == 0 else len(out_p) - len(skip)
+                        i = k + 1
+                        continue
             new = self.wrap(prev, nxt, disk, run) if disk >= 0 else None
             if new is not None:
                 old = np.vstack([prev, *run, nxt])
@@ -800,6 +817,8 @@ class _Search:
                 if polyline_length(cand) < polyline_length(old) - 1e-12 and self.polyline_free(cand):
                     run = list(new)
                     changed = True
+            if disk >= 0 and len(run):
+                last_start = len(out_p)
             out_p.extend(run)
             out_l.extend([disk] * len(run))
             i = k + 1
