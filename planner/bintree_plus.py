@@ -86,7 +86,7 @@ class BintreePlusPlanner:
     tight_step: float = 0.05
     max_nodes: int = 4000
     max_leg_depth: int = 4
-    tighten_passes: int = 2
+    tighten_passes: int = 1
     grid_from: int = 150
     hull_steps: int = 1
     skip_corners: bool = True
