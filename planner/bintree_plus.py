@@ -5,8 +5,8 @@ counter-clockwise travel around a disk's centre and ``-1`` for clockwise.
 
 The seed's idea is kept: from a tree node X heading for the goal G, the obstacle in the way
 is avoided on its left and on its right through waypoints built from tangents, and the
-shortest branch to reach G wins. Each known flaw of the seed (`docs`: the algorithm note,
-flaws 1-6) has its fix, and each fix can be switched off to measure its gain:
+shortest branch to reach G wins. Each known flaw of the seed (the algorithm note,
+`shared/notes/algorithm.md`, flaws 1-6) has its fix, and each fix can be switched off to measure its gain:
 
 1. `check_legs`: every new leg X -> waypoint is checked against all disks; a blocked leg
    avoids its blocker on the way to that waypoint (left and right again, up to
@@ -24,12 +24,19 @@ flaws 1-6) has its fix, and each fix can be switched off to measure its gain:
 4. `clusters`: a connected cluster of overlapping disks is one obstacle: its left and right
    extremes seen from X (the angular extent of the whole cluster) are the waypoints, taken
    among the cluster's polygon vertices that lie outside every disk. Where a cluster
-   surrounds X (a pocket), the extreme *visible* vertices are used.
+   surrounds X (a pocket), the extreme *visible* vertices are used; where X lies between a
+   disk and its polygon, the tangent from X enters that polygon at an extra point (`entry`).
+   Walking around a cluster, a notch between two disks is crossed by a jump to the next
+   hull vertex (`hull_steps`).
 5. `bound`: best-first expansion by ``length so far + straight distance to G`` with
    branch-and-bound (a branch that cannot beat the best complete path is dropped; the first
    complete path taken off the queue is the best of the tree) and merging of branches that
    reach the same polygon vertex (only the shorter is kept). Off, the tree is expanded level
    by level like the seed's, every complete leaf is kept, and the shortest is chosen.
+   (`skip_corners`: a child whose first leg turns back sharply is also tried straight from
+   the waypoint before its parent, as Theta* does; the search's cost then follows the
+   obstacles near the path, not the map's size, and a uniform grid (`planner.spatial`)
+   culls the blocking tests on large maps.)
 6. `fallback`: the search is capped at `max_nodes` expansions; when it hits the cap or runs
    out of branches (which proves nothing), the exact `planner.optimal` search answers
    instead, and ``stats["fallback"] = 1`` with ``stats["fallback_reason"]`` says so. A path
