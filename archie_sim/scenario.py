@@ -27,6 +27,7 @@ NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
 TOP_KEYS = ("schema", "name", "description", "start", "goal", "robot", "obstacles")
 REQUIRED_KEYS = ("name", "start", "goal", "obstacles")
 ROBOT_KEYS = ("hip_length", "margin")
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available: ~10x faster
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,10 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     """Parse and validate YAML text (e.g. a file's content carried to another machine)."""
     try:
-        data = yaml.safe_load(text)
+        try:
+            data = yaml.load(text, Loader=_LOADER)
+        except yaml.YAMLError:
+            data = yaml.safe_load(text)  # the pure-Python parser words errors best
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "(file)"
