@@ -99,14 +99,16 @@ class TaskOutput:
 
 @contextlib.contextmanager
 def time_limit(seconds: float | None):
-    """Raise `RunTimeLimit` in this thread after `seconds` (only in the main thread of a
-    POSIX process; elsewhere a no-op, and the executor's backstop applies)."""
-    usable = (
-        seconds is not None and seconds > 0 and hasattr(signal, "setitimer")
-        and threading.current_thread() is threading.main_thread()
-    )
-    if not usable:
+    """Raise `RunTimeLimit` in this thread after `seconds`: by SIGALRM in the main thread of
+    a POSIX process; in another thread (a Dask worker runs tasks in threads) by an
+    asynchronous exception raised in this thread by a timer, which takes effect between
+    Python bytecodes (not inside one long native call). The executor's backstop remains."""
+    if seconds is None or not seconds > 0:
         yield
+        return
+    if not (hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()):
+        with _thread_time_limit(seconds):
+            yield
         return
 
     def _ring(signum, frame):
@@ -119,6 +121,39 @@ def time_limit(seconds: float | None):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+
+
+@contextlib.contextmanager
+def _thread_time_limit(seconds: float):
+    import ctypes
+
+    target = threading.get_ident()
+    lock = threading.Lock()
+    state = {"done": False}
+
+    def _ring():
+        with lock:
+            if not state["done"]:
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(
+                    ctypes.c_ulong(target), ctypes.py_object(_ThreadTimeLimit))
+                state["fired"] = True
+
+    timer = threading.Timer(seconds, _ring)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    except _ThreadTimeLimit:
+        raise RunTimeLimit(f"past the time limit of {seconds:g} s") from None
+    finally:
+        with lock:
+            state["done"] = True
+        timer.cancel()
+
+
+class _ThreadTimeLimit(RunTimeLimit):
+    """What the timer raises in the worker thread (turned into a `RunTimeLimit` with its
+    message by `_thread_time_limit`)."""
 
 
 def failed_result(scenario: Scenario, label: str, status: str, message: str, optimal_length=None, repeats=0) -> RunResult:

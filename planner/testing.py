@@ -51,16 +51,22 @@ class RaisingPlanner:
 @dataclass(frozen=True)
 class SleepingPlanner:
     """Sleeps `seconds`, then plans the straight line; `crash` ends the process instead
-    (a worker dying in native code)."""
+    (a worker dying in native code); `busy` spins in Python bytecode instead of sleeping."""
 
     name: ClassVar[str] = "testing-sleep"
     seconds: float = 0.2
     crash: bool = False
+    busy: bool = False
 
     def plan(self, problem: Problem) -> Plan:
         if self.crash:
             os._exit(3)
-        time.sleep(self.seconds)
+        if self.busy:
+            end = time.perf_counter() + self.seconds
+            while time.perf_counter() < end:
+                pass
+        else:
+            time.sleep(self.seconds)
         return StraightPlanner().plan(problem)
 
 

@@ -168,3 +168,24 @@ def test_an_unreachable_scheduler_is_one_clear_line(tmp_path, capsys):
     executor = DaskExecutor(scheduler="tcp://127.0.0.1:9", connect_timeout=2)
     with pytest.raises(DaskExecutorError, match="cannot reach the Dask scheduler"):
         list(executor.map_unordered(math.sqrt, [1.0]))
+
+
+def test_the_per_run_time_limit_holds_in_dask_worker_threads(scenarios, tmp_path, testing_planners):
+    """A run past --time-limit is a `limit` row under both executors (SIGALRM in a local
+    pool process, an asynchronous exception in a Dask worker thread)."""
+    pytest.importorskip("distributed")
+    import shutil
+
+    folder = tmp_path / "one"
+    folder.mkdir()
+    first = sorted(scenarios.iterdir())[0]
+    shutil.copy(first, folder / first.name)
+    rows = {}
+    for executor in ("local", "dask-local"):
+        _sweep(folder, tmp_path / executor, planners=("testing-sleep:busy=true,seconds=30", "optimal"),
+               executor=executor, time_limit=1.0, jobs=1)
+        rows[executor] = _rows(tmp_path / executor / "results.csv")
+    assert rows["local"] == rows["dask-local"]
+    slow, fast = rows["local"]
+    assert slow["status"] == "limit" and "time limit of 1 s" in slow["error"]
+    assert fast["status"] == "solved"
