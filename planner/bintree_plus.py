@@ -66,6 +66,7 @@ then travels clockwise around the disk."""
 RIGHT = 1
 _ORIENTATION = {LEFT: -1, RIGHT: +1}
 _SAME_POINT = 1e-9
+_PYTHON_BELOW = 24  # up to this many disks, blocking tests run in plain Python
 
 
 @dataclass(frozen=True)
@@ -172,6 +173,8 @@ class _Search:
             return -1
         if self.grid is not None:
             return self._grid_first_blocker(a, b)
+        if self.n <= _PYTHON_BELOW and self.p.first_entered:
+            return self._py_first_blocker(float(a[0]), float(a[1]), float(b[0]), float(b[1]))
         ax, ay = float(a[0]), float(a[1])
         dx, dy = float(b[0]) - ax, float(b[1]) - ay
         dd = dx * dx + dy * dy
@@ -199,6 +202,34 @@ class _Search:
         perp2 = np.maximum(rx[idx] ** 2 + ry[idx] ** 2 - along**2, 0.0)
         entry = along - np.sqrt(np.maximum(self.radii[idx] ** 2 - perp2, 0.0))
         return int(idx[np.argmin(entry)])
+
+    def _py_first_blocker(self, ax: float, ay: float, bx: float, by: float) -> int:
+        """`first_blocker` in plain Python, faster than numpy for a few disks."""
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        length = math.sqrt(dd)
+        cx, cy, lim, rr = self.cxl, self.cyl, self.liml, self.rl
+        best, best_entry = -1, math.inf
+        for k in range(self.n):
+            limit = lim[k]
+            if limit <= 0.0:
+                continue
+            px, py = cx[k] - ax, cy[k] - ay
+            proj = px * dx + py * dy
+            t = proj / dd if dd > 0.0 else 0.0
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ex, ey = px - t * dx, py - t * dy
+            if ex * ex + ey * ey >= limit * limit:
+                continue
+            if length > 0.0:
+                along = proj / length
+                perp2 = max(px * px + py * py - along * along, 0.0)
+                entry = along - math.sqrt(max(rr[k] * rr[k] - perp2, 0.0))
+            else:
+                entry = 0.0
+            if entry < best_entry:
+                best, best_entry = k, entry
+        return best
 
     def _grid_first_blocker(self, a: np.ndarray, b: np.ndarray) -> int:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
@@ -474,10 +505,10 @@ class _Search:
     def chain(self, x, side: int, disk: int, j: int, target):
         """Circumscribed waypoints from vertex j of `disk`, travelling in the direction of
         `side`: along the disk's polygon until `target` is in view of the disk, the next leg
-        is blocked, or the next vertex lies inside a neighbour. In that last case (a notch
-        of a cluster) the walk jumps to the same side's extreme vertex of the cluster seen
-        from the current vertex (the next vertex of its hull) and goes on, at most
-        `hull_steps` times. Returns the points ``(K, 2)``, the disk of each point, and the
+        is blocked, or the next vertex lies inside a neighbour. Unless a leg was blocked,
+        while the cluster still stands between the current vertex and `target` the walk
+        jumps to the same side's extreme vertex of the cluster seen from the current vertex
+        (the next vertex of its hull) and goes on, at most `hull_steps` times. Returns the points ``(K, 2)``, the disk of each point, and the
         merge key ``(disk, j)`` of the last one."""
         multi = self.p.clusters and len(self.group(disk)) > 1
         members = self.group(disk).tolist() if multi else []
@@ -487,7 +518,7 @@ class _Search:
             run, j, notch = self.polygon_steps(side, disk, j, target)
             pts.extend(run)
             labels.extend([disk] * len(run))
-            if not (multi and notch) or jump == self.p.hull_steps:
+            if not multi or notch is None or jump == self.p.hull_steps:
                 break
             cur = pts[-1]
             if self.local_free(cur[0], cur[1], float(target[0]), float(target[1]), members):
@@ -505,8 +536,8 @@ class _Search:
 
     def polygon_steps(self, side: int, disk: int, j: int, target):
         """Vertices of `disk`'s polygon from j on, in the travel direction of `side`, until
-        `target` is in view of the disk or the next vertex is invalid (`notch` True) or the
-        next edge is blocked. Polygon edges can only enter the disks `near` this one.
+        `target` is in view of the disk (`notch` False), the next vertex is invalid (`notch`
+        True) or the next edge is blocked (`notch` None). Polygon edges can only enter the disks `near` this one.
         Returns ``[(x, y), ...]``, the last index and `notch`."""
         s = _ORIENTATION[side]
         vx, vy = self._vertex_lists(disk)
@@ -515,7 +546,7 @@ class _Search:
         cx, cy, lim = self.cxl[disk], self.cyl[disk], self.liml[disk]
         tx, ty = float(target[0]), float(target[1])
         picked = [(vx[j], vy[j])]
-        notch = False
+        notch = False  # True: stopped at a notch; False: the target is in view; None: blocked
         for step in range(self.m - 1):
             px, py = vx[j], vy[j]
             # does the disk still stand between this vertex and the target?
@@ -532,6 +563,7 @@ class _Search:
                 notch = True
                 break
             if near and not self.local_free(px, py, vx[nxt], vy[nxt], near):
+                notch = None
                 break
             j = nxt
             picked.append((vx[j], vy[j]))
