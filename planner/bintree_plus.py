@@ -404,6 +404,10 @@ class _Search:
         The extreme vertices are free of the group's disks when x lies outside every
         polygon of the group. Where x is surrounded, or (`visible`) where x lies in the thin
         band between a disk and its polygon, only the vertices x can see are considered."""
+        if not visible:
+            quick = self._single_extremes(x, blocker)
+            if quick is not None:
+                return quick
         pts, owners, idx = self.group_vertices(blocker)
         if len(pts) == 0:
             return []
@@ -448,6 +452,40 @@ class _Search:
             disk, j = int(owners[k]), int(idx[k])
             if not self.p.clusters and not self.valid(disk)[j]:
                 continue  # the seed's step 3.4: a waypoint inside another disk is deleted
+            out.append((side, disk, j))
+        return out
+
+    def _single_extremes(self, x, disk: int):
+        """`extremes` for a disk alone in its group, in closed form: the supporting vertex
+        on each side is one of the two vertices around the point where the tangent from x
+        touches the polygon's circumcircle. None (use the general way) when x is inside
+        that circumcircle or a candidate vertex lies inside another disk."""
+        if self.p.clusters:
+            if len(self.clusters.cluster_of(disk)) != 1:
+                return None
+        if self.radii[disk] <= TOL:
+            return None
+        cx, cy = self.cxl[disk], self.cyl[disk]
+        px, py = float(x[0]) - cx, float(x[1]) - cy
+        d = math.hypot(px, py)
+        rho = float(self.rho[disk])
+        if d <= rho * (1.0 + 1e-9):
+            return None
+        theta = math.atan2(py, px)
+        gamma = math.acos(rho / d)
+        vx, vy = self._vertex_lists(disk)
+        ok = self._valid_list(disk)
+        step = TWO_PI / self.m
+        out = []
+        for side, psi, sign in ((LEFT, theta - gamma, 1.0), (RIGHT, theta + gamma, -1.0)):
+            lo = int(math.floor(psi / step)) % self.m
+            hi = (lo + 1) % self.m
+            if not (ok[lo] and ok[hi]):
+                return None
+            ax, ay = vx[lo] - x[0], vy[lo] - x[1]
+            bx, by = vx[hi] - x[0], vy[hi] - x[1]
+            turn = ax * by - ay * bx  # > 0: hi is counter-clockwise of lo seen from x
+            j = hi if turn * sign > 0 else lo
             out.append((side, disk, j))
         return out
 
