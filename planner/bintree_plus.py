@@ -95,7 +95,7 @@ class BintreePlusPlanner:
     max_nodes: int = 4000
     max_leg_depth: int = 4
     tighten_passes: int = 1
-    grid_from: int = 150
+    grid_from: int = 48
     hull_steps: int = 1
     skip_corners: bool = True
     check_legs: bool = True
