@@ -212,3 +212,40 @@ def test_generated_maps_with_clusters_are_safe_and_complete():
             assert_sound(problem, plan, optimum)
         else:
             assert plan.status is optimum.status
+
+
+# ---------------------------------------------------------------- regressions
+# Random maps where earlier versions took a long way round: a viewpoint inside a neighbour's
+# polygon band (1008), a detour waypoint shadowing a direct one (1411), a zigzag corner (390).
+REGRESSIONS = {
+    "random-1008": ([0.0, 0.0], [10.0, 1.648064], [[0.441801, -1.647682, 0.540265], [0.441801, -1.647682, 0.540265], [0.441801, -1.647682, 0.270132], [2.090295, 3.873944, 0.13313], [1.510408, -1.667021, 1.295945], [1.876672, 0.302261, 0.393724], [4.567999, -0.402015, 0.551702], [6.547044, 2.92379, 1.10719], [8.088119, -2.706243, 1.311267], [1.378672, -3.749985, 1.391375], [6.502111, -2.097231, 0.723513], [1.852086, 1.268289, 0.199473], [6.717482, 1.837539, 0.72363], [2.832382, 0.424804, 1.428205]]),
+    "random-1411": ([0.0, 0.0], [10.0, 1.563388], [[3.206049, 0.253412, 0.846624], [4.624248, -0.554468, 0.166188], [5.317456, -0.380395, 0.237858], [6.129917, 1.125539, 0.788195], [9.926124, -1.904565, 0.622437], [3.71881, 2.558953, 0.912203], [3.603308, 0.062193, 0.436062], [6.840075, 1.368214, 0.01659], [0.480237, 3.271448, 0.146248], [2.603575, 0.268934, 1.372902], [2.17044, 2.021927, 0.372651], [3.990953, 1.200308, 1.134057], [6.58038, 3.730793, 1.19812], [5.93219, -0.471671, 0.269759]]),
+    "random-390": ([0.0, 0.0], [10.0, -2.63412], [[0.674736, -1.133221, 0.181357], [5.192082, 3.317483, 0.679426], [3.620845, 2.008846, 0.226175], [6.406451, -2.947893, 1.168655], [5.213995, -1.113368, 0.748364], [0.808022, -1.602178, 0.24229], [0.242143, 1.654077, 1.173846], [9.75739, 2.474569, 0.911236], [6.060989, -3.110638, 1.330871], [7.671263, -2.587081, 0.0891], [7.935372, 2.35183, 1.459564], [6.80511, -1.258579, 0.178938], [7.827912, -1.724853, 0.904394], [6.32158, -0.213724, 1.147231], [5.321762, 1.230761, 0.596636], [4.576644, -0.533534, 1.009337], [4.688191, 0.614217, 0.071938], [3.219824, 3.081466, 1.314537], [9.138112, -2.170914, 0.29536], [6.274767, 2.769085, 0.383877], [8.929447, -0.49888, 1.084516], [9.596373, 2.654552, 0.757557], [4.476, 1.623437, 0.05645], [3.092564, -3.142969, 0.29946]]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(REGRESSIONS))
+def test_regression_maps_are_near_optimal(name):
+    start, goal, disks = REGRESSIONS[name]
+    problem = Problem.from_disks(start, goal, disks)
+    optimum = OPTIMAL.plan(problem)
+    plan = PLUS.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0
+    assert plan.length <= optimum.length * 1.01
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(disks=st.lists(disk, min_size=1, max_size=14), gy=st.floats(-2.0, 2.0))
+def test_property_grid_walk_agrees_with_the_exact_checker(disks, gy):
+    """The grid-walk blocking test (used on large maps) forced on small ones."""
+    problem = Problem.from_disks([0.0, 0.0], [10.0, gy], np.array(disks).reshape(-1, 3))
+    plan = BintreePlusPlanner(grid_from=1).plan(problem)
+    if problem.endpoint_status() is not None:
+        assert plan.status is problem.endpoint_status()
+        return
+    optimum = OPTIMAL.plan(problem)
+    if optimum.solved:
+        assert_sound(problem, plan, optimum)
+    else:
+        assert plan.status is optimum.status
