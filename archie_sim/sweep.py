@@ -415,14 +415,20 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     sweep = SweepDir(options.out)
     done = _start_files(sweep, options.resume)
     by_name = {s.name: s for s in scenarios}
-    tasks = []
+    work: list[tuple[Scenario, tuple[PlannerRef, ...]]] = []
     skipped = 0
     for scenario in scenarios:
         todo = tuple(ref for ref in refs if (scenario.name, ref.label) not in done)
         skipped += len(refs) - len(todo)
         if todo:
-            tasks.append(SweepTask(scenario.to_yaml(), scenario.file, todo, options.repeats,
-                                   options.simulate, options.follower, options.time_limit))
+            work.append((scenario, todo))
+
+    def make_tasks():  # lazily: each task's YAML text exists only while it is in flight
+        for scenario, todo in work:
+            yield SweepTask(scenario.to_yaml(), scenario.file, todo, options.repeats,
+                            options.simulate, options.follower, options.time_limit)
+
+    tasks = make_tasks()
     previous = provenance.read(sweep.meta) if options.resume else None
     meta = provenance.collect(
         list(options.argv) if options.argv is not None else None,
@@ -443,7 +449,7 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         meta["previous"] = {k: previous.get(k) for k in ("command", "started", "finished", "git")}
     provenance.write(sweep.meta, meta)
 
-    total = sum(len(t.planners) for t in tasks)
+    total = sum(len(todo) for _, todo in work)
     progress = Progress(total, stream)
     ran = 0
     hard_limit = None
@@ -451,7 +457,7 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         hard_limit = options.time_limit * (len(refs) + 1) + HARD_LIMIT_SLACK
     executor = make_executor(options.executor, options.jobs, scheduler=options.scheduler)
     try:
-        if tasks:
+        if work:
             for finished in executor.map_unordered(run_task, tasks, timeout=hard_limit):
                 output = finished.value if finished.ok else _rows_for_failed_task(finished, by_name)
                 _store(sweep, output, finished.task.source)
