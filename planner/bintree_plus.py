@@ -640,29 +640,34 @@ class _Search:
         return out
 
     # ----------------------------------------------------------------- the tree
-    def children(self, x: np.ndarray):
-        """``(points (K, 2), disk, key)`` for each child of a node at x, or None when x sees
-        the goal."""
+    def children(self, x: np.ndarray, came=None):
+        """``(points (K, 2), disks, key, came)`` for each child of a node at x, or None when
+        x sees the goal. `came` is ``(group, side)`` of the walk that ended at x: a child
+        turning back around that same group on the other side is not made (a shortest path
+        never reverses around the obstacle it is wrapping)."""
         blocker = self.first_blocker(x, self.goal)
         if blocker < 0:
             return None
         out = []
         if not self.p.multi_waypoints:
             for disk, point in self.reach_apex(x, self.goal, blocker, 0):
-                out.append((point[None, :], [disk], (disk, round(point[0], 9), round(point[1], 9))))
+                out.append((point[None, :], [disk], (disk, round(point[0], 9), round(point[1], 9)), None))
             return out
         for side, disk, j, target, prefix in self.reach(x, self.goal, blocker, 0, set()):
+            group = self.clusters.label(disk) if self.p.clusters else -1 - disk
+            if came is not None and came[0] == group and came[1] != side:
+                continue
             if prefix is not None and not (
                 self.valid(disk)[j]
                 and self.local_free(prefix[0], prefix[1], *self.vertices(disk)[j].tolist(), self.near(disk))
             ):
-                out.append((prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9))))
+                out.append((prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9)), (group, side)))
                 continue
             pts, labels, key = self.chain(x, side, disk, j, target)
             if prefix is not None:
                 pts = np.vstack([prefix[None, :], pts])
                 labels = [disk] + labels
-            out.append((pts, labels, key))
+            out.append((pts, labels, key, (group, side)))
         return out
 
     def run(self) -> Plan:
@@ -688,6 +693,7 @@ class _Search:
     def search_best_first(self):
         # node: (points leading to it (K, 2), disk, parent, g); node 0 is the start
         nodes = [(self.start[None, :], -1, -1, 0.0)]
+        came: dict = {}  # node -> (group, side) of the walk that reached it
         best_g: dict = {}
         heap = [(float(np.hypot(*(self.goal - self.start))), 0.0, 0, False)]
         best_total = math.inf
@@ -701,7 +707,7 @@ class _Search:
                 return "node cap reached"
             self.expanded += 1
             x = nodes[k][0][-1]
-            kids = self.children(x)
+            kids = self.children(x, came.get(k))
             if kids is None:
                 total = g + float(np.hypot(*(self.goal - x)))
                 if total < best_total:
@@ -709,7 +715,7 @@ class _Search:
                     heapq.heappush(heap, (total, total, k, True))
                 continue
             kp = nodes[k][2]
-            for pts, disk, key in kids:
+            for pts, disk, key, arrival in kids:
                 parent, g2 = k, g + _length(x, pts)
                 if self.p.skip_corners and kp >= 0:
                     pts, disk, parent, g2 = self.skip_corner(nodes, k, pts, disk, parent, g2)
@@ -721,6 +727,8 @@ class _Search:
                     continue
                 best_g[key] = g2
                 nodes.append((pts, disk, parent, g2))
+                if arrival is not None:
+                    came[len(nodes) - 1] = arrival
                 self.pushed += 1
                 heapq.heappush(heap, (f2, g2, len(nodes) - 1, False))
         return "search ran out of branches"
@@ -765,7 +773,7 @@ class _Search:
                 if total < best_total:
                     best, best_total = k, total
                 continue
-            for pts, disk, _key in kids:
+            for pts, disk, _key, _arrival in kids:
                 g2 = g + _length(x, pts)
                 nodes.append((pts, disk, k, g2))
                 self.pushed += 1
