@@ -2,6 +2,11 @@
 
 Everything is redrawn from the folder's files (results.csv, paths.jsonl, trajectories/), so
 `archie-sim report DIR` needs no planner and no simulation.
+
+Memory: the rows of results.csv are held (compact, slotted `RunResult` objects: the summary,
+its quantiles and the summary plots need them all); paths.jsonl is never loaded whole: one
+streamed pass keeps each scenario's margin and the byte offsets of the drawn scenarios'
+lines, and each picture reads its scenario's lines back, draws and lets them go.
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from archie_sim import provenance
 from archie_sim.errors import ResultsError
 from archie_sim.report_summary import format_table, summarize, write_summary_csv
 from archie_sim.results import read_results
-from archie_sim.sweepdir import SweepDir, read_artifacts, read_trajectory
+from archie_sim.sweepdir import ArtifactIndex, SweepDir, read_trajectory
 
 AUTO_ALL_LIMIT = 200  # --plots auto: every scenario up to this many, else failures only
 PLOT_MODES = ("none", "failures", "all", "auto")
@@ -39,10 +44,18 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
     colours = planner_colours(planners)
     table = summarize(rows, planners)
     write_summary_csv(sweep.summary, table)
-    artifacts = read_artifacts(sweep)
+    by_scenario: dict[str, list] = {}
+    for row in rows:
+        by_scenario.setdefault(row.scenario, []).append(row)
+    mode = plots
+    if mode == "auto":
+        mode = "all" if len(by_scenario) <= AUTO_ALL_LIMIT else "failures"
+    drawn = [name for name, group in by_scenario.items()
+             if mode == "all" or (mode == "failures" and needs_attention(group))]
+    index = ArtifactIndex(sweep, wanted=set(drawn))
     sweep.plots.mkdir(parents=True, exist_ok=True)
 
-    margins = {name: s.margin for name, s in artifacts.scenarios.items()}
+    margins = index.margins
     summary_plots = []
     if rows:
         summary_plots = [
@@ -56,17 +69,11 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
              report_plots.plot_pareto(sweep.plots / "summary-pareto.png", table, colours)),
         ]
 
-    by_scenario: dict[str, list] = {}
-    for row in rows:
-        by_scenario.setdefault(row.scenario, []).append(row)
-    mode = plots
-    if mode == "auto":
-        mode = "all" if len(by_scenario) <= AUTO_ALL_LIMIT else "failures"
     scenario_plots = []
     missing = 0
-    for name, group in by_scenario.items():
-        if mode == "none" or (mode == "failures" and not needs_attention(group)):
-            continue
+    for name in drawn:
+        group = by_scenario[name]
+        artifacts = index.artifacts(name)  # this scenario's lines of paths.jsonl only
         scenario = artifacts.scenarios.get(name)
         if scenario is None:
             missing += 1
@@ -90,6 +97,7 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
         note += f" Scenario pictures: {mode} (of {len(by_scenario)} scenarios)."
     from archie_sim.strata import strata_section
 
-    write_index(sweep.index, table, summary_plots, scenario_plots, meta, note.strip(), sections=[strata_section(sweep.root)])
+    write_index(sweep.index, table, summary_plots, scenario_plots, meta, note.strip(),
+                sections=[strata_section(sweep.root, results=rows)])
     print(format_table(table), file=stream)
     return table

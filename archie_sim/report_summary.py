@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from archie_sim.results import RunResult
+from archie_sim.results import RunResult, format_cell
 
 
 @dataclass(frozen=True)
@@ -86,14 +86,7 @@ def summarize(rows: Iterable[RunResult], order: Sequence[str] | None = None) -> 
     return table
 
 
-def _cell(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        if math.isinf(value):
-            return "inf"
-        return f"{value:.6g}"
-    return str(value)
+SIGNIFICANT = 6  # significant digits of summary.csv's floats
 
 
 def write_summary_csv(path: Path, table: Sequence[PlannerSummary]) -> None:
@@ -101,7 +94,7 @@ def write_summary_csv(path: Path, table: Sequence[PlannerSummary]) -> None:
         writer = csv.DictWriter(handle, fieldnames=SUMMARY_COLUMNS)
         writer.writeheader()
         for row in table:
-            writer.writerow({k: _cell(v) for k, v in asdict(row).items()})
+            writer.writerow({k: format_cell(v, SIGNIFICANT) for k, v in asdict(row).items()})
 
 
 def _show(value, kind: str) -> str:

@@ -12,16 +12,18 @@ import csv
 import dataclasses
 import json
 import math
+import os
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Iterable, Iterator, Mapping
 
 from archie_sim.errors import ResultsError
 
 SIM_STATUSES = ("reached", "contact", "timeout", "skipped", "error")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class RunResult:
     scenario: str
     planner: str
@@ -50,7 +52,7 @@ class RunResult:
     stats: str = "{}"  # the planner's stats as a JSON object
 
     def to_row(self) -> dict[str, str]:
-        return {name: _cell(getattr(self, name)) for name in COLUMNS}
+        return {name: format_cell(getattr(self, name)) for name in COLUMNS}
 
     @classmethod
     def from_row(cls, row: dict[str, str], source: str = "results.csv") -> "RunResult":
@@ -87,7 +89,11 @@ TIMING_COLUMNS = ("plan_ms_median", "plan_ms_min", "sim_wall_s")
 _KINDS = {f.name: f.type for f in dataclasses.fields(RunResult)}
 
 
-def _cell(value) -> str:
+def format_cell(value, significant: int | None = None) -> str:
+    """One CSV cell, as every CSV of a sweep folder writes it (results.csv, summary.csv,
+    difficulty.csv): None (and NaN) -> empty, booleans ``true``/``false``, infinities
+    ``inf``/``-inf``, other floats rounded to 9 decimals (``repr``, so they read back exactly)
+    or, with `significant`, to that many significant digits (``%g``); anything else ``str``."""
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -95,7 +101,9 @@ def _cell(value) -> str:
     if isinstance(value, float):
         if math.isnan(value):
             return ""
-        return repr(round(value, 9)) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+        if not math.isfinite(value):
+            return "inf" if value > 0 else "-inf"
+        return f"{value:.{significant}g}" if significant else repr(round(value, 9))
     return str(value)
 
 
@@ -144,11 +152,118 @@ def iter_results(path) -> Iterator[RunResult]:
         missing = [c for c in ("scenario", "planner", "status") if c not in (reader.fieldnames or [])]
         if missing:
             raise ResultsError(f"{path}: {missing[0]}: missing column (is this a results.csv?)")
+        shared: dict[str, str] = {}  # one string object per distinct text (names repeat)
         for line, row in enumerate(reader, start=2):
             if None in row.values() or None in row:
                 continue  # truncated or malformed trailing line
+            row = {k: shared.setdefault(v, v) if len(v) < 200 else v for k, v in row.items()}
             yield RunResult.from_row(row, f"{path}:{line}")
+        shared.clear()
 
 
 def stats_json(stats) -> str:
     return json.dumps(stats, sort_keys=True, default=str)
+
+
+# ----------------------------------------------------------------------------- streaming
+# results.csv may hold tens of thousands of rows: these read and rewrite it by byte offsets,
+# keeping a few integers per row in memory, never the rows themselves.
+
+
+def scan_rows(path) -> Iterator[tuple[int, bytes, list[str]]]:
+    """Every complete row of a results.csv as (byte offset, its raw bytes with the line end,
+    its cells), header excluded. A row whose quoted cell holds a line break is one row; a
+    truncated last row and a row with the wrong number of cells are skipped."""
+    with open(path, "rb") as handle:
+        header_raw = handle.readline()
+        width = len(next(csv.reader([header_raw.decode("utf-8", "surrogateescape")]), []))
+        offset = len(header_raw)
+        start, pending, quotes = offset, [], 0
+        for line in handle:
+            if not pending:
+                start = offset
+            pending.append(line)
+            offset += len(line)
+            quotes += line.count(b'"')
+            if quotes % 2:  # inside a quoted cell: this line break belongs to it
+                continue
+            raw = b"".join(pending)
+            pending, quotes = [], 0
+            if not raw.endswith(b"\n"):
+                return  # truncated last row
+            cells = next(csv.reader([raw.decode("utf-8", "surrogateescape")]), [])
+            if len(cells) == width:
+                yield start, raw, cells
+
+
+def header_of(path) -> list[str]:
+    with open(path, newline="") as handle:
+        return next(csv.reader(handle), [])
+
+
+def copy_clean(path) -> None:
+    """Rewrite results.csv in place without a truncated or malformed row (before appending)."""
+    path = Path(path)
+    tmp = Path(str(path) + ".tmp")
+    with open(path, "rb") as source, open(tmp, "wb") as out:
+        out.write(source.readline())
+        for _, raw, _ in scan_rows(path):
+            out.write(raw)
+    os.replace(tmp, path)
+
+
+def _renumber(keys, extra: dict[str, int], ranked: int, big: int):
+    """Give the provisional ids ``big + i`` of unranked names (``extra``: name -> i) the
+    ranks after the `ranked` ones, alphabetically."""
+    import numpy as np
+
+    if extra:
+        final = np.empty(len(extra), dtype=np.int64)
+        for k, name in enumerate(sorted(extra)):
+            final[extra[name]] = ranked + k
+        mask = keys >= big
+        keys[mask] = final[keys[mask] - big]
+    return keys
+
+
+def sort_results(path, scenario_rank: Mapping[str, int], planner_rank: Mapping[str, int]) -> int:
+    """Rewrite results.csv in place sorted by scenario (by `scenario_rank`, then unranked
+    names alphabetically) and planner (likewise), one row per pair (the last one written
+    wins); returns the number of rows. Memory: four integers per row (offsets and ranks),
+    plus the unranked names."""
+    import numpy as np
+
+    path = Path(path)
+    columns = header_of(path)
+    i_s, i_p = columns.index("scenario"), columns.index("planner")
+    s_keys, p_keys, offsets, lengths = array("q"), array("q"), array("q"), array("q")
+    extra_s: dict[str, int] = {}
+    extra_p: dict[str, int] = {}
+    big = 1 << 40  # unranked names: provisional ids above every rank, renumbered below
+    for offset, raw, cells in scan_rows(path):
+        s = scenario_rank.get(cells[i_s])
+        if s is None:
+            s = big + extra_s.setdefault(cells[i_s], len(extra_s))
+        p = planner_rank.get(cells[i_p])
+        if p is None:
+            p = big + extra_p.setdefault(cells[i_p], len(extra_p))
+        s_keys.append(s)
+        p_keys.append(p)
+        offsets.append(offset)
+        lengths.append(len(raw))
+    s_arr = _renumber(np.array(s_keys, dtype=np.int64), extra_s, len(scenario_rank), big)
+    p_arr = _renumber(np.array(p_keys, dtype=np.int64), extra_p, len(planner_rank), big)
+    order = np.lexsort((np.arange(len(s_arr)), p_arr, s_arr))
+    if len(order):  # the last row of each (scenario, planner) pair
+        s_sorted, p_sorted = s_arr[order], p_arr[order]
+        last = np.ones(len(order), dtype=bool)
+        last[:-1] = (s_sorted[1:] != s_sorted[:-1]) | (p_sorted[1:] != p_sorted[:-1])
+        order = order[last]
+    tmp = Path(str(path) + ".tmp")
+    with open(path, "rb") as source, open(tmp, "wb") as out:
+        out.write(source.readline())
+        for k in order.tolist():
+            source.seek(offsets[k])
+            out.write(source.read(lengths[k]))
+    os.replace(tmp, path)
+    return len(order)

@@ -40,6 +40,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from archie_sim.results import format_cell
 from planner.geometry import angle_in_sweep, cross
 from planner.problem import Arc, Plan, PlanStatus, Segment
 
@@ -205,16 +206,6 @@ def scenario_difficulty(scenario, reference: Plan | None = None) -> Difficulty:
 # difficulty.csv
 
 
-def _cell(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        if math.isinf(value):
-            return "inf"
-        return repr(round(value, 9))
-    return str(value)
-
-
 def write_difficulty(path, rows: Iterable[Difficulty], append: bool = False) -> Path:
     """Write (or append to) a ``difficulty.csv``; a header is written to a new file."""
     path = Path(path)
@@ -226,7 +217,7 @@ def write_difficulty(path, rows: Iterable[Difficulty], append: bool = False) -> 
         if new:
             writer.writeheader()
         for row in rows:
-            writer.writerow({name: _cell(getattr(row, name)) for name in COLUMNS})
+            writer.writerow({name: format_cell(getattr(row, name)) for name in COLUMNS})
         handle.flush()
     return path
 
@@ -481,13 +472,15 @@ def sweep_difficulty(sweep_dir, write: bool = True) -> list[Difficulty]:
     return rows
 
 
-def sweep_strata(sweep_dir):
-    """The strata table of a sweep folder (results.csv joined with its difficulty)."""
+def sweep_strata(sweep_dir, results=None):
+    """The strata table of a sweep folder (results.csv, or the `results` rows already read
+    from it, joined with its difficulty)."""
     from archie_sim.results import iter_results
 
-    return strata_table(iter_results(sweep_dir), sweep_difficulty(sweep_dir))
+    return strata_table(iter_results(sweep_dir) if results is None else results, sweep_difficulty(sweep_dir))
 
 
-def strata_section(sweep_dir) -> str:
-    """The report page's strata section for a sweep folder (writes difficulty.csv)."""
-    return strata_html(sweep_strata(sweep_dir))
+def strata_section(sweep_dir, results=None) -> str:
+    """The report page's strata section for a sweep folder (writes difficulty.csv);
+    `results`: its rows when the caller has read them already."""
+    return strata_html(sweep_strata(sweep_dir, results))

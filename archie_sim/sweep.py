@@ -12,6 +12,12 @@ inside the worker (SIGALRM where available) and becomes a `limit` row; as a back
 executor kills a worker whose whole task overruns, and those runs become `limit` rows too. A
 worker that dies turns its scenario's unfinished runs into `error` rows. Finished rows are
 on disk already: results.csv is appended to and flushed per task.
+
+Memory: the sweep process keeps, per scenario, its file path and name (the order of the
+final sort and the resume check; about 300 bytes) and, with ``--resume``, a bit per finished
+planner; never scenarios, rows or paths. Scenario files are read as their tasks are built,
+rows are sorted at the end by byte offsets (`archie_sim.results.sort_results`), and the
+folder's files are cleaned for resuming by streaming copies.
 """
 
 from __future__ import annotations
@@ -31,12 +37,12 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from archie_sim import provenance
-from archie_sim.errors import ArchieError, PlannerError, SimError
+from archie_sim.errors import ArchieError, PlannerError, ScenarioError, SimError
 from archie_sim.executors import Done, make_executor
-from archie_sim.results import RunResult, append_rows, iter_results, write_header
+from archie_sim.results import RunResult, append_rows, copy_clean, header_of, scan_rows, sort_results, write_header
 from archie_sim.runner import reference_plan, run_one
-from archie_sim.scenario import Scenario, load_scenarios, parse_scenario
-from archie_sim.sweepdir import SweepDir, append_jsonl, read_jsonl, rewrite_jsonl, write_trajectory
+from archie_sim.scenario import Scenario, load_scenario, parse_scenario, scenario_paths
+from archie_sim.sweepdir import SweepDir, append_jsonl, copy_clean_jsonl, write_trajectory
 from planner import registry
 from planner.problem import Plan, PlanStatus
 
@@ -323,19 +329,52 @@ def _check_simulation() -> None:
         raise SimError(f"simulation is not available ({exc}); run with --no-sim") from None
 
 
-def _start_files(sweep: SweepDir, resume: bool) -> dict[tuple[str, str], RunResult]:
-    """Prepare DIR; with `resume`, return the finished rows (deduplicated, a truncated last
-    line dropped and the files rewritten clean so that appending is safe)."""
+@dataclass(frozen=True)
+class Catalogue:
+    """The scenarios of a sweep without their content: file paths and names, in load order
+    (every file was read and validated once; names are unique)."""
+
+    files: tuple[str, ...]
+    rank: dict[str, int]  # name -> position
+
+    @property
+    def names(self):
+        return self.rank.keys()
+
+
+def catalogue(paths: Sequence[str]) -> Catalogue:
+    """Read and validate every scenario file under `paths` (an invalid one stops the sweep
+    before it starts), keeping only its path and name."""
+    files: list[str] = []
+    rank: dict[str, int] = {}
+    for path in scenario_paths(paths):
+        scenario = load_scenario(path)
+        if scenario.name in rank:
+            raise ScenarioError(f"{scenario.file}: name: '{scenario.name}' is also the name of {files[rank[scenario.name]]}")
+        rank[scenario.name] = len(files)
+        files.append(scenario.file)
+    return Catalogue(tuple(files), rank)
+
+
+def _start_files(sweep: SweepDir, resume: bool, labels: Sequence[str]) -> dict[str, int]:
+    """Prepare DIR; with `resume`, return which runs are finished, as scenario -> bit mask
+    over `labels` (bit k: ``labels[k]`` has a row), with results.csv and paths.jsonl
+    rewritten without a truncated last line so that appending is safe (streamed)."""
     sweep.root.mkdir(parents=True, exist_ok=True)
-    done: dict[tuple[str, str], RunResult] = {}
+    done: dict[str, int] = {}
     if resume and sweep.results.exists():
-        for row in iter_results(sweep.results):
-            done[row.key] = row
-        tmp = Path(str(sweep.results) + ".tmp")
-        write_header(tmp)
-        append_rows(tmp, done.values())
-        os.replace(tmp, sweep.results)
-        rewrite_jsonl(sweep.paths, list(read_jsonl(sweep.paths)))
+        bit = {label: 1 << k for k, label in enumerate(labels)}
+        columns = header_of(sweep.results)
+        if "scenario" in columns and "planner" in columns:
+            i_s, i_p = columns.index("scenario"), columns.index("planner")
+            for _, _, cells in scan_rows(sweep.results):
+                flag = bit.get(cells[i_p])
+                if flag:
+                    done[cells[i_s]] = done.get(cells[i_s], 0) | flag
+            copy_clean(sweep.results)
+        else:
+            write_header(sweep.results)
+        copy_clean_jsonl(sweep.paths)
         return done
     write_header(sweep.results)
     sweep.paths.write_text("")
@@ -347,7 +386,7 @@ def _start_files(sweep: SweepDir, resume: bool) -> dict[tuple[str, str], RunResu
     return done
 
 
-def _rows_for_failed_task(done: Done, scenarios: dict[str, Scenario]) -> TaskOutput:
+def _rows_for_failed_task(done: Done) -> TaskOutput:
     task: SweepTask = done.task
     scenario = parse_scenario(task.scenario_text, task.source)
     status = "limit" if done.timed_out else "error"
@@ -371,19 +410,12 @@ def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
     append_jsonl(sweep.paths, records)
 
 
-def finalize_results(sweep: SweepDir, scenario_order: Sequence[str], planner_order: Sequence[str]) -> list[RunResult]:
-    """Rewrite results.csv sorted by scenario (as loaded) then planner (as given), one row
-    per pair, so two sweeps of the same input give the same file apart from timings."""
-    rows = {row.key: row for row in iter_results(sweep.results)}
-    s_rank = {name: i for i, name in enumerate(scenario_order)}
-    p_rank = {name: i for i, name in enumerate(planner_order)}
-    ordered = sorted(rows.values(), key=lambda r: (s_rank.get(r.scenario, len(s_rank)), r.scenario,
-                                                   p_rank.get(r.planner, len(p_rank)), r.planner))
-    tmp = Path(str(sweep.results) + ".tmp")
-    write_header(tmp)
-    append_rows(tmp, ordered)
-    os.replace(tmp, sweep.results)
-    return ordered
+def finalize_results(sweep: SweepDir, scenario_rank: dict[str, int], planner_order: Sequence[str]) -> int:
+    """Rewrite results.csv sorted by scenario (`scenario_rank`: name -> position as loaded;
+    others after, by name) then planner (as given), one row per pair (the last written), so
+    two sweeps of the same input give the same file apart from timings. Streams the file
+    (a few integers per row in memory); returns the number of rows."""
+    return sort_results(sweep.results, scenario_rank, {name: i for i, name in enumerate(planner_order)})
 
 
 def _seeds(refs: Iterable[PlannerRef]) -> dict[str, object]:
@@ -406,33 +438,32 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     stream = stream or sys.stderr
     if options.repeats < 1:
         raise ArchieError(f"--repeats: must be at least 1, got {options.repeats}")
-    scenarios = load_scenarios(options.paths)
-    if not scenarios:
+    scenarios = catalogue(options.paths)
+    if not scenarios.files:
         raise ArchieError(f"{', '.join(map(str, options.paths))}: (file): no scenario files found")
     refs = resolve_planners(options.planners, options.budgets)
+    labels = [ref.label for ref in refs]
     if options.simulate:
         _check_simulation()
     sweep = SweepDir(options.out)
-    done = _start_files(sweep, options.resume)
-    by_name = {s.name: s for s in scenarios}
-    work: list[tuple[Scenario, tuple[PlannerRef, ...]]] = []
-    skipped = 0
-    for scenario in scenarios:
-        todo = tuple(ref for ref in refs if (scenario.name, ref.label) not in done)
-        skipped += len(refs) - len(todo)
-        if todo:
-            work.append((scenario, todo))
+    done = _start_files(sweep, options.resume, labels)
+    all_bits = (1 << len(refs)) - 1
+    skipped = sum(bin(done.get(name, 0) & all_bits).count("1") for name in scenarios.names)
+    total = len(scenarios.files) * len(refs) - skipped
 
-    def make_tasks():  # lazily: each task's YAML text exists only while it is in flight
-        for scenario, todo in work:
-            yield SweepTask(scenario.to_yaml(), scenario.file, todo, options.repeats,
-                            options.simulate, options.follower, options.time_limit)
+    def make_tasks():  # lazily: each file is read only when its task is handed out
+        for file, name in zip(scenarios.files, scenarios.names):
+            mask = done.get(name, 0)
+            todo = tuple(ref for k, ref in enumerate(refs) if not mask >> k & 1)
+            if todo:
+                yield SweepTask(_read_text(file), file, todo, options.repeats,
+                                options.simulate, options.follower, options.time_limit)
 
     tasks = make_tasks()
     previous = provenance.read(sweep.meta) if options.resume else None
     meta = provenance.collect(
         list(options.argv) if options.argv is not None else None,
-        scenario_count=len(scenarios),
+        scenario_count=len(scenarios.files),
         scenario_paths=[str(p) for p in options.paths],
         planners=[ref.label for ref in refs],
         simulate=options.simulate,
@@ -449,7 +480,6 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         meta["previous"] = {k: previous.get(k) for k in ("command", "started", "finished", "git")}
     provenance.write(sweep.meta, meta)
 
-    total = sum(len(todo) for _, todo in work)
     progress = Progress(total, stream)
     ran = 0
     hard_limit = None
@@ -457,19 +487,28 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         hard_limit = options.time_limit * (len(refs) + 1) + HARD_LIMIT_SLACK
     executor = make_executor(options.executor, options.jobs, scheduler=options.scheduler)
     try:
-        if work:
+        if total:
             for finished in executor.map_unordered(run_task, tasks, timeout=hard_limit):
-                output = finished.value if finished.ok else _rows_for_failed_task(finished, by_name)
+                output = finished.value if finished.ok else _rows_for_failed_task(finished)
                 _store(sweep, output, finished.task.source)
                 ran += len(output.runs)
                 progress.update(len(output.runs), sum(1 for r in output.runs if r.result.status != "solved"))
     finally:
         progress.close()
-    rows = finalize_results(sweep, [s.name for s in scenarios], [ref.label for ref in refs])
+    rows = finalize_results(sweep, scenarios.rank, labels)
     meta["finished"] = provenance.now()
     meta["wall_s"] = round(time.perf_counter() - began, 3)
-    meta["rows"] = len(rows)
+    meta["rows"] = rows
     provenance.write(sweep.meta, meta)
+    del scenarios, done
     if report is not None:
         report(sweep, plots=options.plots, tree=options.tree)
-    return SweepOutcome(sweep, len(rows), ran, skipped, time.perf_counter() - began)
+    return SweepOutcome(sweep, rows, ran, skipped, time.perf_counter() - began)
+
+
+def _read_text(file: str) -> str:
+    """A scenario file's content (what a task carries), read when its task is built."""
+    try:
+        return Path(file).read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ArchieError(f"{file}: (file): cannot be read: {exc}") from None

@@ -79,6 +79,26 @@ def read_jsonl(path: Path) -> Iterator[dict]:
                 continue
 
 
+def copy_clean_jsonl(path: Path) -> None:
+    """Rewrite the file in place keeping only its complete, valid JSON lines (verbatim),
+    streamed (used to drop a truncated line before resuming). A missing file is created."""
+    path = Path(path)
+    if not path.exists():
+        path.write_text("")
+        return
+    tmp = Path(str(path) + ".tmp")
+    with open(path, "rb") as source, open(tmp, "wb") as out:
+        for line in source:
+            if not line.endswith(b"\n"):
+                break
+            try:
+                json.loads(line)
+            except ValueError:
+                continue
+            out.write(line)
+    os.replace(tmp, path)
+
+
 def rewrite_jsonl(path: Path, records: Iterable[dict]) -> None:
     """Replace the file atomically (used to drop a truncated line before resuming)."""
     tmp = Path(str(path) + ".tmp")
@@ -119,22 +139,77 @@ def read_trajectory(path: Path) -> np.ndarray:
 
 @dataclass
 class Artifacts:
-    """What a report needs besides results.csv, read back from paths.jsonl."""
+    """What a report needs besides results.csv, read back from paths.jsonl: the drawn
+    scenarios' geometry, optimum and paths, and every scenario's margin (metres)."""
 
     scenarios: dict[str, Scenario] = field(default_factory=dict)
     references: dict[str, dict] = field(default_factory=dict)  # scenario -> {status, length, waypoints}
     paths: dict[str, dict[str, list]] = field(default_factory=dict)  # scenario -> planner -> waypoints
+    margins: dict[str, float] = field(default_factory=dict)  # scenario -> robot margin (m)
+
+
+def _collect(found: Artifacts, record: dict) -> None:
+    kind = record.get("kind")
+    name = record.get("scenario", "")
+    if kind == "scenario":
+        found.scenarios[name] = scenario_from_dict(record["data"], record.get("file") or name)
+    elif kind == "reference":
+        found.references[name] = record
+    elif kind == "path":
+        found.paths.setdefault(name, {})[record.get("planner", "")] = record.get("waypoints") or []
 
 
 def read_artifacts(sweep: SweepDir) -> Artifacts:
+    """Everything in paths.jsonl at once (small sweeps; the report uses `ArtifactIndex`)."""
     found = Artifacts()
     for record in read_jsonl(sweep.paths):
-        kind = record.get("kind")
-        name = record.get("scenario", "")
-        if kind == "scenario":
-            found.scenarios[name] = scenario_from_dict(record["data"], record.get("file") or name)
-        elif kind == "reference":
-            found.references[name] = record
-        elif kind == "path":
-            found.paths.setdefault(name, {})[record.get("planner", "")] = record.get("waypoints") or []
+        _collect(found, record)
+    for name, scenario in found.scenarios.items():
+        found.margins[name] = scenario.margin
     return found
+
+
+class ArtifactIndex:
+    """paths.jsonl read in one streamed pass that keeps, per scenario, only its margin and
+    the byte offsets of its lines; `artifacts(name)` then reads that scenario's lines back
+    (its geometry, optimum and paths). With `wanted`, offsets are kept for those scenarios
+    only. Memory: a float per scenario and a few integers per wanted one, whatever the size
+    of the file."""
+
+    def __init__(self, sweep: SweepDir, wanted=None):
+        self.path = Path(sweep.paths)
+        self.margins: dict[str, float] = {}
+        self._offsets: dict[str, list[int]] = {}
+        if not self.path.exists():
+            return
+        with open(self.path, "rb") as handle:
+            offset = 0
+            for line in handle:
+                start, offset = offset, offset + len(line)
+                if not line.endswith(b"\n"):
+                    break
+                try:
+                    record = json.loads(line)
+                except ValueError:
+                    continue
+                name = record.get("scenario", "")
+                if wanted is None or name in wanted:
+                    self._offsets.setdefault(name, []).append(start)
+                if record.get("kind") == "scenario":
+                    margin = (record.get("data") or {}).get("robot", {}).get("margin")
+                    if isinstance(margin, (int, float)):
+                        self.margins[name] = float(margin)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._offsets
+
+    def artifacts(self, name: str) -> Artifacts:
+        """The `Artifacts` of one scenario (empty where paths.jsonl has nothing on it)."""
+        found = Artifacts()
+        with open(self.path, "rb") as handle:
+            for offset in self._offsets.get(name, ()):
+                handle.seek(offset)
+                _collect(found, json.loads(handle.readline()))
+        if name in found.scenarios:
+            found.margins[name] = found.scenarios[name].margin
+        return found
