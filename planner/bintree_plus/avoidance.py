@@ -1,0 +1,305 @@
+"""Avoidance waypoints: how a node of the tree passes the obstacle in its way (fixes 1, 3, 4).
+
+Metres and radians, angles counter-clockwise. From a point x heading for a target, the
+obstacle in the way (a disk with its cluster) is passed on its LEFT and on its RIGHT through
+the group's extreme polygon vertices seen from x (`Avoidance.extremes`); a leg to such a
+vertex that is itself blocked avoids its own blocker on the way (`Avoidance.reach`, up to
+`max_leg_depth` nested blockers). From the vertex reached, the walk follows the disk's polygon
+until the target is in view (`Avoidance.chain`), jumping across notches of a cluster's hull.
+With fix 3 off, the seed's single apex of two tangents is used instead (`apexes`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.bintree_plus.circles import tangent_angle
+from planner.bintree_plus.disks import DiskSet
+from planner.bintree_plus.polygons import Polygons
+from planner.clusters import TWO_PI, angular_extent
+from planner.geometry import segments_points_distance
+from planner.problem import TOL, Problem
+
+LEFT = 0
+"""Pass the obstacle on the left of the way (counter-clockwise-most seen from X): the path
+then travels clockwise around the disk."""
+RIGHT = 1
+ORIENTATION = {LEFT: -1, RIGHT: +1}
+"""Travel orientation around the disk for each side: +1 counter-clockwise, -1 clockwise."""
+SAME_POINT = 1e-9
+
+
+class Avoidance:
+    """The avoidance choices of one planning call; `params` is the `BintreePlusPlanner`."""
+
+    def __init__(self, params, problem: Problem, disks: DiskSet, polygons: Polygons) -> None:
+        self.p = params
+        self.problem = problem
+        self.disks = disks
+        self.polygons = polygons
+        self.clusters = polygons.clusters
+
+    def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False):
+        """The left and right avoidance waypoints of the obstacle `blocker` (with its
+        cluster) seen from `x` on the way to `target`: a list of ``(side, disk, j)``.
+
+        The extreme vertices are free of the group's disks when x lies outside every
+        polygon of the group. Where x is surrounded, or (`visible`) where x lies in the thin
+        band between a disk and its polygon, only the vertices x can see are considered."""
+        if not visible:
+            quick = self._single_extremes(x, blocker)
+            if quick is not None:
+                return quick
+        d, poly = self.disks, self.polygons
+        pts, owners, idx = poly.group_vertices(blocker)
+        if len(pts) == 0:
+            return []
+        rel = pts - x
+        far = np.hypot(rel[:, 0], rel[:, 1]) > SAME_POINT
+        if not far.all():
+            pts, owners, idx, rel = pts[far], owners[far], idx[far], rel[far]
+            if len(pts) == 0:
+                return []
+        members = poly.group(blocker)
+        angle = np.arctan2(rel[:, 1], rel[:, 0])
+        if len(members) == 1:
+            i = int(members[0])
+            dx, dy = d.cxl[i] - float(x[0]), d.cyl[i] - float(x[1])
+            dist = math.hypot(dx, dy)
+            r = float(d.radii[i])
+            if dist <= r:
+                extent = None
+            else:
+                mid, half = math.atan2(dy, dx), math.asin(r / dist)
+                extent = (mid - half, mid + half)
+        else:
+            extent = angular_extent(x, d.centres[members], d.radii[members])
+        if extent is not None:
+            right, left = extent
+            cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
+            key = np.mod(angle - cut, TWO_PI)
+        else:  # surrounded (x in a pocket): angles from the heading to the target
+            heading = math.atan2(target[1] - x[1], target[0] - x[0])
+            key = np.mod(angle - heading + math.pi, TWO_PI) - math.pi
+        if extent is None or visible:
+            sub = members
+            dist = segments_points_distance(np.broadcast_to(x, pts.shape), pts, d.centres[sub])
+            seen = np.flatnonzero(~np.any(dist < d.limits[sub][None, :], axis=1))
+            if len(seen) == 0:
+                return []
+            picks = [(LEFT, int(seen[_extreme(key[seen], rel[seen], +1)])), (RIGHT, int(seen[_extreme(key[seen], rel[seen], -1)]))]
+        else:
+            picks = [(LEFT, _extreme(key, rel, +1)), (RIGHT, _extreme(key, rel, -1))]
+        out = []
+        for side, k in picks:
+            disk, j = int(owners[k]), int(idx[k])
+            if not self.p.clusters and not poly.valid(disk)[j]:
+                continue  # the seed's step 3.4: a waypoint inside another disk is deleted
+            out.append((side, disk, j))
+        return out
+
+    def _single_extremes(self, x, disk: int):
+        """`extremes` for a disk alone in its group, in closed form: the supporting vertex
+        on each side is one of the two vertices around the point where the tangent from x
+        touches the polygon's circumcircle. None (use the general way) when x is inside
+        that circumcircle or a candidate vertex lies inside another disk."""
+        d, poly = self.disks, self.polygons
+        if self.p.clusters:
+            if len(self.clusters.cluster_of(disk)) != 1:
+                return None
+        if d.radii[disk] <= TOL:
+            return None
+        cx, cy = d.cxl[disk], d.cyl[disk]
+        px, py = float(x[0]) - cx, float(x[1]) - cy
+        dist = math.hypot(px, py)
+        rho = float(poly.rho[disk])
+        if dist <= rho * (1.0 + 1e-9):
+            return None
+        theta = math.atan2(py, px)
+        gamma = math.acos(rho / dist)
+        vx, vy = poly.vertex_lists(disk)
+        ok = poly.valid_list(disk)
+        m = poly.m
+        step = TWO_PI / m
+        out = []
+        for side, psi, sign in ((LEFT, theta - gamma, 1.0), (RIGHT, theta + gamma, -1.0)):
+            lo = int(math.floor(psi / step)) % m
+            hi = (lo + 1) % m
+            if not (ok[lo] and ok[hi]):
+                return None
+            ax, ay = vx[lo] - x[0], vy[lo] - x[1]
+            bx, by = vx[hi] - x[0], vy[hi] - x[1]
+            turn = ax * by - ay * bx  # > 0: hi is counter-clockwise of lo seen from x
+            j = hi if turn * sign > 0 else lo
+            out.append((side, disk, j))
+        return out
+
+    def reach(self, x, target, blocker: int, depth: int, seen: set) -> list:
+        """Waypoints ``(side, disk, j, target, prefix)`` around `blocker` whose leg from `x`
+        is free; a blocked leg avoids its own blocker on the way (fix 1). `prefix` is an
+        entry point (see `entry`) to pass before vertex j, or None."""
+        out: list = []
+        detours: list = []
+        group = self.polygons.group(blocker)
+        first_blocker = self.disks.first_blocker
+        for side, disk, j in self.extremes(x, target, blocker):
+            point = self.polygons.vertices(disk)[j]
+            hit = first_blocker(x, point) if self.p.check_legs else -1
+            if hit >= 0 and hit in group:
+                # x lies between a disk of the group and its polygon: enter that disk's
+                # polygon where the tangent from x meets it, then follow its vertices
+                point, j = self.entry(x, side, hit)
+                if first_blocker(x, point) >= 0:
+                    continue
+                key = (hit, j, side, "entry")
+                if key not in seen:
+                    seen.add(key)
+                    out.append((side, hit, j, target, point))
+                continue
+            if hit < 0:
+                key = (disk, j, side)
+                if key not in seen:
+                    seen.add(key)
+                    out.append((side, disk, j, target, None))
+            elif depth < self.p.max_leg_depth and hit not in group:
+                detours.append((point, hit))
+        # detours last, so that a waypoint reached directly keeps its own target
+        for point, hit in detours:
+            out.extend(self.reach(x, point, hit, depth + 1, seen))
+        return out
+
+    def entry(self, x, side: int, disk: int) -> tuple[np.ndarray, int]:
+        """Where the tangent from x to `disk` (travelling with `side`'s orientation) meets
+        the disk's polygon, for an x inside the polygon but outside the disk: the meeting
+        point of that tangent with the tangent of the next polygon edge, and the index of
+        the vertex that edge leads to."""
+        s = ORIENTATION[side]
+        c, r = self.disks.centres[disk], float(self.disks.radii[disk])
+        theta, alpha = tangent_angle(x, c, r)
+        arrive = theta + s * alpha
+        m = self.polygons.m
+        step = TWO_PI / m
+        edge = TWO_PI * np.arange(m) / m - s * step / 2  # tangent angle of the edge into vertex j
+        progress = np.mod(s * (edge - arrive), TWO_PI)
+        j = int(np.argmin(progress))
+        delta = float(progress[j])
+        mid = arrive + s * delta / 2
+        point = c + (r / math.cos(delta / 2)) * np.array([math.cos(mid), math.sin(mid)])
+        return point, j
+
+    def chain(self, x, side: int, disk: int, j: int, target):
+        """Circumscribed waypoints from vertex j of `disk`, travelling in the direction of
+        `side`: along the disk's polygon until `target` is in view of the disk, the next leg
+        is blocked, or the next vertex lies inside a neighbour. Unless a leg was blocked,
+        while the cluster still stands between the current vertex and `target` the walk
+        jumps to the same side's extreme vertex of the cluster seen from the current vertex
+        (the next vertex of its hull) and goes on, at most `hull_steps` times. Returns the
+        points ``(K, 2)``, the disk of each point, and the merge key ``(disk, j)`` of the
+        last one."""
+        poly = self.polygons
+        multi = self.p.clusters and len(poly.group(disk)) > 1
+        members = poly.group(disk).tolist() if multi else []
+        pts: list = []
+        labels: list = []
+        for jump in range(self.p.hull_steps + 1):
+            run, j, notch = self.polygon_steps(side, disk, j, target)
+            pts.extend(run)
+            labels.extend([disk] * len(run))
+            if not multi or notch is None or jump == self.p.hull_steps:
+                break
+            cur = pts[-1]
+            if self.disks.local_free(cur[0], cur[1], float(target[0]), float(target[1]), members):
+                break
+            nxt = [e for e in self.extremes(np.array(cur), target, disk) if e[0] == side]
+            if not nxt:
+                break
+            _side, d2, j2 = nxt[0]
+            if (d2, j2) == (disk, j):
+                break
+            if self.p.check_legs and self.disks.first_blocker(np.array(cur), poly.vertices(d2)[j2]) >= 0:
+                break
+            disk, j = d2, j2
+        return np.array(pts), labels, (disk, j)
+
+    def polygon_steps(self, side: int, disk: int, j: int, target):
+        """Vertices of `disk`'s polygon from j on, in the travel direction of `side`, until
+        `target` is in view of the disk (`notch` False), the next vertex is invalid (`notch`
+        True) or the next edge is blocked (`notch` None). Polygon edges can only enter the
+        disks `near` this one. Returns ``[(x, y), ...]``, the last index and `notch`."""
+        d, poly = self.disks, self.polygons
+        s = ORIENTATION[side]
+        m = poly.m
+        vx, vy = poly.vertex_lists(disk)
+        ok = poly.valid_list(disk)
+        near = poly.near(disk) if self.p.check_legs else []
+        cx, cy, lim = d.cxl[disk], d.cyl[disk], d.liml[disk]
+        tx, ty = float(target[0]), float(target[1])
+        picked = [(vx[j], vy[j])]
+        notch = False  # True: stopped at a notch; False: the target is in view; None: blocked
+        for step in range(m - 1):
+            px, py = vx[j], vy[j]
+            # does the disk still stand between this vertex and the target?
+            dx, dy = tx - px, ty - py
+            dd = dx * dx + dy * dy
+            qx, qy = cx - px, cy - py
+            t = (qx * dx + qy * dy) / dd if dd > 0.0 else 0.0
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ex, ey = qx - t * dx, qy - t * dy
+            if ex * ex + ey * ey >= lim * lim:
+                break
+            nxt = (j + s) % m
+            if not ok[nxt]:
+                notch = True
+                break
+            if near and not d.local_free(px, py, vx[nxt], vy[nxt], near):
+                notch = None
+                break
+            j = nxt
+            picked.append((vx[j], vy[j]))
+        return picked, j, notch
+
+    def apexes(self, x, target, blocker: int) -> list:
+        """The seed's single apex per side (fix 3 off): the meeting point of the tangent from
+        x and the tangent from `target` on that side; ``(side, point)``, None beyond 180
+        degrees or inside a disk."""
+        c, r = self.disks.centres[blocker], self.disks.radii[blocker]
+        out = []
+        tx, ax = tangent_angle(x, c, r)
+        tg, ag = tangent_angle(target, c, r)
+        for side in (LEFT, RIGHT):
+            s = ORIENTATION[side]
+            arrive = tx + s * ax
+            leave = tg - s * ag
+            sweep = np.mod(s * (leave - arrive), TWO_PI)
+            if sweep >= math.pi - 1e-9:
+                continue  # parallel tangents or beyond: the seed's apex is undefined or wrong
+            mid = arrive + s * sweep / 2
+            point = c + r / math.cos(sweep / 2) * np.array([math.cos(mid), math.sin(mid)])
+            if self.problem.inside(point):
+                continue
+            out.append((side, point))
+        return out
+
+    def reach_apex(self, x, target, blocker: int, depth: int) -> list:
+        """`reach` for the seed's apexes (fix 3 off): ``(disk, point)`` with a free leg."""
+        out = []
+        for side, point in self.apexes(x, target, blocker):
+            hit = self.disks.first_blocker(x, point) if self.p.check_legs else -1
+            if hit < 0:
+                out.append((blocker, point))
+            elif depth < self.p.max_leg_depth and hit != blocker:
+                out.extend(self.reach_apex(x, point, hit, depth + 1))
+        return out
+
+
+def _extreme(key: np.ndarray, rel: np.ndarray, sign: int, eps: float = 1e-9) -> int:
+    """Index of the largest (`sign` +1) or smallest (-1) angle in `key`; among vertices
+    collinear with the extreme one (within `eps` radians), the farthest (`rel` are the
+    offsets from the viewpoint), so that a straight run of hull vertices is one leg."""
+    k = int(np.argmax(key)) if sign > 0 else int(np.argmin(key))
+    ties = np.flatnonzero(np.abs(key - key[k]) <= eps)
+    if len(ties) > 1:
+        k = int(ties[np.argmax(rel[ties, 0] ** 2 + rel[ties, 1] ** 2)])
+    return k

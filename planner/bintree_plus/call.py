@@ -1,0 +1,93 @@
+"""One planning call of `bintree-plus`: search, tighten, check, answer (fix 6).
+
+Metres. The search's path is tightened, then checked exactly (no leg closer to a centre than
+``R - TOL``); a path failing that check, a search that hits `max_nodes` or runs out of
+branches all hand over to the exact `planner.optimal` search (``stats["fallback"] = 1`` with
+``stats["fallback_reason"]``), unless `fallback` is off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.bintree_plus.avoidance import Avoidance
+from planner.bintree_plus.disks import DiskSet
+from planner.bintree_plus.polygons import Polygons
+from planner.bintree_plus.search import TreeSearch
+from planner.bintree_plus.tighten import Tightener
+from planner.check import polyline_clearance
+from planner.clusters import DiskClusters
+from planner.problem import Plan, PlanStatus, Problem, polyline_length
+
+
+class PlanningCall:
+    """The per-call state of one `BintreePlusPlanner.plan` (caches and counters)."""
+
+    def __init__(self, params, problem: Problem) -> None:
+        self.p = params
+        self.problem = problem
+        self.start = np.asarray(problem.start, dtype=float)
+        self.goal = np.asarray(problem.goal, dtype=float)
+        self.disks = DiskSet(problem, params.first_entered, params.grid_from)
+        self.clusters = DiskClusters(self.disks.centres, self.disks.radii)
+        self.polygons = Polygons(self.disks, self.clusters, params.polygon_sides, params.clusters)
+        self.search = TreeSearch(params, Avoidance(params, problem, self.disks, self.polygons), self.start, self.goal)
+        self.tightener = Tightener(self.disks, params.tight_step)
+
+    def run(self) -> Plan:
+        if self.disks.first_blocker(self.start, self.goal) < 0:
+            return self.finish([self.start, self.goal], [-1, -1], coarse=None)
+        found = self.search.best_first() if self.p.bound else self.search.levels()
+        if isinstance(found, str):
+            return self.give_up(found)
+        points, labels = found
+        return self.finish(points, labels, coarse=polyline_length(np.array(points)))
+
+    def stats(self, **extra) -> dict:
+        out = {
+            "nodes_expanded": self.search.expanded,
+            "nodes_pushed": self.search.pushed,
+            "segment_checks": self.disks.checks,
+            "clusters_found": self.clusters.found,
+            "fallback": 0,
+        }
+        out.update(extra)
+        return out
+
+    def finish(self, points: list, labels: list, coarse) -> Plan:
+        if self.p.tighten and len(points) > 2:
+            points, labels = self.tightener.shortcut(points, labels)
+            for _ in range(self.p.tighten_passes):
+                points, labels, changed = self.tightener.rewrap(points, labels)
+                if not changed:
+                    break
+        waypoints = np.array(points, dtype=float)
+        waypoints[0], waypoints[-1] = self.start, self.goal
+        if self.p.check_legs and not self.disks.path_free(waypoints):
+            clearance = polyline_clearance(waypoints, self.disks.centres, self.disks.radii)
+            return self.give_up(f"internal: path entered disk {clearance.disk} by {-clearance.value:.3g} m")
+        extra = {"coarse_length": coarse} if coarse is not None else {}
+        return Plan(
+            status=PlanStatus.SOLVED,
+            waypoints=waypoints,
+            length=polyline_length(waypoints),
+            stats=self.stats(**extra),
+        )
+
+    def give_up(self, reason: str) -> Plan:
+        if not self.p.fallback:
+            status = PlanStatus.LIMIT if "cap" in reason else PlanStatus.ABORTED
+            return Plan.failed(status, reason, **self.stats())
+        from planner.optimal import OptimalPlanner
+
+        exact = OptimalPlanner().plan(self.problem)
+        stats = self.stats(fallback=1, fallback_reason=reason)
+        stats.update({f"optimal_{k}": v for k, v in exact.stats.items()})
+        return Plan(
+            status=exact.status,
+            waypoints=exact.waypoints,
+            length=exact.length,
+            pieces=exact.pieces,
+            stats=stats,
+            message=exact.message or f"fallback to optimal: {reason}",
+        )

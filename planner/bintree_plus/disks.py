@@ -1,0 +1,207 @@
+"""The disks of one planning call and the blocking tests on them (fixes 1 and 2).
+
+Metres. A segment is *blocked* by a disk when it comes closer to the centre than
+``R - TOL`` (touching is allowed). `DiskSet.first_blocker` answers which disk a segment
+enters first; small maps are tested in plain Python, mid-sized ones with numpy, large ones
+through a uniform grid (`planner.spatial.DiskGrid`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.geometry import segments_points_distance
+from planner.problem import TOL, Problem
+from planner.spatial import DiskGrid
+
+PYTHON_BELOW = 24  # up to this many disks, blocking tests run in plain Python
+
+
+class DiskSet:
+    """Centres, radii and limits of a problem's disks, in numpy arrays and plain lists, with
+    the segment-blocking tests. A per-call helper (counts its segment tests in `checks`)."""
+
+    def __init__(self, problem: Problem, first_entered: bool, grid_from: int) -> None:
+        self.first_entered = first_entered
+        self.centres = np.asarray(problem.centres, dtype=float)
+        self.radii = np.asarray(problem.radii, dtype=float)
+        self.n = len(self.radii)
+        limits = self.radii - TOL
+        self.limits = limits
+        self.limit2 = np.where(limits > 0.0, limits * limits, -1.0)
+        self.cx = self.centres[:, 0].copy()
+        self.cy = self.centres[:, 1].copy()
+        self.cxl, self.cyl, self.liml = self.cx.tolist(), self.cy.tolist(), limits.tolist()
+        self.rl = self.radii.tolist()
+        use_grid = first_entered and self.n >= grid_from
+        self.grid = DiskGrid.build(self.centres, self.radii) if use_grid else None
+        self.checks = 0
+
+    # ----------------------------------------------------------------- first blocker
+    def first_blocker(self, a: np.ndarray, b: np.ndarray) -> int:
+        """The disk segment a -> b enters (closer than ``R - TOL``) first, or -1. With
+        `first_entered` off, the seed's rule: the blocker whose centre is nearest to a."""
+        self.checks += 1
+        if self.n == 0:
+            return -1
+        if self.grid is not None:
+            return self._grid_first_blocker(a, b)
+        if self.n <= PYTHON_BELOW and self.first_entered:
+            return self._py_first_blocker(float(a[0]), float(a[1]), float(b[0]), float(b[1]))
+        ax, ay = float(a[0]), float(a[1])
+        dx, dy = float(b[0]) - ax, float(b[1]) - ay
+        dd = dx * dx + dy * dy
+        rx = self.cx - ax
+        ry = self.cy - ay
+        if dd > 0.0:
+            proj = rx * dx + ry * dy
+            t = proj * (1.0 / dd)
+            np.clip(t, 0.0, 1.0, out=t)
+            ex = rx - t * dx
+            ey = ry - t * dy
+        else:
+            proj = np.zeros(self.n)
+            ex, ey = rx, ry
+        blocked = ex * ex + ey * ey < self.limit2
+        if not blocked.any():
+            return -1
+        idx = np.flatnonzero(blocked)
+        if len(idx) == 1:
+            return int(idx[0])
+        if not self.first_entered or dd == 0.0:
+            near = rx[idx] ** 2 + ry[idx] ** 2
+            return int(idx[np.argmin(near)])
+        along = proj[idx] / math.sqrt(dd)
+        perp2 = np.maximum(rx[idx] ** 2 + ry[idx] ** 2 - along**2, 0.0)
+        entry = along - np.sqrt(np.maximum(self.radii[idx] ** 2 - perp2, 0.0))
+        return int(idx[np.argmin(entry)])
+
+    def _py_first_blocker(self, ax: float, ay: float, bx: float, by: float) -> int:
+        """`first_blocker` in plain Python, faster than numpy for a few disks."""
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        length = math.sqrt(dd)
+        cx, cy, lim, rr = self.cxl, self.cyl, self.liml, self.rl
+        best, best_entry = -1, math.inf
+        for k in range(self.n):
+            limit = lim[k]
+            if limit <= 0.0:
+                continue
+            px, py = cx[k] - ax, cy[k] - ay
+            proj = px * dx + py * dy
+            t = proj / dd if dd > 0.0 else 0.0
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ex, ey = px - t * dx, py - t * dy
+            if ex * ex + ey * ey >= limit * limit:
+                continue
+            if length > 0.0:
+                along = proj / length
+                perp2 = max(px * px + py * py - along * along, 0.0)
+                entry = along - math.sqrt(max(rr[k] * rr[k] - perp2, 0.0))
+            else:
+                entry = 0.0
+            if entry < best_entry:
+                best, best_entry = k, entry
+        return best
+
+    def _grid_first_blocker(self, a: np.ndarray, b: np.ndarray) -> int:
+        """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
+        walked from a; once a blocker is found, the walk ends at the cell holding its entry
+        point, since a disk entered earlier is registered in a cell crossed before it."""
+        grid = self.grid
+        ax, ay = float(a[0]), float(a[1])
+        dx, dy = float(b[0]) - ax, float(b[1]) - ay
+        dd = dx * dx + dy * dy
+        length = math.sqrt(dd)
+        cx, cy, lim, rr = self.cxl, self.cyl, self.liml, self.rl
+        cells = grid.cells
+        seen: set = set()
+        walked: set = set()
+        best, best_entry, stop = -1, math.inf, None
+        for key in grid.walk((ax, ay), (ax + dx, ay + dy)):
+            walked.add(key)
+            members = cells.get(key)
+            if members:
+                for k in members:
+                    if k in seen:
+                        continue
+                    seen.add(k)
+                    limit = lim[k]
+                    if limit <= 0.0:
+                        continue
+                    px, py = cx[k] - ax, cy[k] - ay
+                    proj = px * dx + py * dy
+                    t = proj / dd if dd > 0.0 else 0.0
+                    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                    ex, ey = px - t * dx, py - t * dy
+                    if ex * ex + ey * ey >= limit * limit:
+                        continue
+                    if length > 0.0:
+                        along = proj / length
+                        perp2 = max(px * px + py * py - along * along, 0.0)
+                        entry = along - math.sqrt(max(rr[k] * rr[k] - perp2, 0.0))
+                    else:
+                        entry = 0.0
+                    if entry < best_entry:
+                        best, best_entry = k, entry
+                        s = min(max(entry / length, 0.0), 1.0) if length > 0.0 else 0.0
+                        stop = (
+                            math.floor((ax + s * dx - grid.origin[0]) / grid.cell),
+                            math.floor((ay + s * dy - grid.origin[1]) / grid.cell),
+                        )
+            if stop is not None and stop in walked:
+                break
+        return best
+
+    def local_free(self, ax: float, ay: float, bx: float, by: float, disks) -> bool:
+        """Segment a -> b enters none of `disks` (a short list: plain Python)."""
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        cx, cy, lim = self.cxl, self.cyl, self.liml
+        for k in disks:
+            if lim[k] <= 0.0:
+                continue
+            px, py = cx[k] - ax, cy[k] - ay
+            t = (px * dx + py * dy) / dd if dd > 0.0 else 0.0
+            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ex, ey = px - t * dx, py - t * dy
+            if ex * ex + ey * ey < lim[k] * lim[k]:
+                return False
+        return True
+
+    # ----------------------------------------------------------------- whole polylines
+    def polyline_free(self, points: np.ndarray) -> bool:
+        """No leg of the polyline ``(K, 2)`` enters a disk (disks culled by bounding box on
+        large maps)."""
+        self.checks += len(points) - 1
+        if self.n == 0:
+            return True
+        centres, limits = self.culled(points.min(axis=0), points.max(axis=0))
+        if len(limits) == 0:
+            return True
+        dist = segments_points_distance(points[:-1], points[1:], centres)
+        return not bool(np.any(dist < limits[None, :]))
+
+    def culled(self, lo: np.ndarray, hi: np.ndarray):
+        """Centres and limits of the disks whose bounding box meets the box ``lo, hi``."""
+        if self.n <= 64:
+            return self.centres, self.limits
+        keep = (
+            (self.cx + self.radii > lo[0])
+            & (self.cx - self.radii < hi[0])
+            & (self.cy + self.radii > lo[1])
+            & (self.cy - self.radii < hi[1])
+        )
+        return self.centres[keep], self.limits[keep]
+
+    def path_free(self, waypoints: np.ndarray, chunk: int = 16) -> bool:
+        """The final exact check: no leg enters a disk (``polyline_clearance >= -TOL``),
+        tested in chunks of legs against the disks whose bounding box meets the chunk's."""
+        if self.n <= 64:
+            return self.polyline_free(waypoints)
+        for k in range(0, len(waypoints) - 1, chunk):
+            if not self.polyline_free(waypoints[k : k + chunk + 1]):
+                return False
+        return True

@@ -1,0 +1,72 @@
+"""`BintreePlusPlanner`: the parameters of `bintree-plus` and its entry point.
+
+See the package docstring (`planner.bintree_plus`) for the fixes the switches control.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+from planner.bintree_plus.call import PlanningCall
+from planner.problem import Plan, PlanStatus, Problem
+
+
+@dataclass(frozen=True)
+class BintreePlusPlanner:
+    """The seed's binary-tree planner with flaws 1-6 fixed (see `planner.bintree_plus`).
+
+    - `polygon_sides`: vertices of the circumscribed polygon of every disk (search
+      waypoints); 24 keeps a wrapped arc within 0.6 % of its length before tightening.
+    - `tight_step`: largest angle (radians) of one circumscribed piece after tightening.
+    - `max_nodes`: node expansions before the search gives up (then `fallback`).
+    - `max_leg_depth`: nested blockers a leg may avoid on the way to its waypoint.
+    - `grid_from`: from this many disks on, blocking tests walk a uniform grid
+      (`planner.spatial.DiskGrid`) instead of testing every disk with numpy.
+    - `hull_steps`: legs along a cluster's hull made in one tree step.
+    - `skip_corners`: a child whose first leg turns back sharply is tried straight from
+      the waypoint before its parent's (an any-angle repair, as in Theta*).
+    - `tighten_passes`: rounds of rebuilding the runs around each disk (each round starts
+      from the tangent points the previous one found).
+    - `check_legs`, `first_entered`, `multi_waypoints`, `tighten`, `clusters`, `bound`,
+      `fallback`: the fixes, each on by default; switch one off to measure its gain.
+    """
+
+    name: ClassVar[str] = "bintree-plus"
+    polygon_sides: int = 24
+    tight_step: float = 0.05
+    max_nodes: int = 4000
+    max_leg_depth: int = 4
+    tighten_passes: int = 1
+    grid_from: int = 48
+    hull_steps: int = 1
+    skip_corners: bool = True
+    check_legs: bool = True
+    first_entered: bool = True
+    multi_waypoints: bool = True
+    tighten: bool = True
+    clusters: bool = True
+    bound: bool = True
+    fallback: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.polygon_sides, int) and self.polygon_sides >= 6):
+            raise ValueError(f"polygon_sides must be an integer >= 6, got {self.polygon_sides!r}")
+        if not (0.0 < self.tight_step <= math.pi / 4):
+            raise ValueError(f"tight_step must be in (0, pi/4] radians, got {self.tight_step}")
+        if not (isinstance(self.max_nodes, int) and self.max_nodes >= 1):
+            raise ValueError(f"max_nodes must be a positive integer, got {self.max_nodes!r}")
+        if not (isinstance(self.tighten_passes, int) and self.tighten_passes >= 1):
+            raise ValueError(f"tighten_passes must be a positive integer, got {self.tighten_passes!r}")
+        if not (isinstance(self.max_leg_depth, int) and self.max_leg_depth >= 0):
+            raise ValueError(f"max_leg_depth must be a non-negative integer, got {self.max_leg_depth!r}")
+
+    def plan(self, problem: Problem) -> Plan:
+        status = problem.endpoint_status()
+        if status is not None:
+            return Plan.failed(status, "start or goal inside a planning disk or not finite")
+        try:
+            return PlanningCall(self, problem).run()
+        except Exception as exc:  # a bug: reported, never raised
+            return Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")

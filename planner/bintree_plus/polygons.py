@@ -1,0 +1,147 @@
+"""Circumscribed polygons of the disks: the search's waypoints (fixes 3 and 4).
+
+Metres and radians. Every disk of radius R is circumscribed by a fixed regular M-gon, vertex
+j at angle ``2 pi j / M`` and distance ``R / cos(pi / M)`` from the centre; a vertex is
+*valid* when it lies outside every disk (touching allowed). With clusters on, the obstacle
+formed by a disk is its connected cluster of overlapping disks (`planner.clusters`), and its
+waypoints are the valid vertices of all the cluster's polygons. Everything is computed lazily
+and cached, so a call pays only for the disks near its path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.bintree_plus.disks import DiskSet
+from planner.clusters import TWO_PI, DiskClusters
+from planner.problem import TOL
+
+
+class Polygons:
+    """Lazy polygon vertices, validity, neighbours and cluster vertex sets of a `DiskSet`."""
+
+    def __init__(self, disks: DiskSet, clusters: DiskClusters, sides: int, use_clusters: bool) -> None:
+        self.disks = disks
+        self.clusters = clusters
+        self.use_clusters = use_clusters
+        self.m = sides
+        angles = TWO_PI * np.arange(sides) / sides
+        self.unit = np.column_stack([np.cos(angles), np.sin(angles)])
+        self.rho = disks.radii / math.cos(math.pi / sides)
+        self._vertices: dict[int, np.ndarray] = {}
+        self._valid: dict[int, np.ndarray] = {}
+        self._near: dict[int, list] = {}
+        self._vlists: dict[int, tuple[list, list]] = {}
+        self._oklists: dict[int, list] = {}
+        self._cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def vertices(self, disk: int) -> np.ndarray:
+        """``(M, 2)`` vertices of the circumscribed polygon of `disk` (vertex j at angle
+        ``2 pi j / M``, distance ``R / cos(pi / M)`` from the centre)."""
+        v = self._vertices.get(disk)
+        if v is None:
+            v = self.disks.centres[disk] + self.rho[disk] * self.unit
+            self._vertices[disk] = v
+        return v
+
+    def near(self, disk: int) -> list:
+        """Other disks that a vertex or an edge of `disk`'s polygon can enter."""
+        out = self._near.get(disk)
+        if out is None:
+            d = self.disks
+            gap = np.hypot(d.cx - d.cx[disk], d.cy - d.cy[disk]) - d.radii - self.rho[disk]
+            gap[disk] = 1.0
+            out = np.flatnonzero(gap < 0.0).tolist()
+            self._near[disk] = out
+        return out
+
+    def vertex_lists(self, disk: int) -> tuple[list, list]:
+        """`vertices` of `disk` as two plain lists (x, y)."""
+        out = self._vlists.get(disk)
+        if out is None:
+            v = self.vertices(disk)
+            out = (v[:, 0].tolist(), v[:, 1].tolist())
+            self._vlists[disk] = out
+        return out
+
+    def valid_list(self, disk: int) -> list:
+        """`valid` of `disk` as a plain list."""
+        out = self._oklists.get(disk)
+        if out is None:
+            out = self.valid(disk).tolist()
+            self._oklists[disk] = out
+        return out
+
+    def valid(self, disk: int) -> np.ndarray:
+        """``(M,)`` booleans: vertex j of `disk` lies outside every disk (touching allowed)."""
+        ok = self._valid.get(disk)
+        if ok is None:
+            d = self.disks
+            v = self.vertices(disk)
+            near = self.near(disk)
+            if near:
+                dist = np.hypot(v[:, None, 0] - d.cx[near], v[:, None, 1] - d.cy[near])
+                ok = ~np.any(dist < d.limits[near][None, :], axis=1)
+            else:
+                ok = np.ones(self.m, dtype=bool)
+            self._valid[disk] = ok
+        return ok
+
+    def group(self, disk: int) -> np.ndarray:
+        """The disks treated as one obstacle with `disk`: its cluster, or itself alone."""
+        if self.use_clusters:
+            return self.clusters.cluster_of(disk)
+        return np.array([disk])
+
+    def group_label(self, disk: int) -> int:
+        """A number naming the obstacle of `disk`: its cluster's label, or ``-1 - disk``."""
+        return self.clusters.label(disk) if self.use_clusters else -1 - disk
+
+    def group_vertices(self, disk: int):
+        """Valid vertices of the group of `disk`: points ``(K, 2)``, owner disks, indices.
+        The first call for a group prepares `near` and `valid` of all its members at once."""
+        label = self.group_label(disk)
+        cached = self._cluster_vertices.get(label)
+        if cached is None:
+            radii = self.disks.radii
+            members = [i for i in self.group(disk).tolist() if radii[i] > TOL]
+            self._prepare(members)
+            pts, owners, idx = [], [], []
+            for i in members:
+                ok = self._valid[i] if self.use_clusters else np.ones(self.m, dtype=bool)
+                js = np.flatnonzero(ok)
+                pts.append(self.vertices(i)[js])
+                owners.append(np.full(len(js), i))
+                idx.append(js)
+            if pts:
+                cached = (np.vstack(pts), np.concatenate(owners), np.concatenate(idx))
+            else:
+                cached = (np.zeros((0, 2)), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+            self._cluster_vertices[label] = cached
+        return cached
+
+    def _prepare(self, members: list) -> None:
+        """`near` and `valid` for several disks in two vectorised passes."""
+        todo = [i for i in members if i not in self._valid]
+        if not todo:
+            return
+        d = self.disks
+        rows = np.array(todo)
+        gap = np.hypot(d.cx[rows, None] - d.cx[None, :], d.cy[rows, None] - d.cy[None, :])
+        gap -= d.radii[None, :] + self.rho[rows, None]
+        gap[np.arange(len(rows)), rows] = 1.0
+        close = gap < 0.0
+        cols = np.flatnonzero(close.any(axis=0))
+        verts = d.centres[rows][:, None, :] + self.rho[rows][:, None, None] * self.unit[None, :, :]
+        if len(cols):
+            dist = np.hypot(verts[:, :, None, 0] - d.cx[cols], verts[:, :, None, 1] - d.cy[cols])
+            inside = (dist < d.limits[cols]) & close[:, cols][:, None, :]
+            ok_all = ~inside.any(axis=2)
+        else:
+            ok_all = np.ones((len(rows), self.m), dtype=bool)
+        for k, i in enumerate(todo):
+            self._vertices[i] = verts[k]
+            self._near[i] = np.flatnonzero(close[k]).tolist()
+            self._valid[i] = ok_all[k]

@@ -1,0 +1,172 @@
+"""The tree of avoidance choices and its expansion (fix 5).
+
+Metres. A node is a point x reached by a run of waypoints; its children are the avoidance
+walks around the obstacle between x and the goal (`planner.bintree_plus.avoidance`), or none
+when x sees the goal. With `bound` on, nodes are expanded best-first by ``length so far +
+straight distance to the goal`` with branch-and-bound and merging of branches that reach the
+same polygon vertex; the first complete path taken off the queue is the best of the tree.
+With `bound` off, the seed's level-by-level expansion of every leaf is used.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections import deque
+
+import numpy as np
+
+from planner.bintree_plus.avoidance import Avoidance
+from planner.bintree_plus.circles import leg_length
+
+
+class TreeSearch:
+    """One tree search from `start` to `goal`; counts `expanded` and `pushed` nodes. A search
+    returns ``(points, labels)`` (the waypoints and the disk each wraps, -1 for the ends) or
+    a string saying why it gave up."""
+
+    def __init__(self, params, avoidance: Avoidance, start: np.ndarray, goal: np.ndarray) -> None:
+        self.p = params
+        self.avoid = avoidance
+        self.disks = avoidance.disks
+        self.polygons = avoidance.polygons
+        self.start = start
+        self.goal = goal
+        self.expanded = 0
+        self.pushed = 0
+
+    def children(self, x: np.ndarray, came=None):
+        """``(points (K, 2), disks, key, came)`` for each child of a node at x, or None when
+        x sees the goal. `came` is ``(group, side)`` of the walk that ended at x: a child
+        turning back around that same group on the other side is not made (a shortest path
+        never reverses around the obstacle it is wrapping)."""
+        blocker = self.disks.first_blocker(x, self.goal)
+        if blocker < 0:
+            return None
+        out = []
+        avoid, poly = self.avoid, self.polygons
+        if not self.p.multi_waypoints:
+            for disk, point in avoid.reach_apex(x, self.goal, blocker, 0):
+                out.append((point[None, :], [disk], (disk, round(point[0], 9), round(point[1], 9)), None))
+            return out
+        for side, disk, j, target, prefix in avoid.reach(x, self.goal, blocker, 0, set()):
+            group = poly.group_label(disk)
+            if came is not None and came[0] == group and came[1] != side:
+                continue
+            if prefix is not None and not (
+                poly.valid(disk)[j]
+                and self.disks.local_free(prefix[0], prefix[1], *poly.vertices(disk)[j].tolist(), poly.near(disk))
+            ):
+                out.append((prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9)), (group, side)))
+                continue
+            pts, labels, key = avoid.chain(x, side, disk, j, target)
+            if prefix is not None:
+                pts = np.vstack([prefix[None, :], pts])
+                labels = [disk] + labels
+            out.append((pts, labels, key, (group, side)))
+        return out
+
+    def path(self, nodes, k):
+        """Points and labels from the start to the goal through node k."""
+        points, labels = [self.goal], [-1]
+        while k > 0:
+            pts, disks, parent, _g = nodes[k]
+            points.extend(pts[::-1])
+            labels.extend(disks[::-1])
+            k = parent
+        points.append(self.start)
+        labels.append(-1)
+        return points[::-1], labels[::-1]
+
+    def best_first(self):
+        """Fix 5: best-first expansion with branch-and-bound and merging at polygon vertices."""
+        # node: (points leading to it (K, 2), disk, parent, g); node 0 is the start
+        nodes = [(self.start[None, :], -1, -1, 0.0)]
+        came: dict = {}  # node -> (group, side) of the walk that reached it
+        best_g: dict = {}
+        heap = [(float(np.hypot(*(self.goal - self.start))), 0.0, 0, False)]
+        best_total = math.inf
+        while heap:
+            f, g, k, done = heapq.heappop(heap)
+            if f >= best_total and not done:
+                continue
+            if done:
+                return self.path(nodes, k)
+            if self.expanded >= self.p.max_nodes:
+                return "node cap reached"
+            self.expanded += 1
+            x = nodes[k][0][-1]
+            kids = self.children(x, came.get(k))
+            if kids is None:
+                total = g + float(np.hypot(*(self.goal - x)))
+                if total < best_total:
+                    best_total = total
+                    heapq.heappush(heap, (total, total, k, True))
+                continue
+            kp = nodes[k][2]
+            for pts, disk, key, arrival in kids:
+                parent, g2 = k, g + leg_length(x, pts)
+                if self.p.skip_corners and kp >= 0:
+                    pts, disk, parent, g2 = self.skip_corner(nodes, k, pts, disk, parent, g2)
+                prior = best_g.get(key)
+                if prior is not None and g2 >= prior - 1e-12:
+                    continue
+                f2 = g2 + float(np.hypot(*(self.goal - pts[-1])))
+                if f2 >= best_total:
+                    continue
+                best_g[key] = g2
+                nodes.append((pts, disk, parent, g2))
+                if arrival is not None:
+                    came[len(nodes) - 1] = arrival
+                self.pushed += 1
+                heapq.heappush(heap, (f2, g2, len(nodes) - 1, False))
+        return "search ran out of branches"
+
+    def skip_corner(self, nodes, k, pts, labels, parent, g2, bend: float = 0.35):
+        """Any-angle repair (as in Theta*): a child of node k whose first leg turns back
+        sharply (more than `bend` radians) at k's waypoint x is tried straight from the
+        waypoint before x; if that leg is free the child skips x. Returns the child's
+        (points, labels, parent, g)."""
+        own, own_labels, kp, _g = nodes[k]
+        x = own[-1]
+        before = own[-2] if len(own) > 1 else nodes[kp][0][-1]
+        a = x - before
+        b = pts[0] - x
+        na, nb = math.hypot(a[0], a[1]), math.hypot(b[0], b[1])
+        if na == 0.0 or nb == 0.0 or (a[0] * b[0] + a[1] * b[1]) > math.cos(bend) * na * nb:
+            return pts, labels, parent, g2
+        if self.disks.first_blocker(before, pts[0]) >= 0:
+            return pts, labels, parent, g2
+        merged = np.vstack([own[:-1], pts]) if len(own) > 1 else pts
+        merged_labels = list(own_labels[:-1]) + list(labels) if len(own) > 1 else list(labels)
+        g_new = nodes[kp][3] + leg_length(nodes[kp][0][-1], merged)
+        if g_new < g2:
+            return merged, merged_labels, kp, g_new
+        return pts, labels, parent, g2
+
+    def levels(self):
+        """Fix 5 off: the seed's level-by-level expansion of every leaf, no bound, no merge."""
+        nodes = [(self.start[None, :], -1, -1, 0.0)]
+        frontier = deque([0])
+        best, best_total = None, math.inf
+        while frontier:
+            if self.expanded >= self.p.max_nodes:
+                return "node cap reached"
+            k = frontier.popleft()
+            self.expanded += 1
+            x = nodes[k][0][-1]
+            g = nodes[k][3]
+            kids = self.children(x)
+            if kids is None:
+                total = g + float(np.hypot(*(self.goal - x)))
+                if total < best_total:
+                    best, best_total = k, total
+                continue
+            for pts, disk, _key, _arrival in kids:
+                g2 = g + leg_length(x, pts)
+                nodes.append((pts, disk, k, g2))
+                self.pushed += 1
+                frontier.append(len(nodes) - 1)
+        if best is None:
+            return "search ran out of branches"
+        return self.path(nodes, best)

@@ -1,0 +1,154 @@
+"""Tightening of the search's path (fix 3, second half): shortcuts and exact re-wrapping.
+
+Metres and radians, angles counter-clockwise. `Tightener.shortcut` drops waypoints where a
+straight leg is free; `Tightener.rewrap` rebuilds each run of waypoints around one disk from
+the exact tangent points of its neighbours, with circumscribed pieces of at most `tight_step`
+radians. Every change is checked against all disks and kept only when collision-free and
+shorter, so tightening never creates a collision.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.bintree_plus.circles import tangent_angle
+from planner.bintree_plus.disks import DiskSet
+from planner.clusters import TWO_PI
+from planner.geometry import segments_points_distance
+from planner.problem import polyline_length
+
+
+class Tightener:
+    """Shortens a path ``points`` (list of ``(2,)``) with ``labels`` (the disk each point
+    wraps, -1 for none) without ever letting a leg enter a disk of `disks`."""
+
+    def __init__(self, disks: DiskSet, tight_step: float) -> None:
+        self.disks = disks
+        self.tight_step = tight_step
+
+    def shortcut(self, points: list, labels: list, window: int = 8):
+        """Greedy: from each kept point, jump to the farthest of the next `window` points in
+        free view (tested in one vectorised pass per point, against the disks near them)."""
+        d = self.disks
+        n = len(points)
+        if n <= 2:
+            return points, labels
+        pts = np.array(points)
+        out_p, out_l = [points[0]], [labels[0]]
+        if n * n * max(d.n, 1) <= 40000:  # small: every pair in one pass
+            ii, jj = np.triu_indices(n, k=2)
+            d.checks += len(ii)
+            free = np.zeros((n, n), dtype=bool)
+            if d.n:
+                dist = segments_points_distance(pts[ii], pts[jj], d.centres)
+                free[ii, jj] = ~np.any(dist < d.limits[None, :], axis=1)
+            else:
+                free[ii, jj] = True
+            i = 0
+            while i < n - 1:
+                j = n - 1
+                while j > i + 1 and not free[i, j]:
+                    j -= 1
+                out_p.append(points[j])
+                out_l.append(labels[j])
+                i = j
+            return out_p, out_l
+        i = 0
+        while i < n - 1:
+            j = i + 1
+            last = min(n - 1, i + window)
+            if last >= i + 2:
+                block = pts[i : last + 1]
+                centres, limits = d.culled(block.min(axis=0), block.max(axis=0))
+                ends = pts[i + 2 : last + 1]
+                d.checks += len(ends)
+                if len(limits):
+                    dist = segments_points_distance(np.broadcast_to(pts[i], ends.shape), ends, centres)
+                    free = np.flatnonzero(~np.any(dist < limits[None, :], axis=1))
+                else:
+                    free = np.arange(len(ends))
+                if len(free):
+                    j = i + 2 + int(free[-1])
+            out_p.append(points[j])
+            out_l.append(labels[j])
+            i = j
+        return out_p, out_l
+
+    def rewrap(self, points: list, labels: list):
+        """Rebuild every run of waypoints around one disk from the exact tangent points of
+        the run's neighbours, with pieces of at most `tight_step`; keep it if free and
+        shorter. Returns the new path and whether anything changed."""
+        polyline_free = self.disks.polyline_free
+        out_p, out_l = [points[0]], [labels[0]]
+        i, n = 1, len(points)
+        changed = False
+        last_start = None  # where the previous run begins in out_p
+        while i < n - 1:
+            disk = labels[i]
+            k = i
+            while k + 1 < n - 1 and labels[k + 1] == disk:
+                k += 1
+            run = points[i : k + 1]
+            prev, nxt = out_p[-1], points[k + 1]
+            if disk >= 0 and last_start is not None and last_start >= 1:
+                # does the path still need the previous disk at all? wrap this one from
+                # the point before the previous run
+                before = out_p[last_start - 1]
+                skip = self.wrap(before, nxt, disk, run)
+                if skip is not None:
+                    old = np.vstack([*out_p[last_start - 1 :], *run, nxt])
+                    cand = np.vstack([before[None, :], skip, nxt[None, :]]) if len(skip) else np.vstack([before, nxt])
+                    if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand):
+                        del out_p[last_start:], out_l[last_start:]
+                        out_p.extend(skip)
+                        out_l.extend([disk] * len(skip))
+                        changed = True
+                        last_start = None if len(skip) == 0 else len(out_p) - len(skip)
+                        i = k + 1
+                        continue
+            new = self.wrap(prev, nxt, disk, run) if disk >= 0 else None
+            if new is not None:
+                old = np.vstack([prev, *run, nxt])
+                cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
+                if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand):
+                    run = list(new)
+                    changed = True
+            if disk >= 0 and len(run):
+                last_start = len(out_p)
+            out_p.extend(run)
+            out_l.extend([disk] * len(run))
+            i = k + 1
+        out_p.append(points[-1])
+        out_l.append(labels[-1])
+        return out_p, out_l, changed
+
+    def wrap(self, prev, nxt, disk: int, run) -> np.ndarray | None:
+        """Circumscribed points ``(K, 2)`` around `disk` from the tangent point seen from
+        `prev` to the one seen from `nxt`, turning the way `run` turns (K = 0: a straight
+        leg suffices); None when `run` does not turn or a piece would reach 90 degrees."""
+        c, r = self.disks.centres[disk], self.disks.radii[disk]
+        path = np.vstack([prev, *run, nxt]) - c
+        ang = np.arctan2(path[:, 1], path[:, 0])
+        turns = np.mod(np.diff(ang) + math.pi, TWO_PI) - math.pi
+        total = float(turns.sum())
+        if abs(total) < 1e-12:
+            return None
+        s = 1 if total > 0 else -1
+        tp, ap = tangent_angle(prev, c, r)
+        tn, an = tangent_angle(nxt, c, r)
+        arrive = tp + s * ap
+        leave = tn - s * an
+        sweep = float(np.mod(s * (leave - arrive), TWO_PI))
+        estimate = abs(total) - ap - an
+        if abs(sweep - TWO_PI - estimate) < abs(sweep - estimate):
+            sweep -= TWO_PI
+        if sweep <= 1e-12:
+            return np.zeros((0, 2))
+        pieces = max(1, math.ceil(sweep / self.tight_step))
+        h = sweep / pieces
+        if h >= math.pi / 2:
+            return None
+        mids = arrive + s * (np.arange(pieces) + 0.5) * h
+        return c + (r / math.cos(h / 2)) * np.column_stack([np.cos(mids), np.sin(mids)])
