@@ -5,14 +5,81 @@ place that knows their indices. Everything else reads named fields. Values read 
 are `NamedTuple`s (immutable and cheap to build); the others frozen dataclasses. Units are PyBullet's:
 metres, radians, seconds, newtons. Every function takes the `BulletClient` explicitly: there
 is no global client.
+
+It is also the one module that imports ``pybullet`` (`pybullet()`, `bullet_client_class()`):
+lazily, on first use, with the C library's ``pybullet build time: ...`` banner (written to
+standard error on import, in every process) silenced. `fd_silenced` silences the C-level
+output PyBullet writes elsewhere (``argv[0]=`` on standard output at connect).
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import os
+import sys
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers (text PyBullet printed but C has not written yet),
+    so that it goes to the file descriptor in place now."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to talk to: nothing buffered we can reach
+        pass
+
+
+@contextlib.contextmanager
+def fd_silenced(*fds: int):
+    """Send what C code writes to the file descriptors `fds` (1: standard output, 2:
+    standard error) to the null device while the block runs. Python's own streams are
+    flushed first, C's buffers before the descriptors are restored."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, ValueError, OSError):  # closed or replaced stream
+            pass
+    saved = []
+    try:
+        for fd in fds:
+            try:
+                saved.append((fd, os.dup(fd)))
+            except OSError:  # no such descriptor (embedded interpreters): nothing to silence
+                continue
+        with open(os.devnull, "w") as null:
+            for fd, _ in saved:
+                os.dup2(null.fileno(), fd)
+            try:
+                yield
+            finally:
+                _flush_c_stdio()
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+@functools.cache
+def pybullet():
+    """The ``pybullet`` module, imported once per process without its build-time banner."""
+    with fd_silenced(1, 2):
+        import pybullet as module
+    return module
+
+
+@functools.cache
+def bullet_client_class():
+    """``pybullet_utils.bullet_client.BulletClient`` (imported after `pybullet()`)."""
+    pybullet()
+    from pybullet_utils.bullet_client import BulletClient
+
+    return BulletClient
 
 
 class ContactPoint(NamedTuple):

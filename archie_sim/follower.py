@@ -20,6 +20,7 @@ from __future__ import annotations
 import difflib
 import math
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -29,10 +30,10 @@ DEFAULT_SPEED = 0.2
 DEFAULT_TURN_RATE = 0.8
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     """Forward speed (m/s, along the heading), turn rate (rad/s, counter-clockwise) and
-    whether the follower has arrived at the goal (then both are zero)."""
+    whether the follower has arrived at the goal (then both are zero). Immutable; a
+    `NamedTuple` because one is built every control tick."""
 
     forward: float
     turn: float
@@ -130,6 +131,8 @@ class TurnWalk:
     def __init__(self, waypoints, params: TurnWalkParams = TurnWalkParams()) -> None:
         self.params = params
         self.points = clean_waypoints(waypoints)
+        # Plain floats for the per-tick arithmetic (numpy scalars are slow one at a time).
+        self._xy = [(float(px), float(py)) for px, py in self.points]
         self.target = 1  # index of the waypoint being approached
         self.turning = True
 
@@ -143,14 +146,15 @@ class TurnWalk:
 
     def command(self, x: float, y: float, yaw: float) -> Command:
         p = self.params
-        while not self.finished:
-            tx, ty = self.points[self.target]
+        xy, last = self._xy, len(self._xy) - 1
+        while self.target <= last:
+            tx, ty = xy[self.target]
             dist = math.hypot(tx - x, ty - y)
-            if dist > self._tolerance():
+            if dist > (p.goal_tolerance if self.target == last else p.corner_tolerance):
                 break
             self.target += 1
             self.turning = True
-        if self.finished:
+        if self.target > last:
             return STOP
         bearing = math.atan2(ty - y, tx - x)
         error = wrap_angle(bearing - yaw)

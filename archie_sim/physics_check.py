@@ -13,12 +13,17 @@ found.
 
 For the smallest clearance of a whole run, a tick need not query at all when every lower
 bound is already at least the run's minimum so far (`check(..., below=run_minimum)`): the
-run's minimum stays exact while most ticks, far from any obstacle, cost no query. Contacts
-are read every tick regardless. Units: metres.
+run's minimum stays exact while most ticks, far from any obstacle, cost no query. Nor need
+most ticks compute the bounds: each moves by at most the axis displacement (triangle
+inequality), so once the smallest bound at a reference position is known, every position
+within ``smallest bound - below`` of that reference is skipped without looking at the
+obstacles (same answer, no numpy on most ticks). Contacts are read every tick regardless,
+with one ``getContactPoints(bodyA=robot)`` for all obstacles. Units: metres.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,10 +61,32 @@ class PhysicsChecker:
         self.centres = obstacles[:, :2]
         self.radii = np.maximum(obstacles[:, 2], 1e-4)
         self.footprint = scene.footprint_radius
+        self._get_contacts = self.client.getContactPoints
+        self._bound_at = None  # (x, y, smallest lower bound there) of the last full bound check
 
     def contacts(self) -> list[bullet.ContactPoint]:
         """Manifold points between the robot and any obstacle after the last step."""
         return [p for p in bullet.contact_points(self.client, self.robot_id) if p.body_b in self._index]
+
+    def touching(self) -> tuple[int, int | None]:
+        """The hot path of `contacts`: (number of manifold points robot-obstacle within
+        `TOUCH_DISTANCE` after the last step, scenario index of the first one's obstacle or
+        None). One PyBullet call, no values built when nothing touches."""
+        raw = self._get_contacts(bodyA=self.robot_id)
+        if not raw:
+            return 0, None
+        index = self._index
+        hits = [r[2] for r in raw if r[8] <= TOUCH_DISTANCE and r[2] in index]
+        return len(hits), (index[hits[0]] if hits else None)
+
+    def _cannot_beat(self, x: float, y: float, below: float) -> bool:
+        """Whether no obstacle can be closer than `below` with the axis at (x, y), judged from
+        the bounds at the last reference position without touching the obstacle arrays."""
+        ref = self._bound_at
+        if ref is None:
+            return False
+        # 1e-12 m keeps floating-point rounding from ever skipping a tick the full test would not.
+        return ref[2] - math.hypot(x - ref[0], y - ref[1]) - 1e-12 >= below
 
     def clearance(self, x: float, y: float, below: float | None = None) -> tuple[float | None, int | None]:
         """Smallest signed distance (m) robot-obstacle with the base axis at (x, y), and the
@@ -67,9 +94,13 @@ class PhysicsChecker:
         no obstacle can be closer than `below`."""
         if len(self.obstacle_ids) == 0:
             return None, None
+        if below is not None and self._cannot_beat(x, y, below):
+            return None, None
         axis_gap = np.hypot(self.centres[:, 0] - x, self.centres[:, 1] - y) - self.radii
         lower = axis_gap - self.footprint
-        if below is not None and float(lower.min()) >= below:
+        smallest = float(lower.min())
+        self._bound_at = (x, y, smallest)
+        if below is not None and smallest >= below:
             return None, None
         order = np.argsort(lower, kind="stable")
         best, best_i = below, None
@@ -92,7 +123,6 @@ class PhysicsChecker:
 
     def check(self, x: float, y: float, below: float | None = None) -> TickCheck:
         """Contacts after the last step and the clearance at (x, y) (see `clearance`)."""
-        points = [p for p in self.contacts() if p.distance <= TOUCH_DISTANCE]
+        n_points, touched = self.touching()
         distance, nearest = self.clearance(x, y, below)
-        touched = self._index[points[0].body_b] if points else None
-        return TickCheck(touching=bool(points), n_points=len(points), min_distance=distance, nearest=nearest, touched=touched)
+        return TickCheck(touching=n_points > 0, n_points=n_points, min_distance=distance, nearest=nearest, touched=touched)

@@ -7,13 +7,16 @@ Archie's base is driven in the plane through velocity control with finite forces
 `BaseDrive`); its feet hover just above the ground and the ground collides with nothing, so
 the only contacts are with obstacles. The body's fixed links are merged into the ``pelvis``
 link at load time (one compound collision shape), which halves the cost of a physics step.
+The obstacles are static rigid bodies in maximal coordinates (a static multibody costs
+about 0.5 us per physics step each; 60 of them made a step four times dearer); their
+visual shapes (and the ground, which only shows) are built only when something will look at
+them (`visuals`: GUI or video).
 
 Units: metres, radians (counter-clockwise yaw from +x), seconds, newtons.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import sys
@@ -26,8 +29,11 @@ from archie_sim.errors import SimError
 from archie_sim.scenario import Scenario
 
 OBSTACLE_HEIGHT = 1.0
-DEFAULT_TIMESTEP = 1.0 / 120.0
-"""Physics step and control tick (s). At walking speed (0.2 m/s) the robot moves 1.7 mm per tick."""
+DEFAULT_TIMESTEP = 1.0 / 60.0
+"""Physics step and control tick (s). At walking speed (0.2 m/s) the robot moves 3.3 mm per
+tick, at the turn-rate limit (0.8 rad/s) it turns 0.013 rad. (It was 1/120 s: on the seed and
+generated maps 1/60 s gives the same statuses, clearances within 0.3 mm and tracking errors
+within 0.4 mm, at half the ticks.)"""
 GROUND_THICKNESS = 0.1
 GROUND_PADDING = 3.0
 
@@ -58,35 +64,21 @@ def display_available() -> bool:
     return True
 
 
-@contextlib.contextmanager
 def _stdout_silenced():
     """Silence the C-level standard output (PyBullet's connect prints ``argv[0]=`` there,
     which would corrupt ``--json`` output)."""
-    sys.stdout.flush()
-    try:
-        saved = os.dup(1)
-    except OSError:  # no file descriptor 1 (embedded interpreters): nothing to silence
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+    return bullet.fd_silenced(1)
 
 
 def _connect(gui: bool):
     if gui and not display_available():
         raise SimError("--gui needs a display, but DISPLAY is not set; run without --gui (headless)")
-    import pybullet
-    from pybullet_utils import bullet_client
+    pybullet = bullet.pybullet()
 
     mode = pybullet.GUI if gui else pybullet.DIRECT
     try:
         with _stdout_silenced():
-            client = bullet_client.BulletClient(connection_mode=mode)
+            client = bullet.bullet_client_class()(connection_mode=mode)
     except pybullet.error as exc:
         raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): {exc}") from None
     if client._client < 0:  # GUI refused (e.g. one is open already)
@@ -97,7 +89,7 @@ def _connect(gui: bool):
 def load_robot(client, urdf: Path) -> int:
     """Load the robot URDF with a fixed (world-anchored) root; SimError naming the file if it
     is missing or PyBullet cannot parse it."""
-    import pybullet
+    pybullet = bullet.pybullet()
 
     urdf = Path(urdf)
     if not urdf.is_file():
@@ -117,8 +109,10 @@ class Scene:
     """One scenario in its own PyBullet client.
 
     `urdf` overrides the generated model (default: `robot.urdf_path` for the scenario's hip
-    length). `start_yaw` is the initial heading (rad). Use as a context manager or call
-    `close()`.
+    length). `start_yaw` is the initial heading (rad). `visuals` (default: True) builds the
+    obstacles' visual shapes and the ground; without them the physics is the same, only
+    pictures (GUI, `archie_sim.video`) would miss them, and the scene builds faster. Use as a
+    context manager or call `close()`.
     """
 
     def __init__(
@@ -130,6 +124,7 @@ class Scene:
         gui: bool = False,
         timestep: float = DEFAULT_TIMESTEP,
         drive: BaseDrive = BaseDrive(),
+        visuals: bool = True,
     ) -> None:
         if not (timestep > 0 and math.isfinite(timestep)):
             raise SimError(f"timestep must be a positive number of seconds, got {timestep!r}")
@@ -137,6 +132,8 @@ class Scene:
         self.timestep = float(timestep)
         self.drive_limits = drive
         self.gui = gui
+        self.visuals = bool(visuals or gui)
+        self._last_drive = None  # the last motor targets sent (see `command`)
         self.urdf = Path(urdf) if urdf is not None else robot.urdf_path(scenario.hip_length)
         self.footprint_radius = robot.physical_footprint_radius(scenario.hip_length)
         self._client = None
@@ -151,7 +148,7 @@ class Scene:
     # ------------------------------------------------------------------ construction
 
     def _build(self, start_yaw: float) -> None:
-        import pybullet
+        pybullet = bullet.pybullet()
 
         c = self._client
         self._calls = bullet.BoundCalls(c)
@@ -159,7 +156,8 @@ class Scene:
         c.setGravity(0.0, 0.0, -9.81)
         if self.gui:
             c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
-        self.ground_id = self._add_ground()
+        # The ground only shows (it collides with nothing): None without visuals.
+        self.ground_id = self._add_ground() if self.visuals else None
         self.obstacle_ids: tuple[int, ...] = tuple(self._add_obstacle(x, y, r) for x, y, r in self.scenario.obstacles)
         self.robot_id = load_robot(c, self.urdf)
         infos = {info.name: info for info in bullet.joint_infos(c, self.robot_id)}
@@ -171,7 +169,7 @@ class Scene:
         self.reset_pose(Pose(float(self.scenario.start[0]), float(self.scenario.start[1]), float(start_yaw)))
 
     def _add_ground(self) -> int:
-        import pybullet
+        pybullet = bullet.pybullet()
 
         c = self._client
         xs = [self.scenario.start[0], self.scenario.goal[0]] + [x for x, _, _ in self.scenario.obstacles]
@@ -191,13 +189,16 @@ class Scene:
         return ground
 
     def _add_obstacle(self, x: float, y: float, r: float) -> int:
-        import pybullet
+        pybullet = bullet.pybullet()
 
         c = self._client
         radius = max(r, 1e-4)  # a zero-radius obstacle (valid in a file) still needs a body
         shape = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=OBSTACLE_HEIGHT)
-        visual = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=OBSTACLE_HEIGHT, rgbaColor=(0.75, 0.3, 0.25, 1.0))
-        return c.createMultiBody(0.0, shape, visual, (x, y, OBSTACLE_HEIGHT / 2))
+        visual = -1
+        if self.visuals:
+            visual = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=OBSTACLE_HEIGHT, rgbaColor=(0.75, 0.3, 0.25, 1.0))
+        # Maximal coordinates: a static btRigidBody, which a physics step skips.
+        return c.createMultiBody(0.0, shape, visual, (x, y, OBSTACLE_HEIGHT / 2), useMaximalCoordinates=True)
 
     # ------------------------------------------------------------------ use
 
@@ -216,29 +217,38 @@ class Scene:
         return self._calls
 
     def pose(self) -> Pose:
-        x, y, yaw = bullet.joint_states(self.calls, self.robot_id, self.base_joints)
-        return Pose(x.position, y.position, yaw.position)
+        # The hot path: read the three joint positions straight from PyBullet's tuples.
+        x, y, yaw = self.calls.getJointStates(self.robot_id, self.base_joints)
+        return Pose(x[0], y[0], yaw[0])
 
     def reset_pose(self, pose: Pose) -> None:
         """Teleport the base to `pose` at rest (also used to replay a trajectory for video)."""
         c = self.client
         for joint, value in zip(self.base_joints, (pose.x, pose.y, pose.yaw)):
             c.resetJointState(self.robot_id, joint, value, 0.0)
+        self._last_drive = None
 
     def command(self, forward: float, turn: float, yaw: float) -> None:
         """Ask the base for `forward` speed (m/s) along heading `yaw` and `turn` rate (rad/s);
-        the drives apply at most `BaseDrive`'s force and torque to get there."""
-        import pybullet
+        the drives apply at most `BaseDrive`'s force and torque to get there.
 
-        vx, vy = forward * math.cos(yaw), forward * math.sin(yaw)
+        PyBullet keeps motor targets until they are changed, so targets equal to the last
+        ones sent are not sent again (a turn at the rate limit, a stop)."""
+        if forward == 0.0:
+            target = (0.0, 0.0, turn)
+        else:
+            target = (forward * math.cos(yaw), forward * math.sin(yaw), turn)
+        if target == self._last_drive:
+            return
         f, t = self.drive_limits.max_force_n, self.drive_limits.max_torque_nm
         self.calls.setJointMotorControlArray(
             self.robot_id,
             self.base_joints,
-            pybullet.VELOCITY_CONTROL,
-            targetVelocities=[vx, vy, turn],
+            bullet.pybullet().VELOCITY_CONTROL,
+            targetVelocities=list(target),
             forces=[f, f, t],
         )
+        self._last_drive = target
 
     def step(self) -> None:
         self.calls.stepSimulation()

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archie_sim import bullet
 from archie_sim.errors import SimError
 from archie_sim.follower import DEFAULT_FOLLOWER, clean_waypoints, follower_params, initial_heading, make_follower, turning_angle
 from archie_sim.physics_check import PhysicsChecker
@@ -110,7 +111,7 @@ def simulate_plan(
     gives status ``error``; any other exception (e.g. a caller's time limit) propagates, and
     the scene is closed either way.
     """
-    import pybullet
+    pybullet = bullet.pybullet()
 
     began = time.perf_counter()
     mode = follower or DEFAULT_FOLLOWER
@@ -123,7 +124,8 @@ def simulate_plan(
     if realtime is None:
         realtime = gui
     yaw0 = initial_heading(np.vstack([scenario.start, points]))
-    with Scene(scenario, start_yaw=yaw0, urdf=urdf, gui=gui, timestep=timestep, drive=drive) as scene:
+    visuals = gui or video is not None  # obstacle visuals only for something that looks
+    with Scene(scenario, start_yaw=yaw0, urdf=urdf, gui=gui, timestep=timestep, drive=drive, visuals=visuals) as scene:
         run = _Run(scene, make_follower(mode, points, params), timeout_s, stall_s, realtime, exact_every_tick)
         try:
             run.execute()
@@ -172,35 +174,49 @@ class _Run:
         self.error = ""
 
     def execute(self) -> None:
+        """Run the ticks. The loop is the hot path of every simulation: per tick it makes
+        four PyBullet calls (motor targets, unless unchanged; step; joint states; contact
+        points) plus a closest-points query only on ticks that could lower the run's
+        minimum clearance, with the functions looked up once."""
         scene, follower, checker = self.scene, self.follower, self.checker
         dt = scene.timestep
         max_ticks = int(math.ceil(self.timeout_s / dt))
         pose = scene.pose()
         x, y, yaw = pose.x, pose.y, pose.yaw
-        self.rows.append((0.0, x, y, yaw))
+        rows = self.rows
+        rows.append((0.0, x, y, yaw))
         self._observe(0.0, x, y, touching=False, obstacle=None)
         ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, 0.0
+        follow, drive, step = follower.command, scene.command, scene.step
+        joint_states, robot_id, joints = scene.calls.getJointStates, scene.robot_id, scene.base_joints
+        touching, clearance = checker.touching, checker.clearance
+        exact, realtime = self.exact_every_tick, self.realtime
+        hypot = math.hypot
         wall0 = time.perf_counter()
         for tick in range(1, max_ticks + 1):
-            command = follower.command(x, y, yaw)
-            if command.done:
+            forward, turn, done = follow(x, y, yaw)
+            if done:
                 self.arrived = True
-                scene.command(0.0, 0.0, yaw)
+                drive(0.0, 0.0, yaw)
                 return
-            scene.command(command.forward, command.turn, yaw)
-            scene.step()
+            drive(forward, turn, yaw)
+            step()
             t = tick * dt
-            pose = scene.pose()
-            x, y, yaw = pose.x, pose.y, pose.yaw
-            self.rows.append((t, x, y, yaw))
-            check = checker.check(x, y, below=None if self.exact_every_tick else self.min_clearance)
-            self._observe(t, x, y, touching=check.touching, obstacle=check.touched, distance=check.min_distance)
-            if math.hypot(x - ref_x, y - ref_y) > STALL_MOVE_M or abs(yaw - ref_yaw) > STALL_TURN_RAD:
+            sx, sy, syaw = joint_states(robot_id, joints)
+            x, y, yaw = sx[0], sy[0], syaw[0]
+            rows.append((t, x, y, yaw))
+            n_touching, touched = touching()
+            distance, _ = clearance(x, y, None if exact else self.min_clearance)
+            if n_touching:
+                self._observe(t, x, y, touching=True, obstacle=touched, distance=distance)
+            elif distance is not None and (self.min_clearance is None or distance < self.min_clearance):
+                self.min_clearance = distance
+            if hypot(x - ref_x, y - ref_y) > STALL_MOVE_M or abs(yaw - ref_yaw) > STALL_TURN_RAD:
                 ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t
             elif t - ref_t > self.stall_s:
                 self.stalled = True
                 return
-            if self.realtime:
+            if realtime:
                 lag = t - (time.perf_counter() - wall0)
                 if lag > 0:
                     time.sleep(lag)

@@ -103,8 +103,9 @@ def render_gif(
     in `scene`, with the `planned` polyline ``(K, 2)``. Frames every 1/fps simulated seconds
     (at most `max_frames`, spread evenly); the GIF plays at `fps`. Leaves the robot at the
     last pose."""
-    import pybullet
     from PIL import Image, ImageDraw
+
+    pybullet = bullet.pybullet()
 
     path = Path(path)
     if path.suffix.lower() != ".gif":

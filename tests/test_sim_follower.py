@@ -19,11 +19,12 @@ from archie_sim.follower import (
     make_follower,
     wrap_angle,
 )
+from archie_sim.scene import DEFAULT_TIMESTEP
 from archie_sim.tracking import distances_to_polyline, path_length, tracking_error_max
 
 pytestmark = pytest.mark.sim
 
-DT = 1.0 / 120.0
+DT = DEFAULT_TIMESTEP  # the simulation's control tick (s)
 
 
 def unicycle(follower, start, yaw, max_steps=200_000):

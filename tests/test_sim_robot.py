@@ -106,10 +106,9 @@ def test_loaded_model_support_within_footprint_in_every_direction(hip_length):
     """Exact closest points between the loaded robot and a wall probe whose face is the
     tangent line of the footprint circle, in 72 directions: the robot never crosses it, so its
     collision geometry lies within the circumscribed 72-gon (0.1 % beyond the circle)."""
-    import pybullet
-
     from archie_sim import bullet
 
+    pybullet = bullet.pybullet()
     scenario = Scenario(name="probe", start=(0.0, 0.0), goal=(1.0, 0.0), hip_length=hip_length)
     footprint = robot.physical_footprint_radius(hip_length)
     with Scene(scenario) as scene:

@@ -204,7 +204,9 @@ def test_runner_fills_the_simulation_columns():
 
 
 def test_a_pybullet_failure_mid_run_is_status_error(monkeypatch):
-    import pybullet
+    from archie_sim import bullet
+
+    pybullet = bullet.pybullet()
 
     calls = {"n": 0}
     original = Scene.step
