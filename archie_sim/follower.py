@@ -27,6 +27,7 @@ import numpy as np
 from archie_sim.errors import SimError
 
 DEFAULT_SPEED = 0.2
+TWO_PI = 2.0 * math.pi
 DEFAULT_TURN_RATE = 0.8
 
 
@@ -156,22 +157,33 @@ class TurnWalk:
             self.turning = True
         if self.target > last:
             return STOP
-        bearing = math.atan2(ty - y, tx - x)
-        error = wrap_angle(bearing - yaw)
-        if not self.turning and abs(error) > p.return_angle and dist > p.hold_distance:
+        # wrap_angle and _clamp written out: this runs every control tick.
+        error = (math.atan2(ty - y, tx - x) - yaw + math.pi) % TWO_PI - math.pi
+        size = -error if error < 0.0 else error
+        if not self.turning and size > p.return_angle and dist > p.hold_distance:
             self.turning = True
         if self.turning:
-            if abs(error) <= p.heading_tolerance:
+            if size <= p.heading_tolerance:
                 self.turning = False
             else:
-                rate = _clamp(p.turn_gain * error, p.turn_rate)
-                if abs(rate) < p.min_turn_rate:
+                limit = p.turn_rate
+                rate = p.turn_gain * error
+                rate = limit if rate > limit else (-limit if rate < -limit else rate)
+                if -p.min_turn_rate < rate < p.min_turn_rate:
                     rate = math.copysign(p.min_turn_rate, error)
                 return Command(0.0, rate)
-        speed = min(p.speed, max(p.min_speed, p.slow_gain * dist))
+        speed = p.slow_gain * dist
+        if speed < p.min_speed:
+            speed = p.min_speed
+        if speed > p.speed:
+            speed = p.speed
+        cos_error = math.cos(error)
+        forward = speed * cos_error if cos_error > 0.0 else 0.0
         if dist <= p.hold_distance:
-            return Command(speed * max(0.0, math.cos(error)), 0.0)
-        return Command(speed * max(0.0, math.cos(error)), _clamp(p.heading_gain * error, p.turn_rate))
+            return Command(forward, 0.0)
+        limit = p.turn_rate
+        turn = p.heading_gain * error
+        return Command(forward, limit if turn > limit else (-limit if turn < -limit else turn))
 
 
 # ---------------------------------------------------------------------- pure pursuit
