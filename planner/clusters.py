@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
+_PYTHON_BELOW = 32  # up to this many disks, `angular_extent` runs in plain Python
 
 
 class DiskClusters:
@@ -73,19 +74,26 @@ def angular_extent(point, centres: np.ndarray, radii: np.ndarray) -> tuple[float
     runs from the end of the largest gap counter-clockwise to its start. `point` must not be
     inside a disk (a disk that touches it hides a half-plane).
     """
-    rel = np.asarray(centres, dtype=float).reshape(-1, 2) - np.asarray(point, dtype=float)
-    d = np.hypot(rel[:, 0], rel[:, 1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        half = np.where(d > 0.0, np.arcsin(np.clip(np.asarray(radii) / np.where(d > 0, d, 1.0), 0.0, 1.0)), math.pi)
-    if np.any(half >= math.pi):
-        return None
-    centre_angle = np.arctan2(rel[:, 1], rel[:, 0])
-    starts = np.mod(centre_angle - half, TWO_PI)
-    order = np.argsort(starts)
-    starts = starts[order]
-    ends = starts + 2.0 * half[order]
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    if len(centres) <= _PYTHON_BELOW:
+        intervals = _hidden_intervals_py(point, centres, radii)
+        if intervals is None:
+            return None
+    else:
+        rel = centres - np.asarray(point, dtype=float)
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            half = np.where(d > 0.0, np.arcsin(np.clip(np.asarray(radii) / np.where(d > 0, d, 1.0), 0.0, 1.0)), math.pi)
+        if np.any(half >= math.pi):
+            return None
+        centre_angle = np.arctan2(rel[:, 1], rel[:, 0])
+        starts = np.mod(centre_angle - half, TWO_PI)
+        order = np.argsort(starts)
+        starts = starts[order]
+        ends = starts + 2.0 * half[order]
+        intervals = zip(starts.tolist(), ends.tolist())
     merged: list[list[float]] = []
-    for s, e in zip(starts.tolist(), ends.tolist()):
+    for s, e in intervals:
         if merged and s <= merged[-1][1]:
             if e > merged[-1][1]:
                 merged[-1][1] = e
@@ -110,3 +118,21 @@ def angular_extent(point, centres: np.ndarray, radii: np.ndarray) -> tuple[float
     while left < right:
         left += TWO_PI
     return right, left
+
+
+def _hidden_intervals_py(point, centres: np.ndarray, radii) -> list[tuple[float, float]] | None:
+    """`angular_extent`'s hidden direction intervals ``(start, end)`` (start in
+    ``[0, 2 pi)``, sorted by start) in plain Python, faster than numpy for a few disks; None
+    when a centre coincides with `point`."""
+    px, py = float(point[0]), float(point[1])
+    out = []
+    for (cx, cy), r in zip(centres.tolist(), np.asarray(radii, dtype=float).reshape(-1).tolist()):
+        dx, dy = cx - px, cy - py
+        d = math.hypot(dx, dy)
+        if d <= 0.0:
+            return None
+        half = math.asin(min(max(r / d, 0.0), 1.0))
+        start = (math.atan2(dy, dx) - half) % TWO_PI
+        out.append((start, start + 2.0 * half))
+    out.sort(key=lambda se: se[0])
+    return out

@@ -106,9 +106,8 @@ class Avoidance:
         touches the polygon's circumcircle. None (use the general way) when x is inside
         that circumcircle or a candidate vertex lies inside another disk."""
         d, poly = self.disks, self.polygons
-        if self.p.clusters:
-            if len(self.clusters.cluster_of(disk)) != 1:
-                return None
+        if self.p.clusters and poly.group_size(disk) != 1:
+            return None
         if d.radii[disk] <= TOL:
             return None
         cx, cy = d.cxl[disk], d.cyl[disk]
@@ -142,7 +141,7 @@ class Avoidance:
         entry point (see `entry`) to pass before vertex j, or None."""
         out: list = []
         detours: list = []
-        group = self.polygons.group(blocker)
+        group = self.polygons.group_set(blocker)
         first_blocker = self.disks.first_blocker
         for side, disk, j in self.extremes(x, target, blocker):
             point = self.polygons.vertices(disk)[j]
@@ -199,7 +198,7 @@ class Avoidance:
         points ``(K, 2)``, the disk of each point, and the merge key ``(disk, j)`` of the
         last one."""
         poly = self.polygons
-        multi = self.p.clusters and len(poly.group(disk)) > 1
+        multi = self.p.clusters and poly.group_size(disk) > 1
         members = poly.group(disk).tolist() if multi else []
         pts: list = []
         labels: list = []

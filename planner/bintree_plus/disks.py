@@ -173,10 +173,22 @@ class DiskSet:
 
     # ----------------------------------------------------------------- whole polylines
     def polyline_free(self, points: np.ndarray) -> bool:
-        """No leg of the polyline ``(K, 2)`` enters a disk (disks culled by bounding box on
-        large maps)."""
+        """No leg of the polyline ``(K, 2)`` enters a disk: leg by leg through the grid or
+        in plain Python for a few legs (where numpy's call overhead dominates), else vectorised (disks culled by
+        bounding box on large maps)."""
         self.checks += len(points) - 1
         if self.n == 0:
+            return True
+        legs = len(points) - 1
+        if (self.grid is not None and legs <= 4) or legs * self.n <= 160:
+            xy = points.tolist()
+            everything = range(self.n)
+            for (ax, ay), (bx, by) in zip(xy, xy[1:]):
+                if self.grid is not None:
+                    if self._grid_first_blocker((ax, ay), (bx, by)) >= 0:
+                        return False
+                elif not self.local_free(ax, ay, bx, by, everything):
+                    return False
             return True
         centres, limits = self.culled(points.min(axis=0), points.max(axis=0))
         if len(limits) == 0:
@@ -199,9 +211,21 @@ class DiskSet:
     def path_free(self, waypoints: np.ndarray, chunk: int = 16) -> bool:
         """The final exact check: no leg enters a disk (``polyline_clearance >= -TOL``),
         tested in chunks of legs against the disks whose bounding box meets the chunk's."""
+        self.checks += len(waypoints) - 1
+        if self.n == 0:
+            return True
         if self.n <= 64:
-            return self.polyline_free(waypoints)
+            return self._vector_free(waypoints, self.centres, self.limits)
         for k in range(0, len(waypoints) - 1, chunk):
-            if not self.polyline_free(waypoints[k : k + chunk + 1]):
+            part = waypoints[k : k + chunk + 1]
+            if not self._vector_free(part, *self.culled(part.min(axis=0), part.max(axis=0))):
                 return False
         return True
+
+    @staticmethod
+    def _vector_free(points: np.ndarray, centres: np.ndarray, limits: np.ndarray) -> bool:
+        """No leg of `points` comes closer than `limits` to `centres` (one numpy pass)."""
+        if len(limits) == 0:
+            return True
+        dist = segments_points_distance(points[:-1], points[1:], centres)
+        return not bool(np.any(dist < limits[None, :]))

@@ -36,6 +36,9 @@ class Polygons:
         self._vlists: dict[int, tuple[list, list]] = {}
         self._oklists: dict[int, list] = {}
         self._cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._group: dict[int, np.ndarray] = {}
+        self._label: dict[int, int] = {}
+        self._group_set: dict[int, frozenset] = {}
 
     def vertices(self, disk: int) -> np.ndarray:
         """``(M, 2)`` vertices of the circumscribed polygon of `disk` (vertex j at angle
@@ -91,13 +94,31 @@ class Polygons:
 
     def group(self, disk: int) -> np.ndarray:
         """The disks treated as one obstacle with `disk`: its cluster, or itself alone."""
-        if self.use_clusters:
-            return self.clusters.cluster_of(disk)
-        return np.array([disk])
+        out = self._group.get(disk)
+        if out is None:
+            out = self.clusters.cluster_of(disk) if self.use_clusters else np.array([disk])
+            self._group[disk] = out
+        return out
+
+    def group_set(self, disk: int) -> frozenset:
+        """`group` of `disk` as a set (fast membership tests)."""
+        out = self._group_set.get(disk)
+        if out is None:
+            out = frozenset(self.group(disk).tolist())
+            self._group_set[disk] = out
+        return out
+
+    def group_size(self, disk: int) -> int:
+        """How many disks `group` of `disk` holds."""
+        return len(self.group(disk))
 
     def group_label(self, disk: int) -> int:
         """A number naming the obstacle of `disk`: its cluster's label, or ``-1 - disk``."""
-        return self.clusters.label(disk) if self.use_clusters else -1 - disk
+        out = self._label.get(disk)
+        if out is None:
+            out = self.clusters.label(disk) if self.use_clusters else -1 - disk
+            self._label[disk] = out
+        return out
 
     def group_vertices(self, disk: int):
         """Valid vertices of the group of `disk`: points ``(K, 2)``, owner disks, indices.

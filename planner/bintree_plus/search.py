@@ -84,7 +84,8 @@ class TreeSearch:
         nodes = [(self.start[None, :], -1, -1, 0.0)]
         came: dict = {}  # node -> (group, side) of the walk that reached it
         best_g: dict = {}
-        heap = [(float(np.hypot(*(self.goal - self.start))), 0.0, 0, False)]
+        gx, gy = float(self.goal[0]), float(self.goal[1])
+        heap = [(math.hypot(gx - float(self.start[0]), gy - float(self.start[1])), 0.0, 0, False)]
         best_total = math.inf
         while heap:
             f, g, k, done = heapq.heappop(heap)
@@ -98,7 +99,7 @@ class TreeSearch:
             x = nodes[k][0][-1]
             kids = self.children(x, came.get(k))
             if kids is None:
-                total = g + float(np.hypot(*(self.goal - x)))
+                total = g + math.hypot(gx - float(x[0]), gy - float(x[1]))
                 if total < best_total:
                     best_total = total
                     heapq.heappush(heap, (total, total, k, True))
@@ -111,7 +112,8 @@ class TreeSearch:
                 prior = best_g.get(key)
                 if prior is not None and g2 >= prior - 1e-12:
                     continue
-                f2 = g2 + float(np.hypot(*(self.goal - pts[-1])))
+                last = pts[-1]
+                f2 = g2 + math.hypot(gx - float(last[0]), gy - float(last[1]))
                 if f2 >= best_total:
                     continue
                 best_g[key] = g2
@@ -130,10 +132,12 @@ class TreeSearch:
         own, own_labels, kp, _g = nodes[k]
         x = own[-1]
         before = own[-2] if len(own) > 1 else nodes[kp][0][-1]
-        a = x - before
-        b = pts[0] - x
-        na, nb = math.hypot(a[0], a[1]), math.hypot(b[0], b[1])
-        if na == 0.0 or nb == 0.0 or (a[0] * b[0] + a[1] * b[1]) > math.cos(bend) * na * nb:
+        xx, xy = float(x[0]), float(x[1])
+        first = pts[0]
+        ax, ay = xx - float(before[0]), xy - float(before[1])
+        bx, by = float(first[0]) - xx, float(first[1]) - xy
+        na, nb = math.hypot(ax, ay), math.hypot(bx, by)
+        if na == 0.0 or nb == 0.0 or (ax * bx + ay * by) > math.cos(bend) * na * nb:
             return pts, labels, parent, g2
         if self.disks.first_blocker(before, pts[0]) >= 0:
             return pts, labels, parent, g2

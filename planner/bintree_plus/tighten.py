@@ -128,19 +128,22 @@ class Tightener:
         """Circumscribed points ``(K, 2)`` around `disk` from the tangent point seen from
         `prev` to the one seen from `nxt`, turning the way `run` turns (K = 0: a straight
         leg suffices); None when `run` does not turn or a piece would reach 90 degrees."""
-        c, r = self.disks.centres[disk], self.disks.radii[disk]
-        path = np.vstack([prev, *run, nxt]) - c
-        ang = np.arctan2(path[:, 1], path[:, 0])
-        turns = np.mod(np.diff(ang) + math.pi, TWO_PI) - math.pi
-        total = float(turns.sum())
+        d = self.disks
+        cx, cy, r = d.cxl[disk], d.cyl[disk], d.rl[disk]
+        # plain Python: these are a few points, where numpy's per-call overhead dominates
+        angles = [math.atan2(float(q[1]) - cy, float(q[0]) - cx) for q in (prev, *run, nxt)]
+        total = 0.0
+        for a0, a1 in zip(angles, angles[1:]):
+            total += (a1 - a0 + math.pi) % TWO_PI - math.pi
         if abs(total) < 1e-12:
             return None
         s = 1 if total > 0 else -1
+        c = (cx, cy)
         tp, ap = tangent_angle(prev, c, r)
         tn, an = tangent_angle(nxt, c, r)
         arrive = tp + s * ap
         leave = tn - s * an
-        sweep = float(np.mod(s * (leave - arrive), TWO_PI))
+        sweep = (s * (leave - arrive)) % TWO_PI
         estimate = abs(total) - ap - an
         if abs(sweep - TWO_PI - estimate) < abs(sweep - estimate):
             sweep -= TWO_PI
@@ -150,5 +153,6 @@ class Tightener:
         h = sweep / pieces
         if h >= math.pi / 2:
             return None
-        mids = arrive + s * (np.arange(pieces) + 0.5) * h
-        return c + (r / math.cos(h / 2)) * np.column_stack([np.cos(mids), np.sin(mids)])
+        rho = r / math.cos(h / 2)
+        mids = [arrive + s * (k + 0.5) * h for k in range(pieces)]
+        return np.array([[cx + rho * math.cos(a), cy + rho * math.sin(a)] for a in mids])
