@@ -222,3 +222,29 @@ def test_a_pybullet_failure_mid_run_is_status_error(monkeypatch):
     sim = simulate_plan(scenario, [(0.0, 0.0), (1.0, 0.0)])
     assert sim.status == "error" and "lost the physics server" in sim.message
     assert len(sim.trajectory) == 50  # t = 0 and the 49 ticks before the failure
+
+
+def test_scene_without_visuals_has_the_same_physics():
+    scenario = Scenario(name="vis", start=(0.0, 0.0), goal=(2.0, 0.0), obstacles=((1.0, 0.0, 0.3),))
+    poses = {}
+    for visuals in (True, False):
+        with Scene(scenario, visuals=visuals) as scene:
+            assert (scene.ground_id is None) is (not visuals)
+            track = []
+            for _ in range(400):  # walks into the obstacle and is stopped by it
+                scene.command(0.2, 0.0, scene.pose().yaw)
+                scene.step()
+                track.append(scene.pose())
+            poses[visuals] = track
+            assert PhysicsChecker(scene).touching()[0] > 0
+    assert poses[True] == poses[False]
+
+
+def test_importing_pybullet_prints_nothing():
+    import subprocess
+    import sys
+
+    code = "from archie_sim import bullet; bullet.pybullet(); print('done')"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "done\n" and done.stderr == ""
