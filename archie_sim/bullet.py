@@ -171,6 +171,15 @@ def min_distance(client, body_a: int, body_b: int, max_distance: float) -> float
     return float(min(r[8] for r in raw))
 
 
+def closest_point(client, body_a: int, body_b: int, max_distance: float) -> ContactPoint | None:
+    """The closest of the closest points between two bodies (several when body B is a
+    compound), or None when farther than `max_distance`."""
+    raw = client.getClosestPoints(bodyA=body_a, bodyB=body_b, distance=max_distance)
+    if not raw:
+        return None
+    return ContactPoint.from_tuple(min(raw, key=lambda r: r[8]))
+
+
 def joint_states(client, body: int, joints) -> list[JointState]:
     return [JointState(r[0], r[1]) for r in client.getJointStates(body, joints)]
 

@@ -8,8 +8,10 @@ keeps speculative points a little apart, which are not touches). Clearance comes
 footprint radius f around the base axis, so for an obstacle (c, r) at planar distance D from
 the axis the true distance is at least ``D - r - f`` (a lower bound) and, since the robot
 has geometry on its axis at obstacle height, at most ``D - r``. The checker queries the
-obstacle with the smallest lower bound, then only those whose lower bound beats the distance
-found.
+body (a group of up to 16 obstacles, see `archie_sim.scene`) of the obstacle with the
+smallest lower bound, then only the bodies of obstacles whose lower bound beats the distance
+found; a query returns the closest points of every cylinder of the body within reach. The
+obstacle a point belongs to is the one of its body whose side surface is nearest the point.
 
 For the smallest clearance of a whole run, a tick need not query at all when every lower
 bound is already at least the run's minimum so far (`check(..., below=run_minimum)`): the
@@ -56,7 +58,7 @@ class PhysicsChecker:
         self.client = scene.calls
         self.robot_id = scene.robot_id
         self.obstacle_ids = scene.obstacle_ids
-        self._index = {body: i for i, body in enumerate(self.obstacle_ids)}
+        self._first = dict(scene.obstacle_first)  # body -> scenario index of its first obstacle
         obstacles = np.array(scene.scenario.obstacles, dtype=float).reshape(-1, 3)
         self.centres = obstacles[:, :2]
         self.radii = np.maximum(obstacles[:, 2], 1e-4)
@@ -65,8 +67,22 @@ class PhysicsChecker:
         self._bound_at = None  # (x, y, smallest lower bound there) of the last full bound check
 
     def contacts(self) -> list[bullet.ContactPoint]:
-        """Manifold points between the robot and any obstacle after the last step."""
-        return [p for p in bullet.contact_points(self.client, self.robot_id) if p.body_b in self._index]
+        """Manifold points between the robot and any obstacle body after the last step (see
+        `obstacle_at` for the obstacle of a point)."""
+        return [p for p in bullet.contact_points(self.client, self.robot_id) if p.body_b in self._first]
+
+    def obstacle_at(self, body: int, point) -> int:
+        """Scenario index of the obstacle of `body` whose side surface is nearest `point`
+        (a point on that body, world frame)."""
+        first = self._first[body]
+        last = first
+        while last + 1 < len(self.obstacle_ids) and self.obstacle_ids[last + 1] == body:
+            last += 1
+        if last == first:
+            return first
+        centres, radii = self.centres[first : last + 1], self.radii[first : last + 1]
+        gap = np.abs(np.hypot(centres[:, 0] - point[0], centres[:, 1] - point[1]) - radii)
+        return first + int(np.argmin(gap))
 
     def touching(self) -> tuple[int, int | None]:
         """The hot path of `contacts`: (number of manifold points robot-obstacle within
@@ -75,9 +91,9 @@ class PhysicsChecker:
         raw = self._get_contacts(bodyA=self.robot_id)
         if not raw:
             return 0, None
-        index = self._index
-        hits = [r[2] for r in raw if r[8] <= TOUCH_DISTANCE and r[2] in index]
-        return len(hits), (index[hits[0]] if hits else None)
+        first = self._first
+        hits = [r for r in raw if r[8] <= TOUCH_DISTANCE and r[2] in first]
+        return len(hits), (self.obstacle_at(hits[0][2], hits[0][6]) if hits else None)
 
     def _cannot_beat(self, x: float, y: float, below: float) -> bool:
         """Whether no obstacle can be closer than `below` with the axis at (x, y), judged from
@@ -104,15 +120,20 @@ class PhysicsChecker:
             return None, None
         order = np.argsort(lower, kind="stable")
         best, best_i = below, None
+        asked = set()
         for i in order:
             i = int(i)
             if best is not None and lower[i] >= best:
                 break
+            body = self.obstacle_ids[i]
+            if body in asked:
+                continue
+            asked.add(body)
             # The true distance is at most axis_gap (geometry on the axis); ask a bit beyond.
             reach = (axis_gap[i] if best is None else min(best, axis_gap[i])) + 0.01
-            d = bullet.min_distance(self.client, self.robot_id, self.obstacle_ids[i], max(reach, 0.01))
-            if d is not None and (best is None or d < best):
-                best, best_i = d, i
+            point = bullet.closest_point(self.client, self.robot_id, body, max(reach, 0.01))
+            if point is not None and (best is None or point.distance < best):
+                best, best_i = point.distance, self.obstacle_at(body, point.position_on_b)
         if best_i is None:
             if below is not None:
                 return None, None

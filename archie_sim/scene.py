@@ -8,9 +8,14 @@ Archie's base is driven in the plane through velocity control with finite forces
 the only contacts are with obstacles. The body's fixed links are merged into the ``pelvis``
 link at load time (one compound collision shape), which halves the cost of a physics step.
 The obstacles are static rigid bodies in maximal coordinates (a static multibody costs
-about 0.5 us per physics step each; 60 of them made a step four times dearer); their
-visual shapes (and the ground, which only shows) are built only when something will look at
-them (`visuals`: GUI or video).
+about 0.5 us per physics step each; 60 of them made a step four times dearer), grouped
+`OBSTACLES_PER_BODY` cylinders to a body (one compound shape: PyBullet's limit per compound),
+which makes both the scene's construction and a physics step cheaper again than one body per
+obstacle. Obstacle ``i`` is child ``i - first`` of body `obstacle_ids[i]`, where ``first`` is
+`obstacle_first[body]`. The obstacle bodies have no visual shapes (the renderer draws their
+collision shapes, coloured when `visuals` is on); the ground, which only shows and collides
+with nothing, is built only when something will look at it (`visuals`: GUI or video). The
+physics is the same with or without visuals.
 
 Units: metres, radians (counter-clockwise yaw from +x), seconds, newtons.
 """
@@ -35,6 +40,9 @@ tick, at the turn-rate limit (0.8 rad/s) it turns 0.013 rad. (It was 1/120 s: on
 generated maps 1/60 s gives the same statuses, clearances within 0.3 mm and tracking errors
 within 0.4 mm, at half the ticks.)"""
 GROUND_THICKNESS = 0.1
+OBSTACLE_RGBA = (0.75, 0.3, 0.25, 1.0)
+OBSTACLES_PER_BODY = 16
+"""Cylinders per static obstacle body (PyBullet's MAX_COMPOUND_COLLISION_SHAPES)."""
 GROUND_PADDING = 3.0
 
 
@@ -110,8 +118,8 @@ class Scene:
 
     `urdf` overrides the generated model (default: `robot.urdf_path` for the scenario's hip
     length). `start_yaw` is the initial heading (rad). `visuals` (default: True) builds the
-    obstacles' visual shapes and the ground; without them the physics is the same, only
-    pictures (GUI, `archie_sim.video`) would miss them, and the scene builds faster. Use as a
+    ground and colours the obstacles; without them the physics is the same, only pictures
+    (GUI, `archie_sim.video`) would miss them, and the scene builds faster. Use as a
     context manager or call `close()`.
     """
 
@@ -158,7 +166,14 @@ class Scene:
             c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
         # The ground only shows (it collides with nothing): None without visuals.
         self.ground_id = self._add_ground() if self.visuals else None
-        self.obstacle_ids: tuple[int, ...] = tuple(self._add_obstacle(x, y, r) for x, y, r in self.scenario.obstacles)
+        self.obstacle_ids: tuple[int, ...] = self._add_obstacles(self.scenario.obstacles)
+        self.obstacle_first: dict[int, int] = {}  # obstacle body -> index of its first obstacle
+        for i, body in enumerate(self.obstacle_ids):
+            self.obstacle_first.setdefault(body, i)
+        if self.visuals:
+            for body in self.obstacle_first:
+                # The renderer draws a body without visual shapes from its collision shapes.
+                c.changeVisualShape(body, -1, rgbaColor=OBSTACLE_RGBA)
         self.robot_id = load_robot(c, self.urdf)
         infos = {info.name: info for info in bullet.joint_infos(c, self.robot_id)}
         missing = [name for name in robot.BASE_JOINTS if name not in infos]
@@ -188,17 +203,26 @@ class Scene:
         c.setCollisionFilterGroupMask(ground, -1, 0, 0)
         return ground
 
-    def _add_obstacle(self, x: float, y: float, r: float) -> int:
+    def _add_obstacles(self, obstacles) -> tuple[int, ...]:
+        """Static cylinders, `OBSTACLES_PER_BODY` to a body; the body of each obstacle."""
         pybullet = bullet.pybullet()
 
         c = self._client
-        radius = max(r, 1e-4)  # a zero-radius obstacle (valid in a file) still needs a body
-        shape = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=OBSTACLE_HEIGHT)
-        visual = -1
-        if self.visuals:
-            visual = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=radius, length=OBSTACLE_HEIGHT, rgbaColor=(0.75, 0.3, 0.25, 1.0))
-        # Maximal coordinates: a static btRigidBody, which a physics step skips.
-        return c.createMultiBody(0.0, shape, visual, (x, y, OBSTACLE_HEIGHT / 2), useMaximalCoordinates=True)
+        bodies: list[int] = []
+        obstacles = list(obstacles)
+        for start in range(0, len(obstacles), OBSTACLES_PER_BODY):
+            chunk = obstacles[start : start + OBSTACLES_PER_BODY]
+            # A zero-radius obstacle (valid in a file) still needs a shape.
+            shape = c.createCollisionShapeArray(
+                [pybullet.GEOM_CYLINDER] * len(chunk),
+                radii=[max(r, 1e-4) for _, _, r in chunk],
+                lengths=[OBSTACLE_HEIGHT] * len(chunk),
+                collisionFramePositions=[(x, y, OBSTACLE_HEIGHT / 2) for x, y, _ in chunk],
+            )
+            # Maximal coordinates: a static btRigidBody, which a physics step skips.
+            body = c.createMultiBody(0.0, shape, -1, (0.0, 0.0, 0.0), useMaximalCoordinates=True)
+            bodies += [body] * len(chunk)
+        return tuple(bodies)
 
     # ------------------------------------------------------------------ use
 

@@ -248,3 +248,21 @@ def test_importing_pybullet_prints_nothing():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout == "done\n" and done.stderr == ""
+
+
+def test_obstacles_beyond_the_first_body_of_sixteen_are_found_by_index():
+    from archie_sim.scene import OBSTACLES_PER_BODY
+
+    far = tuple((0.7 * i, 2.0 + 0.3 * (i % 3), 0.2) for i in range(OBSTACLES_PER_BODY + 4))
+    blocking = (1.5, 0.0, 0.3)
+    scenario = Scenario(name="many", start=(0.0, 0.0), goal=(3.0, 0.0), obstacles=far + (blocking,))
+    assert OBSTACLES_PER_BODY < len(far) < 2 * OBSTACLES_PER_BODY  # the blocking one is in the second body
+    sim = simulate_plan(scenario, [(0.0, 0.0), (3.0, 0.0)], stall_s=1.0)
+    assert sim.status == "contact" and f"touched obstacle {len(far)} " in sim.message
+    exact = simulate_plan(scenario, [(0.0, 0.0), (3.0, 0.0)], stall_s=1.0, exact_every_tick=True)
+    assert exact.min_clearance_m == sim.min_clearance_m
+    with Scene(scenario) as scene:
+        checker = PhysicsChecker(scene)
+        scene.reset_pose(Pose(0.7 * 17, 2.0 + 0.3 * (17 % 3) - 0.6, 0.0))  # side on, below obstacle 17
+        distance, nearest = checker.clearance(0.7 * 17, 2.0 + 0.3 * (17 % 3) - 0.6)
+        assert nearest == 17 and distance == pytest.approx(0.6 - 0.2 - 0.15, abs=1e-5)
