@@ -36,6 +36,10 @@ TOUCH_DISTANCE = 1e-4
 """A contact point at most this far apart (m) is a touch (covers solver jitter)."""
 
 
+def _distance_field(raw) -> float:
+    return raw[8]  # a contact or closest point's distance (see `bullet.ContactPoint`)
+
+
 @dataclass(frozen=True)
 class TickCheck:
     """What one tick found: touching (any manifold point within `TOUCH_DISTANCE`), the number
@@ -64,6 +68,7 @@ class PhysicsChecker:
         self.radii = np.maximum(obstacles[:, 2], 1e-4)
         self.footprint = scene.footprint_radius
         self._get_contacts = self.client.getContactPoints
+        self._get_closest = self.client.getClosestPoints
         self._bound_at = None  # (x, y, smallest lower bound there) of the last full bound check
 
     def contacts(self) -> list[bullet.ContactPoint]:
@@ -108,39 +113,55 @@ class PhysicsChecker:
         """Smallest signed distance (m) robot-obstacle with the base axis at (x, y), and the
         index of that obstacle; (None, None) without obstacles, or when `below` is given and
         no obstacle can be closer than `below`."""
+        distance, body, position, index = self._nearest(x, y, below)
+        if index is None and body is not None:
+            index = self.obstacle_at(body, position)
+        return distance, index
+
+    def min_distance(self, x: float, y: float, below: float | None = None) -> float | None:
+        """The distance of `clearance` without naming the obstacle (the control loop's call)."""
+        return self._nearest(x, y, below)[0]
+
+    def _nearest(self, x: float, y: float, below: float | None):
+        """(distance, body, point on that body, index or None) for `clearance`; all None when
+        there is nothing to report."""
         if len(self.obstacle_ids) == 0:
-            return None, None
+            return None, None, None, None
         if below is not None and self._cannot_beat(x, y, below):
-            return None, None
+            return None, None, None, None
         axis_gap = np.hypot(self.centres[:, 0] - x, self.centres[:, 1] - y) - self.radii
         lower = axis_gap - self.footprint
         smallest = float(lower.min())
         self._bound_at = (x, y, smallest)
         if below is not None and smallest >= below:
-            return None, None
-        order = np.argsort(lower, kind="stable")
-        best, best_i = below, None
+            return None, None, None, None
+        # Candidates in order of their lower bound: all of them, or those that can beat `below`.
+        candidates = np.arange(len(lower)) if below is None else np.flatnonzero(lower < below)
+        candidates = candidates[np.argsort(lower[candidates], kind="stable")]
+        best, best_body, best_position = below, None, None
         asked = set()
-        for i in order:
-            i = int(i)
-            if best is not None and lower[i] >= best:
+        query, robot_id, bodies = self._get_closest, self.robot_id, self.obstacle_ids
+        for i, bound, gap in zip(candidates.tolist(), lower[candidates].tolist(), axis_gap[candidates].tolist()):
+            if best is not None and bound >= best:
                 break
-            body = self.obstacle_ids[i]
+            body = bodies[i]
             if body in asked:
                 continue
             asked.add(body)
             # The true distance is at most axis_gap (geometry on the axis); ask a bit beyond.
-            reach = (axis_gap[i] if best is None else min(best, axis_gap[i])) + 0.01
-            point = bullet.closest_point(self.client, self.robot_id, body, max(reach, 0.01))
-            if point is not None and (best is None or point.distance < best):
-                best, best_i = point.distance, self.obstacle_at(body, point.position_on_b)
-        if best_i is None:
+            reach = (gap if best is None else min(best, gap)) + 0.01
+            raw = query(bodyA=robot_id, bodyB=body, distance=max(reach, 0.01))
+            if raw:
+                point = min(raw, key=_distance_field)
+                if best is None or point[8] < best:
+                    best, best_body, best_position = point[8], body, point[6]
+        if best_body is None:
             if below is not None:
-                return None, None
+                return None, None, None, None
             # Nothing within reach: cannot happen for a robot with geometry on its axis.
-            i = int(order[0])
-            best, best_i = float(axis_gap[i]), i
-        return best, best_i
+            i = int(candidates[0])
+            return float(axis_gap[i]), bodies[i], None, i
+        return float(best), best_body, best_position, None
 
     def check(self, x: float, y: float, below: float | None = None) -> TickCheck:
         """Contacts after the last step and the clearance at (x, y) (see `clearance`)."""

@@ -189,7 +189,7 @@ class _Run:
         ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, 0.0
         follow, drive, step = follower.command, scene.command, scene.step
         joint_states, robot_id, joints = scene.calls.getJointStates, scene.robot_id, scene.base_joints
-        touching, clearance = checker.touching, checker.clearance
+        touching, clearance = checker.touching, checker.min_distance
         exact, realtime = self.exact_every_tick, self.realtime
         hypot = math.hypot
         wall0 = time.perf_counter()
@@ -206,7 +206,7 @@ class _Run:
             x, y, yaw = sx[0], sy[0], syaw[0]
             rows.append((t, x, y, yaw))
             n_touching, touched = touching()
-            distance, _ = clearance(x, y, None if exact else self.min_clearance)
+            distance = clearance(x, y, None if exact else self.min_clearance)
             if n_touching:
                 self._observe(t, x, y, touching=True, obstacle=touched, distance=distance)
             elif distance is not None and (self.min_clearance is None or distance < self.min_clearance):
