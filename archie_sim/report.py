@@ -66,7 +66,7 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
             ("Physical clearance per planner",
              report_plots.plot_clearance(sweep.plots / "summary-clearance.png", rows, planners, margins)),
             ("Pareto: ratio against planning time per planner config",
-             report_plots.plot_pareto(sweep.plots / "summary-pareto.png", table, colours)),
+             report_plots.plot_pareto(sweep.plots / "summary-pareto.png", table)),
         ]
 
     scenario_plots = []

@@ -147,36 +147,43 @@ def plot_clearance(path: Path, rows: Sequence[RunResult], planners: Sequence[str
         plt.close(fig)
 
 
-def plot_pareto(path: Path, table: Sequence[PlannerSummary], colours: dict[str, str]) -> Path:
-    """Median ratio against median planning time per planner config (lower left is better);
-    configs of one planner (budgets) are joined by a line, in order of time."""
+def plot_pareto(path: Path, table: Sequence[PlannerSummary]) -> Path:
+    """Median ratio against median planning time per planner config (lower left is better).
+    One colour and one legend entry per planner; its budgets (configs) are joined by a line in
+    order of time and labelled with their parameters only, so that labels stay readable."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7.0, 4.8), dpi=100)
+    fig, ax = plt.subplots(figsize=(7.5, 4.8), dpi=100)
     try:
         finite = [s.ratio_median for s in table if s.ratio_median is not None and math.isfinite(s.ratio_median)]
         top = max(finite + [1.05])
         fail_y = top + 0.08 * max(top - 1.0, 0.1)
-        families: dict[str, list[tuple[float, float, str]]] = {}
+        families: dict[str, list[tuple[float, float, PlannerSummary]]] = {}
         for s in table:
             if s.plan_ms_median is None or s.plan_ms_median <= 0:
                 continue
             y = s.ratio_median if s.ratio_median is not None and math.isfinite(s.ratio_median) else fail_y
-            family = s.planner.split(":")[0]
-            families.setdefault(family, []).append((s.plan_ms_median, y, s.planner))
-            colour = colours.get(s.planner, colours.get(family))
-            ax.scatter([s.plan_ms_median], [y], color=colour, s=30, marker="o" if y != fail_y else "x", zorder=3)
-            ax.annotate(f"{s.planner} ({100 * s.success_rate:.0f}% solved)", (s.plan_ms_median, y),
-                        fontsize=7, xytext=(4, 3), textcoords="offset points")
-        for family, points in families.items():
-            if len(points) > 1:
-                points.sort()
-                ax.plot([p[0] for p in points], [p[1] for p in points], color="#888888", lw=0.8, zorder=2)
+            families.setdefault(s.planner.split(":")[0], []).append((s.plan_ms_median, y, s))
+        palette = plt.get_cmap("tab10").colors
+        for index, (family, points) in enumerate(families.items()):
+            points.sort(key=lambda p: p[0])
+            colour = palette[index % len(palette)]
+            solved = ", ".join(f"{100 * p[2].success_rate:.0f}%" for p in points)
+            ax.plot([p[0] for p in points], [p[1] for p in points], color=colour, lw=1.0, marker="o", ms=5,
+                    zorder=3, label=f"{family} (solved {solved})")
+            for x, y, s in points:
+                if y == fail_y:
+                    ax.scatter([x], [y], color=colour, marker="x", s=40, zorder=4)
+                _, _, params = s.planner.partition(":")
+                if params:
+                    ax.annotate(params.replace("time_limit=", "") + (" s" if "time_limit=" in params else ""),
+                                (x, y), fontsize=6.5, color=colour, xytext=(3, 3), textcoords="offset points")
         ax.axhline(fail_y, color="#d32f2f", lw=0.5, ls=":")
         ax.set_xscale("log")
         ax.set_xlabel("planning time, median over runs (ms)")
         ax.set_ylabel("ratio to optimum, median (failures = inf)")
         ax.set_title("Pareto: ratio against planning time per planner config (lower left is better)", fontsize=10)
         ax.grid(True, which="both", lw=0.3, alpha=0.5)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
         return _save(fig, path)
     finally:
         plt.close(fig)
