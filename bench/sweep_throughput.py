@@ -17,7 +17,7 @@ summed RSS of the process tree (workers included).
 
 With several --counts, the peak memory of each is printed side by side: a sweep streams its
 results, so the peak of the sweep process (and of its workers) should be roughly the same at
-1 000 and 10 000 scenarios. After each sweep, ``archie-sim report DIR --plots failures`` is
+1 000 and 10 000 scenarios. After each sweep, ``archie-sim report DIR --plots none`` is
 run again on its own and its peak RSS printed (the report reads the folder's files back).
 
 Targets on the 2-core reference machine: 1 000 scenarios x (bintree, bintree-plus, optimal)
@@ -78,8 +78,9 @@ def run_sweep(folder: Path, out: Path, executor: str, jobs: int, simulate: bool,
 
 
 def run_report(out: Path) -> dict:
-    """`archie-sim report DIR --plots failures` on its own: wall time and peak RSS."""
-    return _measure([sys.executable, "-c", CLI, "report", str(out), "--plots", "failures"])
+    """`archie-sim report DIR --plots none` on its own: wall time and peak RSS (pictures
+    are drawn one at a time, so they add time, not memory)."""
+    return _measure([sys.executable, "-c", CLI, "report", str(out), "--plots", "none"])
 
 
 def _measure(command: list[str]) -> dict:
