@@ -14,7 +14,7 @@ worker that dies turns its scenario's unfinished runs into `error` rows. Finishe
 on disk already: results.csv is appended to and flushed per task.
 
 Memory: the sweep process keeps, per scenario, its file path and name (the order of the
-final sort and the resume check; about 300 bytes) and, with ``--resume``, a bit per finished
+final sort and the resume check; ~160 bytes measured) and, with ``--resume``, a bit per finished
 planner; never scenarios, rows or paths. Scenario files are read as their tasks are built,
 rows are sorted at the end by byte offsets (`archie_sim.results.sort_results`), and the
 folder's files are cleaned for resuming by streaming copies.
