@@ -13,7 +13,7 @@ import pytest
 
 PLANNERS = ("bintree-plus", "optimal")
 SWEEP_BYTES_PER_SCENARIO = 1024  # measured: ~160 (its file path, name and rank)
-REPORT_BYTES_PER_SCENARIO = 8 * 1024  # two rows, a difficulty, plot points per scenario
+REPORT_BYTES_PER_SCENARIO = 4 * 1024  # measured: ~1 500 (two rows, a difficulty, plot points)
 
 
 def _peak(fn):
@@ -37,7 +37,7 @@ def test_sweep_memory_grows_by_bytes_per_scenario_from_500_to_2000(tmp_path):
 
     scenarios = generate_scenarios(2000, "5-60", seed=21)
     sweeps, reports = {}, {}
-    for n in (500, 2000):
+    for n in (20, 500, 2000):  # 20: warm-up (first-time imports and caches), not compared
         folder = tmp_path / f"scenarios-{n}"
         for scenario in scenarios[:n]:
             save_scenario(scenario, folder / f"{scenario.name}.yaml")
@@ -48,8 +48,6 @@ def test_sweep_memory_grows_by_bytes_per_scenario_from_500_to_2000(tmp_path):
         with open(out / "results.csv", newline="") as handle:
             keys = [(r["scenario"], r["planner"]) for r in csv.DictReader(handle)]
         assert len(set(keys)) == len(keys) == 2 * n
-        if n == 500:  # first report: imports matplotlib and pandas (not what is measured)
-            write_report(out, plots="none", stream=io.StringIO())
         _, reports[n] = _peak(lambda: write_report(out, plots="none", stream=io.StringIO()))
     assert len(sweep_difficulty(tmp_path / "out-2000", write=False)) == 2000
     sweep_growth = (sweeps[2000] - sweeps[500]) / 1500
