@@ -183,7 +183,8 @@ def plot_pareto(path: Path, table: Sequence[PlannerSummary]) -> Path:
         ax.set_ylabel("ratio to optimum, median (failures = inf)")
         ax.set_title("Pareto: ratio against planning time per planner config (lower left is better)", fontsize=10)
         ax.grid(True, which="both", lw=0.3, alpha=0.5)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        if families:
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
         return _save(fig, path)
     finally:
         plt.close(fig)
