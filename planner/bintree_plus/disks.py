@@ -78,30 +78,35 @@ class DiskSet:
         entry = along - np.sqrt(np.maximum(self.radii[idx] ** 2 - perp2, 0.0))
         return int(idx[np.argmin(entry)])
 
+    def _entry(self, k: int, ax: float, ay: float, dx: float, dy: float, dd: float, length: float) -> float:
+        """Distance along the segment ``a -> a + (dx, dy)`` at which it enters disk `k`
+        (``dd = dx^2 + dy^2``, ``length = sqrt(dd)``), or infinity when it does not enter it
+        (closer than the blocking limit nowhere)."""
+        limit = self.liml[k]
+        if limit <= 0.0:
+            return math.inf
+        px, py = self.cxl[k] - ax, self.cyl[k] - ay
+        proj = px * dx + py * dy
+        t = proj / dd if dd > 0.0 else 0.0
+        t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+        ex, ey = px - t * dx, py - t * dy
+        if ex * ex + ey * ey >= limit * limit:
+            return math.inf
+        if length <= 0.0:
+            return 0.0
+        along = proj / length
+        perp2 = max(px * px + py * py - along * along, 0.0)
+        radius = self.rl[k]
+        return along - math.sqrt(max(radius * radius - perp2, 0.0))
+
     def _py_first_blocker(self, ax: float, ay: float, bx: float, by: float) -> int:
         """`first_blocker` in plain Python, faster than numpy for a few disks."""
         dx, dy = bx - ax, by - ay
         dd = dx * dx + dy * dy
         length = math.sqrt(dd)
-        cx, cy, lim, rr = self.cxl, self.cyl, self.liml, self.rl
         best, best_entry = -1, math.inf
         for k in range(self.n):
-            limit = lim[k]
-            if limit <= 0.0:
-                continue
-            px, py = cx[k] - ax, cy[k] - ay
-            proj = px * dx + py * dy
-            t = proj / dd if dd > 0.0 else 0.0
-            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-            ex, ey = px - t * dx, py - t * dy
-            if ex * ex + ey * ey >= limit * limit:
-                continue
-            if length > 0.0:
-                along = proj / length
-                perp2 = max(px * px + py * py - along * along, 0.0)
-                entry = along - math.sqrt(max(rr[k] * rr[k] - perp2, 0.0))
-            else:
-                entry = 0.0
+            entry = self._entry(k, ax, ay, dx, dy, dd, length)
             if entry < best_entry:
                 best, best_entry = k, entry
         return best
@@ -115,7 +120,6 @@ class DiskSet:
         dx, dy = float(b[0]) - ax, float(b[1]) - ay
         dd = dx * dx + dy * dy
         length = math.sqrt(dd)
-        cx, cy, lim, rr = self.cxl, self.cyl, self.liml, self.rl
         cells = grid.cells
         seen: set = set()
         walked: set = set()
@@ -128,22 +132,7 @@ class DiskSet:
                     if k in seen:
                         continue
                     seen.add(k)
-                    limit = lim[k]
-                    if limit <= 0.0:
-                        continue
-                    px, py = cx[k] - ax, cy[k] - ay
-                    proj = px * dx + py * dy
-                    t = proj / dd if dd > 0.0 else 0.0
-                    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-                    ex, ey = px - t * dx, py - t * dy
-                    if ex * ex + ey * ey >= limit * limit:
-                        continue
-                    if length > 0.0:
-                        along = proj / length
-                        perp2 = max(px * px + py * py - along * along, 0.0)
-                        entry = along - math.sqrt(max(rr[k] * rr[k] - perp2, 0.0))
-                    else:
-                        entry = 0.0
+                    entry = self._entry(k, ax, ay, dx, dy, dd, length)
                     if entry < best_entry:
                         best, best_entry = k, entry
                         s = min(max(entry / length, 0.0), 1.0) if length > 0.0 else 0.0
