@@ -18,3 +18,42 @@ def seed_scenarios():
     from archie_sim.scenario import load_scenarios
 
     return load_scenarios([SEED_DIR])
+
+
+SWEEP_SCRIPT = (
+    "import sys; from planner import testing; testing.install(); "
+    "from archie_sim.cli import main; sys.exit(main(sys.argv[1:]))"
+)
+
+
+def _kill_sweep_after_rows(args, results, rows: int, deadline_s: float) -> None:
+    """Run ``archie-sim ARGS`` (test planners installed) in its own process group, wait
+    until `results` holds `rows` data rows, then SIGKILL the whole group (the sweep, its
+    workers or cluster) mid-run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    process = subprocess.Popen([sys.executable, "-c", SWEEP_SCRIPT, *args], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + deadline_s
+    try:
+        while time.monotonic() < deadline:
+            if results.exists() and len(results.read_bytes().splitlines()) >= 1 + rows:
+                break
+            if process.poll() is not None:
+                pytest.fail(f"sweep ended before it was killed: {process.stderr.read().decode()[-2000:]}")
+            time.sleep(0.02)
+        else:
+            pytest.fail("no rows within the deadline")
+        os.killpg(process.pid, signal.SIGKILL)
+    finally:
+        process.wait(timeout=30)
+
+
+@pytest.fixture
+def kill_sweep_after_rows():
+    """`_kill_sweep_after_rows(args, results, rows, deadline_s)`: a sweep interrupted mid-run."""
+    return _kill_sweep_after_rows

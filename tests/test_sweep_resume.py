@@ -1,13 +1,6 @@
 """`--resume` after a killed sweep: no duplicates, no lost rows."""
 
 import io
-import os
-import signal
-import subprocess
-import sys
-import time
-
-import pytest
 
 from archie_sim.generate import generate_scenarios
 from archie_sim.results import read_results
@@ -16,13 +9,9 @@ from archie_sim.sweep import SweepOptions, run_sweep
 from planner import registry, testing
 
 PLANNERS = ["testing-straight", "testing-sleep:seconds=0.15"]
-SCRIPT = (
-    "import sys; from planner import testing; testing.install(); "
-    "from archie_sim.cli import main; sys.exit(main(sys.argv[1:]))"
-)
 
 
-def test_resume_after_kill(tmp_path, monkeypatch):
+def test_resume_after_kill(tmp_path, monkeypatch, kill_sweep_after_rows):
     monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
     maps = tmp_path / "maps"
     for scenario in generate_scenarios(12, 3, seed=5):
@@ -30,20 +19,8 @@ def test_resume_after_kill(tmp_path, monkeypatch):
     out = tmp_path / "out"
     args = ["sweep", str(maps), "--planners", ",".join(PLANNERS), "--no-sim", "--repeats", "1",
             "--jobs", "1", "--plots", "none", "--out", str(out)]
-    process = subprocess.Popen([sys.executable, "-c", SCRIPT, *args], stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, start_new_session=True)
     results = out / "results.csv"
-    deadline = time.monotonic() + 60
-    try:
-        while time.monotonic() < deadline:
-            if results.exists() and len(results.read_text().splitlines()) >= 1 + 3 * len(PLANNERS):
-                break
-            if process.poll() is not None:
-                pytest.fail(f"sweep ended before it was killed: {process.stderr.read().decode()}")
-            time.sleep(0.05)
-        os.killpg(process.pid, signal.SIGKILL)  # the sweep and its workers, mid-run
-    finally:
-        process.wait(timeout=30)
+    kill_sweep_after_rows(args, results, 3 * len(PLANNERS), 60)
     before = read_results(results)
     assert 3 <= len(before) // len(PLANNERS) < 12, "killed too late to test resuming"
 

@@ -2,11 +2,6 @@
 rows, and paths.jsonl still has every finished run's path."""
 
 import io
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
 
@@ -19,13 +14,9 @@ from planner import registry, testing
 
 PLANNERS = ["testing-straight", "testing-sleep:seconds=0.3"]
 COUNT = 16
-SCRIPT = (
-    "import sys; from planner import testing; testing.install(); "
-    "from archie_sim.cli import main; sys.exit(main(sys.argv[1:]))"
-)
 
 
-def test_resume_after_the_dask_client_is_killed(tmp_path, monkeypatch):
+def test_resume_after_the_dask_client_is_killed(tmp_path, monkeypatch, kill_sweep_after_rows):
     pytest.importorskip("distributed")
     monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
     maps = tmp_path / "maps"
@@ -34,23 +25,8 @@ def test_resume_after_the_dask_client_is_killed(tmp_path, monkeypatch):
     out = tmp_path / "out"
     args = ["sweep", str(maps), "--planners", ",".join(PLANNERS), "--no-sim", "--repeats", "1",
             "--executor", "dask-local", "--jobs", "2", "--plots", "none", "--out", str(out)]
-    # its own process group: the client, the LocalCluster's scheduler and its worker processes
-    process = subprocess.Popen([sys.executable, "-c", SCRIPT, *args], stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, start_new_session=True)
     results = out / "results.csv"
-    deadline = time.monotonic() + 120
-    try:
-        while time.monotonic() < deadline:
-            if results.exists() and len(results.read_bytes().splitlines()) >= 1 + 3 * len(PLANNERS):
-                break
-            if process.poll() is not None:
-                pytest.fail(f"sweep ended before it was killed: {process.stderr.read().decode()[-2000:]}")
-            time.sleep(0.02)
-        else:
-            pytest.fail("no rows within the deadline")
-        os.killpg(process.pid, signal.SIGKILL)  # the client dies mid-run, and its cluster with it
-    finally:
-        process.wait(timeout=30)
+    kill_sweep_after_rows(args, results, 3 * len(PLANNERS), 120)
     before = read_results(results)
     assert 3 <= len(before) // len(PLANNERS) < COUNT, "killed too late to test resuming"
 
