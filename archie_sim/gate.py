@@ -12,14 +12,14 @@ A row FAILS when, against its baseline row:
 - it is missing from the new results.
 
 New rows (not in the baseline) are reported and do not fail. Planning time is always
-reported. Pure logic: no printing, no files (see `archie_sim.commands.check`).
+reported. Pure logic: no printing, no files (see `archie_sim.cli.check`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Iterable
 from xml.etree import ElementTree as ET
 
 from archie_sim.results import RunResult

@@ -27,7 +27,7 @@ class RunOutcome:
     result: RunResult
     plan: Plan
     reference: Plan | None = None
-    sim: object | None = None  # archie_sim.simulate.SimOutcome
+    sim: object | None = None  # archie_sim.sim.simulate.SimOutcome
     timings_ms: tuple[float, ...] = field(default=())
 
 
@@ -112,7 +112,7 @@ def run_one(
     )
     sim = None
     if simulate and plan.solved:
-        from archie_sim.simulate import simulate_plan
+        from archie_sim.sim.simulate import simulate_plan
 
         options = dict(sim_options or {})
         if follower is not None:

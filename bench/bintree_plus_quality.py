@@ -4,7 +4,7 @@
                                          [--seed 0] [--repeats 3] [--no-ablation]
                                          [--sizes 120,1000] [--size-cases 20]
 
-For each map set (the seed maps, then `--count` scenarios from `archie_sim.generate` with
+For each map set (the seed maps, then `--count` scenarios from `archie_sim.scenario.generate` with
 `--obstacles` disks and `--clusters` walls/U-traps of overlapping disks each) and each planner
 it prints one row:
 
@@ -132,7 +132,7 @@ def main(argv=None) -> int:
     parser.add_argument("--size-cases", type=int, default=20)
     args = parser.parse_args(argv)
 
-    from archie_sim.generate import generate_scenarios, parse_obstacles
+    from archie_sim.scenario.generate import generate_scenarios, parse_obstacles
     from archie_sim.scenario import load_scenarios
 
     named = planners(not args.no_ablation)

@@ -7,7 +7,7 @@ For each planner and map set it prints the number of cases, how many were solved
 planning time (milliseconds; per case the median of `--repeats` calls timed with
 ``time.perf_counter``, then the median over cases), how many solved paths enter a disk (exact checker), the slowest case, and the median ratio of
 the path length to the optimum (`optimal`'s exact length) over the cases both solved.
-Random maps come from `archie_sim.generate` (square field growing with sqrt(N) so the density
+Random maps come from `archie_sim.scenario.generate` (square field growing with sqrt(N) so the density
 stays passable, radii 0.2-0.6 m, start and goal at opposite corners outside every disk).
 `--budget` (seconds) bounds the time spent on one planner and one map size: once exceeded, the
 remaining cases of that row are left out (the cases column says how many ran). Timings on a
@@ -37,7 +37,7 @@ def seed_problems() -> list[Problem]:
 
 
 def random_problems(n_disks: int, cases: int, seed: int) -> list[Problem]:
-    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario.generate import generate_scenarios
 
     return [scenario.problem() for scenario in generate_scenarios(cases, n_disks, seed=seed + n_disks)]
 

@@ -19,7 +19,7 @@ import sys
 import time
 
 from archie_sim.scenario import load_scenarios
-from archie_sim.simulate import simulate_plan
+from archie_sim.sim.simulate import simulate_plan
 
 
 def reference_waypoints(scenario):

@@ -1,7 +1,7 @@
 """Sweep throughput: scenarios per second and peak memory, per executor, with and without
 simulation.
 
-Generates seeded scenarios (`archie_sim.generate.generate_scenarios`) into a temporary
+Generates seeded scenarios (`archie_sim.scenario.generate.generate_scenarios`) into a temporary
 folder, then runs ``archie-sim sweep`` as a subprocess for each (mode, executor) pair and
 samples the memory of its whole process tree (psutil, every 0.2 s). Prints, per pair:
 wall time of the command (sweep and report), the sweep's own wall time (meta.json
@@ -130,7 +130,7 @@ def main() -> None:
     parser.add_argument("--executors", default="local,dask-local")
     args = parser.parse_args()
 
-    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.scenario import save_scenario
 
     executors = [e for e in args.executors.split(",") if e]

@@ -202,7 +202,7 @@ def test_property_safe_complete_never_below_optimum(disks, gy, clustered):
 
 @pytest.mark.slow
 def test_generated_maps_with_clusters_are_safe_and_complete():
-    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario.generate import generate_scenarios
 
     for scenario in generate_scenarios(40, (5, 120), clusters=3, seed=7):
         problem = scenario.problem()

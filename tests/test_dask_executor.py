@@ -20,7 +20,7 @@ def _rows(path):
 
 @pytest.fixture
 def scenarios(tmp_path):
-    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.scenario import save_scenario
 
     folder = tmp_path / "scenarios"
@@ -103,7 +103,7 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, 
 
 
 def test_a_task_past_its_timeout_is_reported_and_stopped(cluster):
-    from archie_sim.executors_dask import DaskExecutor
+    from archie_sim.sweep.executors.dask import DaskExecutor
 
     executor = DaskExecutor(scheduler=cluster.scheduler_address, retries=0)
     began = time.perf_counter()
@@ -115,7 +115,7 @@ def test_a_task_past_its_timeout_is_reported_and_stopped(cluster):
 
 
 def test_an_exception_in_the_task_comes_back_as_an_error(cluster):
-    from archie_sim.executors_dask import DaskExecutor
+    from archie_sim.sweep.executors.dask import DaskExecutor
 
     executor = DaskExecutor(scheduler=cluster.scheduler_address, retries=1)
     outcomes = {d.task: d for d in executor.map_unordered(math.sqrt, [4.0, -1.0])}
@@ -124,7 +124,7 @@ def test_an_exception_in_the_task_comes_back_as_an_error(cluster):
 
 
 def test_bounded_window_streams_many_tasks(cluster):
-    from archie_sim.executors_dask import DaskExecutor
+    from archie_sim.sweep.executors.dask import DaskExecutor
 
     submitted = []
 
@@ -163,7 +163,7 @@ def test_dask_needs_a_scheduler_address(tmp_path, capsys):
 
 def test_an_unreachable_scheduler_is_one_clear_line(tmp_path, capsys):
     pytest.importorskip("distributed")
-    from archie_sim.executors_dask import DaskExecutor, DaskExecutorError
+    from archie_sim.sweep.executors.dask import DaskExecutor, DaskExecutorError
 
     executor = DaskExecutor(scheduler="tcp://127.0.0.1:9", connect_timeout=2)
     with pytest.raises(DaskExecutorError, match="cannot reach the Dask scheduler"):

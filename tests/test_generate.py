@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from archie_sim.cli import main
-from archie_sim.generate import GenerateError, generate_scenarios, parse_obstacles
+from archie_sim.scenario.generate import GenerateError, generate_scenarios, parse_obstacles
 from archie_sim.scenario import load_scenarios
 
 

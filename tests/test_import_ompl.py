@@ -7,7 +7,7 @@ import pytest
 
 from archie_sim.cli import main
 from archie_sim.errors import ScenarioError
-from archie_sim.ompl_circles import circle_scenarios, read_obstacles, read_queries
+from archie_sim.scenario.ompl_circles import circle_scenarios, read_obstacles, read_queries
 from archie_sim.scenario import load_scenarios
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "ompl_circles"

@@ -5,7 +5,7 @@ import sqlite3
 import pytest
 
 from archie_sim.cli import main
-from archie_sim.ompl_db import export_ompl_db
+from archie_sim.export.ompl_db import export_ompl_db
 from archie_sim.results import RunResult, append_rows, write_header
 
 

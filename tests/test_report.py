@@ -8,7 +8,7 @@ import pytest
 
 from archie_sim.cli import main
 from archie_sim.report import write_report
-from archie_sim.report_summary import summarize
+from archie_sim.report.summary import summarize
 from archie_sim.results import RunResult
 from archie_sim.sweep import SweepOptions, run_sweep
 
@@ -26,7 +26,7 @@ class _Sources(html.parser.HTMLParser):
 
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory, repo_root):
-    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.scenario import save_scenario
     from planner.registry import available
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from archie_sim.errors import SimError
-from archie_sim.follower import (
+from archie_sim.sim.follower import (
     FOLLOWERS,
     PurePursuit,
     TurnWalk,
@@ -19,8 +19,8 @@ from archie_sim.follower import (
     make_follower,
     wrap_angle,
 )
-from archie_sim.scene import DEFAULT_TIMESTEP
-from archie_sim.tracking import distances_to_polyline, path_length, tracking_error_max
+from archie_sim.sim.scene import DEFAULT_TIMESTEP
+from archie_sim.sim.tracking import distances_to_polyline, path_length, tracking_error_max
 
 pytestmark = pytest.mark.sim
 

@@ -8,10 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from archie_sim import robot
+from archie_sim.sim import robot
 from archie_sim.errors import SimError
 from archie_sim.scenario import Scenario
-from archie_sim.scene import Scene, load_robot
+from archie_sim.sim.scene import Scene, load_robot
 
 pytestmark = pytest.mark.sim
 
@@ -23,7 +23,7 @@ AABB by this collision margin (metres) on every side."""
 
 def test_committed_asset_is_the_generated_default():
     assert robot.ASSET_URDF.read_text() == robot.urdf_text(robot.DEFAULT_HIP_LENGTH), (
-        "archie_sim/assets/urdf/archie.urdf is stale: regenerate it with `python -m archie_sim.robot`"
+        "archie_sim/sim/assets/urdf/archie.urdf is stale: regenerate it with `python -m archie_sim.sim.robot`"
     )
 
 
@@ -70,8 +70,8 @@ def test_inertia_formulas_limits(mass, radius, length):
 def _aabb_reach(scene, yaw):
     """Largest AABB half-extent (x or y) of any collision link relative to the base axis, and
     the highest AABB top, with the base turned to `yaw`."""
-    from archie_sim import bullet
-    from archie_sim.scene import Pose
+    from archie_sim.sim import bullet
+    from archie_sim.sim.scene import Pose
 
     scene.reset_pose(Pose(0.0, 0.0, yaw))
     reach, top = 0.0, 0.0
@@ -106,7 +106,7 @@ def test_loaded_model_support_within_footprint_in_every_direction(hip_length):
     """Exact closest points between the loaded robot and a wall probe whose face is the
     tangent line of the footprint circle, in 72 directions: the robot never crosses it, so its
     collision geometry lies within the circumscribed 72-gon (0.1 % beyond the circle)."""
-    from archie_sim import bullet
+    from archie_sim.sim import bullet
 
     pybullet = bullet.pybullet()
     scenario = Scenario(name="probe", start=(0.0, 0.0), goal=(1.0, 0.0), hip_length=hip_length)

@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from archie_sim import robot
+from archie_sim.sim import robot
 from archie_sim.errors import SimError
-from archie_sim.physics_check import PhysicsChecker
+from archie_sim.sim.checker import PhysicsChecker
 from archie_sim.scenario import Scenario
-from archie_sim.scene import Pose, Scene
-from archie_sim.simulate import SimOutcome, simulate_plan
+from archie_sim.sim.scene import Pose, Scene
+from archie_sim.sim.simulate import SimOutcome, simulate_plan
 
 pytestmark = pytest.mark.sim
 
@@ -204,7 +204,7 @@ def test_runner_fills_the_simulation_columns():
 
 
 def test_a_pybullet_failure_mid_run_is_status_error(monkeypatch):
-    from archie_sim import bullet
+    from archie_sim.sim import bullet
 
     pybullet = bullet.pybullet()
 
@@ -244,14 +244,14 @@ def test_importing_pybullet_prints_nothing():
     import subprocess
     import sys
 
-    code = "from archie_sim import bullet; bullet.pybullet(); print('done')"
+    code = "from archie_sim.sim import bullet; bullet.pybullet(); print('done')"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout == "done\n" and done.stderr == ""
 
 
 def test_obstacles_beyond_the_first_body_of_sixteen_are_found_by_index():
-    from archie_sim.scene import OBSTACLES_PER_BODY
+    from archie_sim.sim.scene import OBSTACLES_PER_BODY
 
     far = tuple((0.7 * i, 2.0 + 0.3 * (i % 3), 0.2) for i in range(OBSTACLES_PER_BODY + 4))
     blocking = (1.5, 0.0, 0.3)

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from archie_sim.results import RunResult
 from archie_sim.scenario import Scenario
-from archie_sim.strata import (
+from archie_sim.report.strata import (
     Difficulty,
     narrowest_gap,
     read_difficulty,
@@ -236,7 +236,7 @@ def test_strata_table_counts_failures_like_the_summary():
 
 
 def test_one_stratum_holding_everything_equals_the_summary():
-    from archie_sim.report_summary import summarize
+    from archie_sim.report.summary import summarize
 
     everything = [Difficulty(r.scenario, 1, 1.0, math.inf, math.inf) for r in _results()]
     table = strata_table(_results(), everything, dimensions=("n_obstacles",))
@@ -262,7 +262,7 @@ def test_strata_table_from_a_dataframe_matches_rows(tmp_path):
 
 
 def test_unknown_scenarios_and_html(tmp_path):
-    from archie_sim.strata import strata_html, strata_text
+    from archie_sim.report.strata import strata_html, strata_text
 
     table = strata_table(_results(), _difficulties()[:1])
     assert "unknown" in set(table.stratum)

@@ -8,7 +8,8 @@ import pytest
 
 from archie_sim.results import TIMING_COLUMNS, read_results
 from archie_sim.scenario import save_scenario
-from archie_sim.sweep import Progress, SweepOptions, parse_budgets, resolve_planners, run_sweep
+from archie_sim.sweep import SweepOptions, parse_budgets, resolve_planners, run_sweep
+from archie_sim.sweep.progress import Progress
 from archie_sim.errors import ArchieError
 from planner import registry, testing
 
@@ -20,7 +21,7 @@ def fake_planners(monkeypatch):
 
 @pytest.fixture
 def two_scenarios(tmp_path, seed_scenarios):
-    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario.generate import generate_scenarios
 
     folder = tmp_path / "maps"
     small = generate_scenarios(1, 4, seed=3)[0]

@@ -2,7 +2,7 @@
 
 import io
 
-from archie_sim.generate import generate_scenarios
+from archie_sim.scenario.generate import generate_scenarios
 from archie_sim.results import read_results
 from archie_sim.scenario import save_scenario
 from archie_sim.sweep import SweepOptions, run_sweep

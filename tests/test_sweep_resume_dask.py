@@ -5,11 +5,11 @@ import io
 
 import pytest
 
-from archie_sim.generate import generate_scenarios
+from archie_sim.scenario.generate import generate_scenarios
 from archie_sim.results import read_results
 from archie_sim.scenario import save_scenario
 from archie_sim.sweep import SweepOptions, run_sweep
-from archie_sim.sweepdir import SweepDir, read_artifacts
+from archie_sim.sweep.folder import SweepDir, read_artifacts
 from planner import registry, testing
 
 PLANNERS = ["testing-straight", "testing-sleep:seconds=0.3"]

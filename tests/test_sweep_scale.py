@@ -29,10 +29,10 @@ def _peak(fn):
 
 @pytest.mark.slow
 def test_sweep_memory_grows_by_bytes_per_scenario_from_500_to_2000(tmp_path):
-    from archie_sim.generate import generate_scenarios
+    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.report import write_report
     from archie_sim.scenario import save_scenario
-    from archie_sim.strata import sweep_difficulty
+    from archie_sim.report.strata import sweep_difficulty
     from archie_sim.sweep import SweepOptions, run_sweep
 
     scenarios = generate_scenarios(2000, "5-60", seed=21)

@@ -1,0 +1,75 @@
+"""`archie-sim plan SCENARIO... [--planner NAME] [--repeats N] [--json]`: plan and score."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from archie_sim.cli._args import positive_int
+from archie_sim.runner import RunOutcome, run_one
+from archie_sim.scenario import load_scenarios
+from planner.registry import parse_config
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "plan",
+        help="plan scenarios and score the paths against the optimum",
+        description="Plan each scenario, check the path exactly and compare it with the optimum.",
+    )
+    parser.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or folders")
+    parser.add_argument("--planner", default="bintree", help="planner name, optionally name:key=value,... (default: bintree)")
+    parser.add_argument("--repeats", type=positive_int, default=1, help="planning calls to time; the median is reported (default: 1)")
+    parser.add_argument("--json", action="store_true", help="one JSON object per scenario per line")
+    parser.set_defaults(func=run)
+
+
+def _number(value):
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return None
+    return value
+
+
+def plan_record(outcome: RunOutcome) -> dict:
+    """The contract's JSON object for `plan --json`."""
+    row = outcome.result
+    return {
+        "scenario": row.scenario,
+        "file": row.file,
+        "planner": row.planner,
+        "status": row.status,
+        "n_obstacles": row.n_obstacles,
+        "length": _number(row.path_length_m),
+        "optimal_length": _number(row.optimal_length_m),
+        "ratio": _number(row.ratio),
+        "plan_ms": row.plan_ms_median,
+        "waypoints": [[float(x), float(y)] for x, y in outcome.plan.waypoints],
+        "min_clearance": _number(row.min_clearance_m),
+        "collides": row.collides,
+        "stats": outcome.plan.stats,
+        "message": outcome.plan.message,
+    }
+
+
+def _fmt(value, digits: int = 3) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def run(args) -> int:
+    config = parse_config(args.planner)
+    scenarios = load_scenarios(args.scenarios)
+    out = sys.stdout
+    if not args.json:
+        print(f"{'scenario':<14} {'planner':<14} {'status':<13} {'obst':>4} {'length_m':>9} {'optimal_m':>9} "
+              f"{'ratio':>7} {'clear_m':>8} {'collides':>8} {'plan_ms':>8}", file=out)
+    for scenario in scenarios:
+        outcome = run_one(scenario, config, repeats=args.repeats)
+        if args.json:
+            print(json.dumps(plan_record(outcome), default=str), file=out, flush=True)
+            continue
+        row = outcome.result
+        print(f"{row.scenario:<14} {row.planner:<14} {row.status:<13} {row.n_obstacles:>4} {_fmt(row.path_length_m):>9} "
+              f"{_fmt(row.optimal_length_m):>9} {_fmt(row.ratio, 4):>7} {_fmt(row.min_clearance_m):>8} "
+              f"{'yes' if row.collides else 'no':>8} {row.plan_ms_median:>8.3f}", file=out, flush=True)
+    return 0

@@ -1,0 +1,140 @@
+"""`archie-sim run SCENARIO [--planner NAME] [--follower MODE] [--json] [--out DIR] [--gui]
+[--video FILE.gif] [--repeats N] [--timeout S]`: plan, then execute the plan in PyBullet.
+
+Prints what physically happened (a readable summary, or with ``--json`` one JSON object with
+the results table's columns plus ``sim_message``), writes the executed trajectory
+(``t,x,y,yaw``) as CSV into ``--out`` and, with ``--video``, an animated GIF of the run.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+from archie_sim.cli._args import positive_float, positive_int
+
+
+def register(subparsers) -> None:
+    from archie_sim.sim.follower import DEFAULT_FOLLOWER, FOLLOWERS
+
+    parser = subparsers.add_parser(
+        "run",
+        help="plan one scenario and execute the path in the physics simulation",
+        description="Plan the scenario, drive the simulated Archie along the path in PyBullet and "
+        "report contacts, clearance, duration and tracking error.",
+    )
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML)")
+    parser.add_argument("--planner", default="bintree", help="planner name, optionally name:key=value,... (default: bintree)")
+    parser.add_argument("--follower", default=DEFAULT_FOLLOWER, choices=list(FOLLOWERS),
+                        help=f"path follower (default: {DEFAULT_FOLLOWER})")
+    parser.add_argument("--json", action="store_true", help="print one JSON object (the results table's columns)")
+    parser.add_argument("--out", metavar="DIR", help="write the trajectory CSV (t,x,y,yaw) into this folder")
+    parser.add_argument("--gui", action="store_true", help="show the PyBullet window (needs a display)")
+    parser.add_argument("--video", metavar="FILE.gif", help="render the run headless into an animated GIF")
+    parser.add_argument("--repeats", type=positive_int, default=1, help="planning calls to time (default: 1)")
+    parser.add_argument("--timeout", type=positive_float, default=None, metavar="S",
+                        help="simulated seconds before giving up (default: 3x the nominal time + 10 s)")
+    parser.set_defaults(func=run)
+
+
+def json_value(value):
+    """A JSON-ready copy of a result cell: non-finite floats become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def result_record(outcome) -> dict:
+    """The results table's columns of `outcome` as a JSON object (``stats`` as an object),
+    plus ``sim_message``."""
+    record = {key: json_value(value) for key, value in dataclasses.asdict(outcome.result).items()}
+    try:
+        record["stats"] = json.loads(record.get("stats") or "{}")
+    except ValueError:
+        pass
+    record["sim_message"] = outcome.sim.message if outcome.sim is not None else ""
+    return record
+
+
+def trajectory_file(out: Path, scenario: str, planner: str) -> Path:
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", planner).strip("_")
+    return out / f"{scenario}.{safe}.trajectory.csv"
+
+
+def write_trajectory(path: Path, trajectory) -> Path:
+    """CSV with header ``t,x,y,yaw`` (s, m, m, rad)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["t", "x", "y", "yaw"])
+        for t, x, y, yaw in trajectory:
+            writer.writerow([repr(round(float(t), 6)), repr(float(x)), repr(float(y)), repr(float(yaw))])
+    return path
+
+
+def _fmt(value, unit: str = "", digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.{digits}f}{unit}"
+
+
+def summary(outcome) -> str:
+    row = outcome.result
+    lines = [
+        f"scenario      {row.scenario} ({row.file})",
+        f"planner       {row.planner}: {row.status}, {row.n_waypoints} waypoints, length {_fmt(row.path_length_m, ' m')}"
+        f" (optimal {_fmt(row.optimal_length_m, ' m')}, ratio {_fmt(row.ratio, '', 4)}), planned in {_fmt(row.plan_ms_median, ' ms')}",
+        f"plan check    min clearance {_fmt(row.min_clearance_m, ' m', 4)} to the planning disks;"
+        f" {'COLLIDES' if row.collides else 'no collision'}",
+    ]
+    if outcome.sim is None:
+        lines.append(f"simulation    {row.sim_status} (nothing to follow: the plan is {row.status})")
+    else:
+        sim = outcome.sim
+        lines += [
+            f"simulation    {row.sim_status}: {sim.message}",
+            f"contacts      {row.sim_contacts} ticks, first at {_fmt(row.sim_first_contact_s, ' s', 2)}",
+            f"clearance     {_fmt(row.sim_min_clearance_m, ' m', 4)} (robot body to obstacle, physical)",
+            f"executed      {_fmt(row.sim_path_length_m, ' m')} in {_fmt(row.sim_duration_s, ' s', 2)} simulated,"
+            f" {_fmt(row.sim_wall_s, ' s', 2)} wall ({_fmt(row.sim_duration_s / row.sim_wall_s if row.sim_wall_s else None, 'x', 0)} real time)",
+            f"tracking      max {_fmt(row.tracking_error_max_m, ' m', 4)} from the planned polyline",
+        ]
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from archie_sim.runner import run_one
+    from archie_sim.scenario import load_scenario
+    from planner.registry import parse_config
+
+    scenario = load_scenario(args.scenario)
+    config = parse_config(args.planner)
+    options: dict = {"gui": args.gui}
+    if args.timeout is not None:
+        options["timeout_s"] = args.timeout
+    if args.video:
+        options["video"] = Path(args.video)
+    outcome = run_one(scenario, config, repeats=args.repeats, simulate=True, follower=args.follower, sim_options=options)
+    notes = []
+    if outcome.sim is None:
+        notes.append(f"nothing simulated: the plan is {outcome.result.status}")
+    else:
+        if args.out:
+            path = write_trajectory(trajectory_file(Path(args.out), scenario.name, config.label), outcome.sim.trajectory)
+            notes.append(f"trajectory written to {path}")
+        if args.video:
+            notes.append(f"video written to {args.video}")
+    if args.json:
+        print(json.dumps(result_record(outcome), default=str))
+        for note in notes:
+            print(f"archie-sim run: {note}", file=sys.stderr)
+    else:
+        print(summary(outcome))
+        for note in notes:
+            print(note)
+    return 0

@@ -1,1 +1,0 @@
-"""One module per `archie-sim` subcommand; see `archie_sim.cli`."""

@@ -1,0 +1,296 @@
+"""The PyBullet world of one scenario: ground, obstacle cylinders and Archie.
+
+A `Scene` owns exactly one `BulletClient` (DIRECT by default, GUI on request); nothing is
+global, so several scenes can live in one process. Obstacles are static cylinders of their
+*physical* radius (not the planning radius), `OBSTACLE_HEIGHT` tall, standing on the ground.
+Archie's base is driven in the plane through velocity control with finite forces (see
+`BaseDrive`); its feet hover just above the ground and the ground collides with nothing, so
+the only contacts are with obstacles. The body's fixed links are merged into the ``pelvis``
+link at load time (one compound collision shape), which halves the cost of a physics step.
+The obstacles are static rigid bodies in maximal coordinates (a static multibody costs
+about 0.5 us per physics step each; 60 of them made a step four times dearer), grouped
+`OBSTACLES_PER_BODY` cylinders to a body (one compound shape: PyBullet's limit per compound),
+which makes both the scene's construction and a physics step cheaper again than one body per
+obstacle. Obstacle ``i`` is child ``i - first`` of body `obstacle_ids[i]`, where ``first`` is
+`obstacle_first[body]`. The obstacle bodies have no visual shapes (the renderer draws their
+collision shapes, coloured when `visuals` is on); the ground, which only shows and collides
+with nothing, is built only when something will look at it (`visuals`: GUI or video). The
+physics is the same with or without visuals.
+
+Units: metres, radians (counter-clockwise yaw from +x), seconds, newtons.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+from archie_sim.errors import SimError
+from archie_sim.scenario import Scenario
+from archie_sim.sim import bullet, robot
+
+OBSTACLE_HEIGHT = 1.0
+DEFAULT_TIMESTEP = 1.0 / 60.0
+"""Physics step and control tick (s). At walking speed (0.2 m/s) the robot moves 3.3 mm per
+tick, at the turn-rate limit (0.8 rad/s) it turns 0.013 rad. (It was 1/120 s: on the seed and
+generated maps 1/60 s gives the same statuses, clearances within 0.3 mm and tracking errors
+within 0.4 mm, at half the ticks.)"""
+GROUND_THICKNESS = 0.1
+OBSTACLE_RGBA = (0.75, 0.3, 0.25, 1.0)
+OBSTACLES_PER_BODY = 16
+"""Cylinders per static obstacle body (PyBullet's MAX_COMPOUND_COLLISION_SHAPES)."""
+GROUND_PADDING = 3.0
+
+
+class Pose(NamedTuple):
+    """Planar pose of the base axis: x, y (m) and yaw (rad, counter-clockwise from +x,
+    unwrapped: it keeps counting past +-pi)."""
+
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass(frozen=True)
+class BaseDrive:
+    """Limits of the planar base actuators: the largest force (N) the x and y drives and the
+    largest torque (N m) the yaw drive may apply to reach their target velocities. Finite, so
+    that an obstacle stops the robot instead of being pushed through."""
+
+    max_force_n: float = 400.0
+    max_torque_nm: float = 60.0
+
+
+def display_available() -> bool:
+    """Whether a GUI window can be opened (an X/Wayland display on Linux; assumed elsewhere)."""
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def _stdout_silenced():
+    """Silence the C-level standard output (PyBullet's connect prints ``argv[0]=`` there,
+    which would corrupt ``--json`` output)."""
+    return bullet.fd_silenced(1)
+
+
+def _connect(gui: bool):
+    if gui and not display_available():
+        raise SimError("--gui needs a display, but DISPLAY is not set; run without --gui (headless)")
+    pybullet = bullet.pybullet()
+
+    mode = pybullet.GUI if gui else pybullet.DIRECT
+    try:
+        with _stdout_silenced():
+            client = bullet.bullet_client_class()(connection_mode=mode)
+    except pybullet.error as exc:
+        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): {exc}") from None
+    if client._client < 0:  # GUI refused (e.g. one is open already)
+        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): connection refused")
+    return client
+
+
+def load_robot(client, urdf: Path) -> int:
+    """Load the robot URDF with a fixed (world-anchored) root; SimError naming the file if it
+    is missing or PyBullet cannot parse it."""
+    pybullet = bullet.pybullet()
+
+    urdf = Path(urdf)
+    if not urdf.is_file():
+        raise SimError(f"{urdf}: (file): no such URDF file")
+    try:
+        # Implicit cylinders: exact shapes (by default PyBullet turns URDF cylinders into hulls).
+        # The body's fixed links are merged into one compound link (the pelvis): a 3-link
+        # multibody steps about twice as fast as a 12-link one. Merging prints to stdout.
+        with _stdout_silenced():
+            return client.loadURDF(str(urdf), basePosition=(0.0, 0.0, 0.0), useFixedBase=True,
+                                   flags=pybullet.URDF_USE_IMPLICIT_CYLINDER | pybullet.URDF_MERGE_FIXED_LINKS)
+    except pybullet.error as exc:
+        raise SimError(f"{urdf}: (file): PyBullet cannot load this URDF ({exc})") from None
+
+
+class Scene:
+    """One scenario in its own PyBullet client.
+
+    `urdf` overrides the generated model (default: `robot.urdf_path` for the scenario's hip
+    length). `start_yaw` is the initial heading (rad). `visuals` (default: True) builds the
+    ground and colours the obstacles; without them the physics is the same, only pictures
+    (GUI, `archie_sim.sim.video`) would miss them, and the scene builds faster. Use as a
+    context manager or call `close()`.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        start_yaw: float = 0.0,
+        urdf: Path | str | None = None,
+        gui: bool = False,
+        timestep: float = DEFAULT_TIMESTEP,
+        drive: BaseDrive = BaseDrive(),
+        visuals: bool = True,
+    ) -> None:
+        if not (timestep > 0 and math.isfinite(timestep)):
+            raise SimError(f"timestep must be a positive number of seconds, got {timestep!r}")
+        self.scenario = scenario
+        self.timestep = float(timestep)
+        self.drive_limits = drive
+        self.gui = gui
+        self.visuals = bool(visuals or gui)
+        self._last_drive = None  # the last motor targets sent (see `command`)
+        self.urdf = Path(urdf) if urdf is not None else robot.urdf_path(scenario.hip_length)
+        self.footprint_radius = robot.physical_footprint_radius(scenario.hip_length)
+        self._client = None
+        self._calls = None
+        self._client = _connect(gui)
+        try:
+            self._build(start_yaw)
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ construction
+
+    def _build(self, start_yaw: float) -> None:
+        pybullet = bullet.pybullet()
+
+        c = self._client
+        self._calls = bullet.BoundCalls(c)
+        c.setTimeStep(self.timestep)
+        c.setGravity(0.0, 0.0, -9.81)
+        if self.gui:
+            c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
+        # The ground only shows (it collides with nothing): None without visuals.
+        self.ground_id = self._add_ground() if self.visuals else None
+        self.obstacle_ids: tuple[int, ...] = self._add_obstacles(self.scenario.obstacles)
+        self.obstacle_first: dict[int, int] = {}  # obstacle body -> index of its first obstacle
+        for i, body in enumerate(self.obstacle_ids):
+            self.obstacle_first.setdefault(body, i)
+        if self.visuals:
+            for body in self.obstacle_first:
+                # The renderer draws a body without visual shapes from its collision shapes.
+                c.changeVisualShape(body, -1, rgbaColor=OBSTACLE_RGBA)
+        self.robot_id = load_robot(c, self.urdf)
+        infos = {info.name: info for info in bullet.joint_infos(c, self.robot_id)}
+        missing = [name for name in robot.BASE_JOINTS if name not in infos]
+        if missing:
+            raise SimError(f"{self.urdf}: joints: missing planar base joint(s) {', '.join(missing)}")
+        self.base_joints = tuple(infos[name].index for name in robot.BASE_JOINTS)
+        self.n_links = c.getNumJoints(self.robot_id)
+        self.reset_pose(Pose(float(self.scenario.start[0]), float(self.scenario.start[1]), float(start_yaw)))
+
+    def _add_ground(self) -> int:
+        pybullet = bullet.pybullet()
+
+        c = self._client
+        xs = [self.scenario.start[0], self.scenario.goal[0]] + [x for x, _, _ in self.scenario.obstacles]
+        ys = [self.scenario.start[1], self.scenario.goal[1]] + [y for _, y, _ in self.scenario.obstacles]
+        rs = [0.0] + [r for _, _, r in self.scenario.obstacles]
+        half = (
+            (max(xs) - min(xs)) / 2 + max(rs) + GROUND_PADDING,
+            (max(ys) - min(ys)) / 2 + max(rs) + GROUND_PADDING,
+            GROUND_THICKNESS / 2,
+        )
+        centre = ((max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2, -GROUND_THICKNESS / 2)
+        shape = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+        visual = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=(0.85, 0.85, 0.8, 1.0))
+        ground = c.createMultiBody(0.0, shape, visual, centre)
+        # The ground collides with nothing: the base is planar and the feet hover.
+        c.setCollisionFilterGroupMask(ground, -1, 0, 0)
+        return ground
+
+    def _add_obstacles(self, obstacles) -> tuple[int, ...]:
+        """Static cylinders, `OBSTACLES_PER_BODY` to a body; the body of each obstacle."""
+        pybullet = bullet.pybullet()
+
+        c = self._client
+        bodies: list[int] = []
+        obstacles = list(obstacles)
+        for start in range(0, len(obstacles), OBSTACLES_PER_BODY):
+            chunk = obstacles[start : start + OBSTACLES_PER_BODY]
+            # A zero-radius obstacle (valid in a file) still needs a shape.
+            shape = c.createCollisionShapeArray(
+                [pybullet.GEOM_CYLINDER] * len(chunk),
+                radii=[max(r, 1e-4) for _, _, r in chunk],
+                lengths=[OBSTACLE_HEIGHT] * len(chunk),
+                collisionFramePositions=[(x, y, OBSTACLE_HEIGHT / 2) for x, y, _ in chunk],
+            )
+            # Maximal coordinates: a static btRigidBody, which a physics step skips.
+            body = c.createMultiBody(0.0, shape, -1, (0.0, 0.0, 0.0), useMaximalCoordinates=True)
+            bodies += [body] * len(chunk)
+        return tuple(bodies)
+
+    # ------------------------------------------------------------------ use
+
+    @property
+    def client(self):
+        """The scene's `BulletClient`."""
+        if self._client is None:
+            raise SimError("the scene is closed")
+        return self._client
+
+    @property
+    def calls(self) -> bullet.BoundCalls:
+        """The client's functions with the client id bound (for the control loop)."""
+        if self._client is None:
+            raise SimError("the scene is closed")
+        return self._calls
+
+    def pose(self) -> Pose:
+        # The hot path: read the three joint positions straight from PyBullet's tuples.
+        x, y, yaw = self.calls.getJointStates(self.robot_id, self.base_joints)
+        return Pose(x[0], y[0], yaw[0])
+
+    def reset_pose(self, pose: Pose) -> None:
+        """Teleport the base to `pose` at rest (also used to replay a trajectory for video)."""
+        c = self.client
+        for joint, value in zip(self.base_joints, (pose.x, pose.y, pose.yaw)):
+            c.resetJointState(self.robot_id, joint, value, 0.0)
+        self._last_drive = None
+
+    def command(self, forward: float, turn: float, yaw: float) -> None:
+        """Ask the base for `forward` speed (m/s) along heading `yaw` and `turn` rate (rad/s);
+        the drives apply at most `BaseDrive`'s force and torque to get there.
+
+        PyBullet keeps motor targets until they are changed, so targets equal to the last
+        ones sent are not sent again (a turn at the rate limit, a stop)."""
+        if forward == 0.0:
+            target = (0.0, 0.0, turn)
+        else:
+            target = (forward * math.cos(yaw), forward * math.sin(yaw), turn)
+        if target == self._last_drive:
+            return
+        f, t = self.drive_limits.max_force_n, self.drive_limits.max_torque_nm
+        self.calls.setJointMotorControlArray(
+            self.robot_id,
+            self.base_joints,
+            bullet.pybullet().VELOCITY_CONTROL,
+            targetVelocities=list(target),
+            forces=[f, f, t],
+        )
+        self._last_drive = target
+
+    def step(self) -> None:
+        self.calls.stepSimulation()
+
+    def close(self) -> None:
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            except Exception:  # noqa: BLE001 - already gone
+                pass
+            self._client = None
+            self._calls = None
+
+    def __enter__(self) -> "Scene":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # a forgotten close() must not leak the physics server
+        self.close()

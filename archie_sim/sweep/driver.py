@@ -1,0 +1,230 @@
+"""Sweeps: every scenario x every planner config, in parallel, streamed to disk, resumable.
+
+One task is one scenario with the planner configs still to run on it: the worker computes
+the optimum once (the reference of every ratio) and runs each config through
+`archie_sim.runner.run_one` (`archie_sim.sweep.worker`). Tasks carry the scenario's YAML text and each planner's
+``module:Class`` target, so they run on any machine that has the code (see
+`archie_sim.sweep.executors`).
+
+Time limits: a slow planner is timed over fewer repeats (none starts once a quarter of the
+limit is used; the `repeats` column says how many ran). Each run (its repeats and its simulation) is stopped after `time_limit` seconds
+inside the worker (SIGALRM where available) and becomes a `limit` row; as a backstop the
+executor kills a worker whose whole task overruns, and those runs become `limit` rows too. A
+worker that dies turns its scenario's unfinished runs into `error` rows. Finished rows are
+on disk already: results.csv is appended to and flushed per task.
+
+Memory: the sweep process keeps, per scenario, its file path and name (the order of the
+final sort and the resume check; ~160 bytes measured) and, with ``--resume``, a bit per finished
+planner; never scenarios, rows or paths. Scenario files are read as their tasks are built,
+rows are sorted at the end by byte offsets (`archie_sim.results.sort_results`), and the
+folder's files are cleaned for resuming by streaming copies.
+"""
+
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from archie_sim.errors import ArchieError, SimError
+from archie_sim.results import (
+    append_rows,
+    copy_clean,
+    header_of,
+    scan_rows,
+    sort_results,
+    write_header,
+)
+from archie_sim.scenario import SEED_DIR
+from archie_sim.sweep import provenance
+from archie_sim.sweep.catalogue import catalogue, read_text
+from archie_sim.sweep.executors import make_executor
+from archie_sim.sweep.folder import (
+    SweepDir,
+    append_jsonl,
+    copy_clean_jsonl,
+    write_trajectory,
+)
+from archie_sim.sweep.planners import planner_seeds, resolve_planners
+from archie_sim.sweep.progress import Progress
+from archie_sim.sweep.worker import (
+    DEFAULT_REPEATS,
+    DEFAULT_TIME_LIMIT,
+    SweepTask,
+    TaskOutput,
+    rows_for_failed_task,
+    run_task,
+)
+
+__all__ = ["DEFAULT_PATHS", "SweepOptions", "SweepOutcome", "finalize_results", "run_sweep"]
+
+DEFAULT_PATHS = (str(SEED_DIR),)  # the seed maps shipped with the package
+HARD_LIMIT_SLACK = 60.0  # seconds added to a task's backstop limit
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    paths: tuple[str, ...] = DEFAULT_PATHS
+    planners: tuple[str, ...] | None = None
+    out: Path = Path("reports/latest")
+    simulate: bool = True
+    repeats: int = DEFAULT_REPEATS
+    jobs: int | None = None
+    resume: bool = False
+    budgets: tuple[float, ...] = ()
+    time_limit: float | None = DEFAULT_TIME_LIMIT
+    follower: str | None = None
+    executor: str = "local"
+    scheduler: str | None = None  # tcp://HOST:PORT for executor "dask"
+    plots: str = "auto"
+    tree: bool = False
+    argv: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    sweep: SweepDir
+    rows: int  # rows in results.csv at the end
+    ran: int  # runs done by this invocation
+    skipped: int  # runs found done already (resume)
+    wall_s: float
+
+
+def _check_simulation() -> None:
+    try:
+        importlib.import_module("archie_sim.sim.simulate")
+    except ImportError as exc:
+        raise SimError(f"simulation is not available ({exc}); run with --no-sim") from None
+
+
+
+def _start_files(sweep: SweepDir, resume: bool, labels: Sequence[str]) -> dict[str, int]:
+    """Prepare DIR; with `resume`, return which runs are finished, as scenario -> bit mask
+    over `labels` (bit k: ``labels[k]`` has a row), with results.csv and paths.jsonl
+    rewritten without a truncated last line so that appending is safe (streamed)."""
+    sweep.root.mkdir(parents=True, exist_ok=True)
+    done: dict[str, int] = {}
+    if resume and sweep.results.exists():
+        bit = {label: 1 << k for k, label in enumerate(labels)}
+        columns = header_of(sweep.results)
+        if "scenario" in columns and "planner" in columns:
+            i_s, i_p = columns.index("scenario"), columns.index("planner")
+            for _, _, cells in scan_rows(sweep.results):
+                flag = bit.get(cells[i_p])
+                if flag:
+                    done[cells[i_s]] = done.get(cells[i_s], 0) | flag
+            copy_clean(sweep.results)
+        else:
+            write_header(sweep.results)
+        copy_clean_jsonl(sweep.paths)
+        return done
+    write_header(sweep.results)
+    sweep.paths.write_text("")
+    for folder in (sweep.trajectories, sweep.plots):
+        if folder.is_dir():
+            for old in folder.iterdir():
+                if old.is_file():
+                    old.unlink()
+    return done
+
+
+
+def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
+    append_rows(sweep.results, (run.result for run in output.runs))
+    records = [
+        {"kind": "scenario", "scenario": output.scenario, "file": source, "data": output.scenario_data},
+        {"kind": "reference", "scenario": output.scenario, **output.reference},
+    ]
+    for run in output.runs:
+        records.append({"kind": "path", "scenario": output.scenario, "planner": run.result.planner,
+                        "status": run.result.status, "waypoints": run.waypoints})
+        if run.trajectory is not None and len(run.trajectory):
+            write_trajectory(sweep.trajectory_file(output.scenario, run.result.planner), run.trajectory)
+    append_jsonl(sweep.paths, records)
+
+
+def finalize_results(sweep: SweepDir, scenario_rank: dict[str, int], planner_order: Sequence[str]) -> int:
+    """Rewrite results.csv sorted by scenario (`scenario_rank`: name -> position as loaded;
+    others after, by name) then planner (as given), one row per pair (the last written), so
+    two sweeps of the same input give the same file apart from timings. Streams the file
+    (a few integers per row in memory); returns the number of rows."""
+    return sort_results(sweep.results, scenario_rank, {name: i for i, name in enumerate(planner_order)})
+
+
+
+def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None, stream=None) -> SweepOutcome:
+    """Run the sweep described by `options` into ``options.out`` and write its report."""
+    began = time.perf_counter()
+    stream = stream or sys.stderr
+    if options.repeats < 1:
+        raise ArchieError(f"--repeats: must be at least 1, got {options.repeats}")
+    scenarios = catalogue(options.paths)
+    if not scenarios.files:
+        raise ArchieError(f"{', '.join(map(str, options.paths))}: (file): no scenario files found")
+    refs = resolve_planners(options.planners, options.budgets)
+    labels = [ref.label for ref in refs]
+    if options.simulate:
+        _check_simulation()
+    sweep = SweepDir(options.out)
+    done = _start_files(sweep, options.resume, labels)
+    all_bits = (1 << len(refs)) - 1
+    skipped = sum(bin(done.get(name, 0) & all_bits).count("1") for name in scenarios.names)
+    total = len(scenarios.files) * len(refs) - skipped
+
+    def make_tasks():  # lazily: each file is read only when its task is handed out
+        for file, name in zip(scenarios.files, scenarios.names):
+            mask = done.get(name, 0)
+            todo = tuple(ref for k, ref in enumerate(refs) if not mask >> k & 1)
+            if todo:
+                yield SweepTask(read_text(file), file, todo, options.repeats,
+                                options.simulate, options.follower, options.time_limit)
+
+    tasks = make_tasks()
+    previous = provenance.read(sweep.meta) if options.resume else None
+    meta = provenance.collect(
+        list(options.argv) if options.argv is not None else None,
+        scenario_count=len(scenarios.files),
+        scenario_paths=[str(p) for p in options.paths],
+        planners=[ref.label for ref in refs],
+        simulate=options.simulate,
+        repeats=options.repeats,
+        time_limit_s=options.time_limit,
+        budgets_s=list(options.budgets),
+        follower=options.follower,
+        executor=options.executor,
+        jobs=options.jobs or os.cpu_count(),
+        seeds={"planners": planner_seeds(refs), "scenarios": "fixed by each scenario file (generated files name their seed)"},
+        resumed_runs_skipped=skipped,
+    )
+    if previous:
+        meta["previous"] = {k: previous.get(k) for k in ("command", "started", "finished", "git")}
+    provenance.write(sweep.meta, meta)
+
+    progress = Progress(total, stream)
+    ran = 0
+    hard_limit = None
+    if options.time_limit:
+        hard_limit = options.time_limit * (len(refs) + 1) + HARD_LIMIT_SLACK
+    executor = make_executor(options.executor, options.jobs, scheduler=options.scheduler)
+    try:
+        if total:
+            for finished in executor.map_unordered(run_task, tasks, timeout=hard_limit):
+                output = finished.value if finished.ok else rows_for_failed_task(finished)
+                _store(sweep, output, finished.task.source)
+                ran += len(output.runs)
+                progress.update(len(output.runs), sum(1 for r in output.runs if r.result.status != "solved"))
+    finally:
+        progress.close()
+    rows = finalize_results(sweep, scenarios.rank, labels)
+    meta["finished"] = provenance.now()
+    meta["wall_s"] = round(time.perf_counter() - began, 3)
+    meta["rows"] = rows
+    provenance.write(sweep.meta, meta)
+    if report is not None:
+        report(sweep, plots=options.plots, tree=options.tree)
+    return SweepOutcome(sweep, rows, ran, skipped, time.perf_counter() - began)

@@ -1,0 +1,127 @@
+"""What a sweep worker runs: one task is one scenario with the planner configs still to run
+on it. The worker computes the optimum once (the reference of every ratio) and runs each
+config through `archie_sim.runner.run_one`. Tasks carry the scenario's YAML text and each
+planner's ``module:Class`` target, so they run on any machine that has the code.
+
+A slow planner is timed over fewer repeats (none starts once `REPEAT_SHARE` of the limit is
+used; the `repeats` column says how many ran). Each run (its repeats and its simulation) is
+stopped after `time_limit` seconds and becomes a `limit` row.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from archie_sim.results import RunResult
+from archie_sim.runner import reference_plan, run_one
+from archie_sim.scenario import Scenario, parse_scenario
+from archie_sim.sweep.executors.base import Done
+from archie_sim.sweep.timeouts import RunTimeLimit, time_limit
+from planner.problem import Plan, PlanStatus
+
+__all__ = ["PlannerRef", "RunRecord", "SweepTask", "TaskOutput", "failed_result", "rows_for_failed_task", "run_task"]
+
+DEFAULT_REPEATS = 5
+DEFAULT_TIME_LIMIT = 60.0  # seconds per run
+REPEAT_SHARE = 0.25  # no further timed repeat starts once planning used this share of the limit
+
+
+@dataclass(frozen=True)
+class PlannerRef:
+    """A planner config resolved to what a worker needs to build it without the registry:
+    the label (the `planner` column), the ``module:Class`` target and the parameters."""
+
+    name: str
+    target: str
+    params: tuple[tuple[str, object], ...] = ()
+    label: str = ""
+
+    def make(self):
+        module_name, _, class_name = self.target.partition(":")
+        cls = getattr(importlib.import_module(module_name), class_name)
+        return cls(**dict(self.params))
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    scenario_text: str  # the scenario's YAML
+    source: str  # where it came from (the `file` column)
+    planners: tuple[PlannerRef, ...]
+    repeats: int = DEFAULT_REPEATS
+    simulate: bool = False
+    follower: str | None = None
+    time_limit: float | None = DEFAULT_TIME_LIMIT
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    result: RunResult
+    waypoints: list
+    trajectory: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class TaskOutput:
+    scenario: str
+    scenario_data: dict
+    reference: dict  # status, length (m or None), waypoints
+    runs: tuple[RunRecord, ...]
+
+
+def failed_result(scenario: Scenario, label: str, status: str, message: str, optimal_length=None, repeats=0) -> RunResult:
+    return RunResult(
+        scenario=scenario.name, planner=label, status=status, n_obstacles=scenario.n_obstacles,
+        optimal_length_m=optimal_length, repeats=repeats, error=message, file=scenario.file,
+    )
+
+
+def run_task(task: SweepTask) -> TaskOutput:
+    """Run one scenario's planners (the worker's function)."""
+    scenario = parse_scenario(task.scenario_text, task.source)
+    problem = scenario.problem()
+    try:
+        with time_limit(task.time_limit):
+            reference = reference_plan(problem)
+    except RunTimeLimit as exc:
+        reference = Plan.failed(PlanStatus.LIMIT, f"optimum {exc}")
+    except Exception as exc:  # noqa: BLE001 - e.g. the optimal planner cannot be imported
+        reference = Plan.failed(PlanStatus.ERROR, f"optimum: {type(exc).__name__}: {exc}")
+    optimal_length = reference.length if reference.solved else None
+    runs = []
+    for ref in task.planners:
+        try:
+            with time_limit(task.time_limit):
+                outcome = run_one(
+                    scenario, ref, repeats=task.repeats, simulate=task.simulate,
+                    follower=task.follower, reference=reference,
+                    repeat_budget_s=task.time_limit * REPEAT_SHARE if task.time_limit else None,
+                )
+        except RunTimeLimit as exc:
+            runs.append(RunRecord(failed_result(scenario, ref.label, "limit", f"run {exc}", optimal_length), []))
+            continue
+        except Exception as exc:  # noqa: BLE001 - a bug outside plan(): reported, sweep goes on
+            runs.append(RunRecord(failed_result(scenario, ref.label, "error", f"{type(exc).__name__}: {exc}", optimal_length), []))
+            continue
+        trajectory = getattr(outcome.sim, "trajectory", None) if outcome.sim is not None else None
+        runs.append(RunRecord(outcome.result, outcome.plan.waypoints.tolist(),
+                              None if trajectory is None else np.asarray(trajectory, dtype=float)))
+    return TaskOutput(
+        scenario=scenario.name,
+        scenario_data=scenario.to_dict(),
+        reference={"status": reference.status.value, "length": optimal_length,
+                   "waypoints": reference.waypoints.tolist(), "message": reference.message},
+        runs=tuple(runs),
+    )
+
+
+def rows_for_failed_task(done: Done) -> TaskOutput:
+    task: SweepTask = done.task
+    scenario = parse_scenario(task.scenario_text, task.source)
+    status = "limit" if done.timed_out else "error"
+    first_line = (done.error or "").strip().splitlines()[-1:] or [""]
+    message = f"worker: {first_line[0]}"
+    runs = tuple(RunRecord(failed_result(scenario, ref.label, status, message), []) for ref in task.planners)
+    return TaskOutput(scenario.name, scenario.to_dict(), {"status": "error", "length": None, "waypoints": []}, runs)
