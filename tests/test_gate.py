@@ -7,7 +7,8 @@ import pytest
 
 from archie_sim.cli import main
 from archie_sim.gate import compare, format_report, junit_xml
-from archie_sim.results import RunResult, append_rows, write_header
+from archie_sim.results import RunResult
+from archie_sim.sweep.store import append_rows, write_header
 
 BASE = [
     RunResult("fig87", "bintree", "solved", 5, path_length_m=4.6, optimal_length_m=4.4, ratio=4.6 / 4.4,

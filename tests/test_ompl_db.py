@@ -6,7 +6,8 @@ import pytest
 
 from archie_sim.cli import main
 from archie_sim.export.ompl_db import export_ompl_db
-from archie_sim.results import RunResult, append_rows, write_header
+from archie_sim.results import RunResult
+from archie_sim.sweep.store import append_rows, write_header
 
 
 def _results(folder):

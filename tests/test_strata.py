@@ -250,7 +250,7 @@ def test_one_stratum_holding_everything_equals_the_summary():
 def test_strata_table_from_a_dataframe_matches_rows(tmp_path):
     import pandas as pd
 
-    from archie_sim.results import append_rows, write_header
+    from archie_sim.sweep.store import append_rows, write_header
 
     path = tmp_path / "results.csv"
     write_header(path)

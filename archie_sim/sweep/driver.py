@@ -16,7 +16,7 @@ on disk already: results.csv is appended to and flushed per task.
 Memory: the sweep process keeps, per scenario, its file path and name (the order of the
 final sort and the resume check; ~160 bytes measured) and, with ``--resume``, a bit per finished
 planner; never scenarios, rows or paths. Scenario files are read as their tasks are built,
-rows are sorted at the end by byte offsets (`archie_sim.results.sort_results`), and the
+rows are sorted at the end by byte offsets (`archie_sim.sweep.store.sort_results`), and the
 folder's files are cleaned for resuming by streaming copies.
 """
 
@@ -32,14 +32,6 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from archie_sim.errors import ArchieError, SimError
-from archie_sim.results import (
-    append_rows,
-    copy_clean,
-    header_of,
-    scan_rows,
-    sort_results,
-    write_header,
-)
 from archie_sim.scenario import SEED_DIR
 from archie_sim.sweep import provenance
 from archie_sim.sweep.catalogue import catalogue, read_text
@@ -52,6 +44,14 @@ from archie_sim.sweep.folder import (
 )
 from archie_sim.sweep.planners import planner_seeds, resolve_planners
 from archie_sim.sweep.progress import Progress
+from archie_sim.sweep.store import (
+    append_rows,
+    copy_clean,
+    header_of,
+    scan_rows,
+    sort_results,
+    write_header,
+)
 from archie_sim.sweep.worker import (
     DEFAULT_REPEATS,
     DEFAULT_TIME_LIMIT,
