@@ -1,76 +1,28 @@
-"""Difficulty strata: the narrowest gap on hand-made maps, difficulty.csv, per-stratum table."""
+"""Difficulty: the measure of a scenario with a given optimum, computed and stored by the
+sweep worker, read back (never planned) by the report; difficulty.csv; per-stratum table."""
 
+import json
 import math
 
-import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from archie_sim.results import RunResult
-from archie_sim.scenario import Scenario
+from archie_sim.difficulty import Difficulty, scenario_difficulty
 from archie_sim.report.strata import (
-    Difficulty,
-    narrowest_gap,
+    NOT_RECORDED,
     read_difficulty,
-    scenario_difficulty,
+    strata_section,
     strata_table,
     stratum_of,
+    sweep_difficulty,
     write_difficulty,
 )
-from planner.problem import Arc, Plan, PlanStatus, Segment
+from archie_sim.results import RunResult
+from archie_sim.scenario import Scenario
+from planner.problem import Plan, PlanStatus
 
 
 def straight(a, b):
     return Plan(PlanStatus.SOLVED, waypoints=[a, b])
-
-
-def test_straight_path_between_two_disks():
-    obstacles = [(2.0, 1.0, 0.4), (2.0, -1.0, 0.4)]
-    gap, pair = narrowest_gap([Segment((0, 0), (4, 0))], obstacles)
-    assert gap == pytest.approx(2.0 - 0.8)
-    assert pair == (0, 1)
-
-
-def test_path_above_both_disks_is_open():
-    obstacles = [(2.0, 1.0, 0.4), (2.0, -1.0, 0.4)]
-    pieces = [Segment((0, 0), (2, 2)), Segment((2, 2), (4, 0))]
-    assert narrowest_gap(pieces, obstacles) == (math.inf, None)
-
-
-def test_narrowest_of_several_gaps_and_far_pairs_do_not_count():
-    # a wide gate at x=2 (gap 2.2), a narrow one at x=5 (gap 0.6), and a tight pair at x=8
-    # that lies entirely above the path (not passed between)
-    obstacles = [
-        (2.0, 1.5, 0.4), (2.0, -1.5, 0.4),
-        (5.0, 0.6, 0.3), (5.0, -0.6, 0.3),
-        (8.0, 1.0, 0.3), (8.0, 1.7, 0.3),
-    ]
-    gap, pair = narrowest_gap([Segment((0, 0), (10, 0))], obstacles)
-    assert gap == pytest.approx(1.2 - 0.6)
-    assert pair == (2, 3)
-
-
-def test_touching_a_centre_segment_counts():
-    obstacles = [(1.0, 0.0, 0.2), (1.0, 2.0, 0.2)]
-    # the path ends exactly on the segment joining the centres
-    gap, _ = narrowest_gap([Segment((0, 1), (1, 1))], obstacles)
-    assert gap == pytest.approx(1.6)
-
-
-def test_arc_that_wraps_past_a_neighbour():
-    obstacles = [(0.0, 0.0, 0.5), (0.0, 3.0, 0.5)]
-    # arc of radius 1 about obstacle 0, counter-clockwise from -90 degrees
-    short = Arc((0.0, 0.0), 1.0, -math.pi / 2, 0.9 * math.pi)  # ends at +72 degrees
-    long = Arc((0.0, 0.0), 1.0, -math.pi / 2, 1.1 * math.pi)  # passes +90 degrees
-    assert narrowest_gap([short], obstacles) == (math.inf, None)
-    gap, pair = narrowest_gap([long], obstacles)
-    assert gap == pytest.approx(2.0) and pair == (0, 1)
-    clockwise = Arc((0.0, 0.0), 1.0, -math.pi / 2, -1.1 * math.pi)  # via 180 degrees, ends at 108
-    gap, _ = narrowest_gap([clockwise], obstacles)
-    assert gap == pytest.approx(2.0)
-    clockwise_short = Arc((0.0, 0.0), 1.0, -math.pi / 2, -0.9 * math.pi)
-    assert narrowest_gap([clockwise_short], obstacles)[0] == math.inf
 
 
 def test_difficulty_of_a_scenario_with_a_given_optimum():
@@ -100,84 +52,68 @@ def test_point_robot_ratio_is_infinite():
     assert d.narrowest_gap_over_width == math.inf
 
 
-def test_difficulty_with_the_registered_optimal_planner():
-    from planner import registry
-
-    if "optimal" not in registry.available():
-        pytest.skip("the optimal planner is not registered yet")
-    try:
-        registry.make("optimal")
-    except Exception as exc:  # noqa: BLE001
-        pytest.skip(f"optimal planner not importable yet: {exc}")
+def _gate_scenario():
     # a gate just wide enough for the inflated robot, and a long way round
-    scenario = Scenario(
+    return Scenario(
         name="gate", start=(0.0, 0.0), goal=(4.0, 0.0),
         obstacles=((2.0, 0.45, 0.2), (2.0, -0.45, 0.2), (2.0, 1.6, 0.6), (2.0, -1.6, 0.6)),
     )
-    d = scenario_difficulty(scenario)
+
+
+def test_the_sweep_worker_stores_the_difficulty_of_its_optimum():
+    from archie_sim.sweep import SweepTask, run_task
+
+    scenario = _gate_scenario()
+    output = run_task(SweepTask(scenario.to_yaml(), "gate.yaml", (), repeats=1, time_limit=None))
+    assert output.reference["status"] == "solved"
+    d = Difficulty.from_record("gate", json.loads(json.dumps(output.reference["difficulty"], allow_nan=False)))
     assert d.optimal_length_m == pytest.approx(4.0)
-    assert d.narrowest_gap_m == pytest.approx(0.5)
+    assert d.narrowest_gap_m == pytest.approx(0.5) and d.gap_pair == "0-1"
     assert d.narrowest_gap_over_width >= 1 + 2 * scenario.margin / scenario.hip_length - 1e-9
 
 
-@settings(max_examples=60, deadline=None)
-@given(
-    st.lists(
-        st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(0.05, 0.5)), min_size=2, max_size=8
-    ),
-    st.lists(st.tuples(st.floats(-6, 6), st.floats(-6, 6)), min_size=2, max_size=6),
-)
-def test_polyline_gap_matches_shapely(obstacles, points):
-    """Independent check: the pairs a polyline meets, found by shapely."""
-    from shapely.geometry import LineString
-
-    pieces = [Segment(points[k], points[k + 1]) for k in range(len(points) - 1)]
-    if any(p.length < 1e-6 for p in pieces):
-        return
-    path = LineString(points)
-    expected = math.inf
-    for i in range(len(obstacles)):
-        for j in range(i + 1, len(obstacles)):
-            (xi, yi, ri), (xj, yj, rj) = obstacles[i], obstacles[j]
-            centre = LineString([(xi, yi), (xj, yj)])
-            if centre.length < 1e-6:
-                return  # coincident centres: degenerate
-            u = np.array([xj - xi, yj - yi]) / centre.length
-            for piece in pieces:
-                v = (piece.b - piece.a) / piece.length
-                if abs(u[0] * v[1] - u[1] * v[0]) < 1e-6:
-                    return  # (nearly) parallel: collinear cases are documented as not counted
-            # skip near-degenerate configurations where exact and shapely may disagree
-            if path.distance(centre) < 1e-6 and not path.crosses(centre):
-                return  # a touch or a near-miss: exact and shapely tolerances may disagree
-            if path.intersects(centre):
-                if path.intersection(centre).geom_type not in ("Point", "MultiPoint"):
-                    return  # collinear overlap: documented as not counted
-                expected = min(expected, math.hypot(xi - xj, yi - yj) - ri - rj)
-    gap, _ = narrowest_gap(pieces, obstacles)
-    if math.isinf(expected):
-        assert math.isinf(gap) or gap >= expected
-    else:
-        assert gap == pytest.approx(expected, abs=1e-9)
+@pytest.mark.parametrize("row", [
+    Difficulty("a", 3, 4.5, 0.6, 2.0, "0-2"),
+    Difficulty("b", 0, 1.0, math.inf, math.inf, ""),
+    Difficulty("p", 2, 4.0, 1.0, math.inf, "0-1"),  # a point robot
+    Difficulty("c", 7, None, None, None, ""),
+])
+def test_difficulty_record_is_standard_json_and_round_trips(row):
+    text = json.dumps(row.to_record(), allow_nan=False)
+    assert Difficulty.from_record(row.scenario, json.loads(text)) == row
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.floats(-math.pi, math.pi), st.floats(-3, 3), st.floats(-3, 3))
-def test_gap_is_invariant_under_rigid_motion(theta, dx, dy):
-    obstacles = np.array([(2.0, 1.0, 0.4), (2.0, -1.0, 0.4), (3.0, 0.5, 0.2), (1.0, -3.0, 0.5)])
-    points = np.array([(0.0, 0.0), (2.5, -0.2), (4.0, 0.0)])
-    rot = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
-    moved_points = points @ rot.T + [dx, dy]
-    moved = obstacles.copy()
-    moved[:, :2] = obstacles[:, :2] @ rot.T + [dx, dy]
+def _folder(tmp_path, references):
+    lines = [json.dumps({"kind": "reference", "scenario": name, "status": "solved", **extra})
+             for name, extra in references]
+    (tmp_path / "paths.jsonl").write_text("".join(line + "\n" for line in lines))
+    return tmp_path
 
-    def pieces(p):
-        return [Segment(p[k], p[k + 1]) for k in range(len(p) - 1)]
 
-    a = narrowest_gap(pieces(points), obstacles)
-    b = narrowest_gap(pieces(moved_points), moved)
-    assert a[1] == b[1]
-    assert a[0] == pytest.approx(b[0], abs=1e-9)
+def test_report_reads_the_stored_difficulty_and_never_plans(tmp_path, monkeypatch):
+    import archie_sim.runner
+
+    def no_planning(*args, **kwargs):
+        raise AssertionError("the report planned")
+
+    monkeypatch.setattr(archie_sim.runner, "reference_plan", no_planning)
+    monkeypatch.setattr(archie_sim.runner, "timed_plan", no_planning)
+    stored = Difficulty("hard", 60, 12.0, 0.42, 1.4, "1-2")
+    folder = _folder(tmp_path, [("hard", {"difficulty": stored.to_record()})])
+    assert sweep_difficulty(folder) == ([stored], 0)
+    assert read_difficulty(folder) == [stored]
+    page = strata_section(folder, results=[RunResult("hard", "p", "solved", 60, ratio=1.5, optimal_length_m=12.0)])
+    assert "[0, 1.5)" in page and "[50, 100)" in page and NOT_RECORDED not in page
+
+
+def test_a_folder_without_stored_difficulty_says_so(tmp_path):
+    import io
+
+    folder = _folder(tmp_path, [("old", {})])
+    warn = io.StringIO()
+    page = strata_section(folder, results=[RunResult("old", "p", "solved", 3, ratio=1.0, optimal_length_m=1.0)], warn=warn)
+    assert NOT_RECORDED in page and warn.getvalue().strip() == f"archie-sim report: {NOT_RECORDED}"
+    assert not (folder / "difficulty.csv").exists()
 
 
 def test_difficulty_csv_round_trip(tmp_path):
@@ -245,20 +181,6 @@ def test_one_stratum_holding_everything_equals_the_summary():
     for row, summary in zip(table.itertuples(), expected):
         assert (row.runs, row.solved, row.collisions, row.contacts) == (summary.runs, summary.solved, summary.collisions, summary.contacts)
         assert row.ratio_p95 == summary.ratio_p95
-
-
-def test_strata_table_from_a_dataframe_matches_rows(tmp_path):
-    import pandas as pd
-
-    from archie_sim.sweep.store import append_rows, write_header
-
-    path = tmp_path / "results.csv"
-    write_header(path)
-    append_rows(path, _results())
-    frame = pd.read_csv(path, keep_default_na=True)
-    a = strata_table(_results(), _difficulties())
-    b = strata_table(frame, _difficulties())
-    pd.testing.assert_frame_equal(a, b)
 
 
 def test_unknown_scenarios_and_html(tmp_path):

@@ -6,7 +6,8 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from archie_sim.report.strata import Difficulty, read_difficulty, write_difficulty
+from archie_sim.difficulty import Difficulty
+from archie_sim.report.strata import read_difficulty, write_difficulty
 from archie_sim.results import RunResult, format_cell, read_results
 from archie_sim.sweep.folder import ArtifactIndex, SweepDir, append_jsonl, copy_clean_jsonl, read_artifacts
 from archie_sim.sweep.store import append_rows, copy_clean, scan_rows, sort_results, write_header

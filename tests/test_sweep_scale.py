@@ -49,7 +49,8 @@ def test_sweep_memory_grows_by_bytes_per_scenario_from_500_to_2000(tmp_path):
             keys = [(r["scenario"], r["planner"]) for r in csv.DictReader(handle)]
         assert len(set(keys)) == len(keys) == 2 * n
         _, reports[n] = _peak(lambda: write_report(out, plots="none", stream=io.StringIO()))
-    assert len(sweep_difficulty(tmp_path / "out-2000", write=False)) == 2000
+    difficulties, missing = sweep_difficulty(tmp_path / "out-2000", write=False)
+    assert len(difficulties) == 2000 and missing == 0
     sweep_growth = (sweeps[2000] - sweeps[500]) / 1500
     report_growth = (reports[2000] - reports[500]) / 1500
     print(f"sweep peak {sweeps[500] / 2**20:.2f} -> {sweeps[2000] / 2**20:.2f} MB ({sweep_growth:.0f} B/scenario); "

@@ -103,6 +103,6 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
     from archie_sim.report.strata import strata_section
 
     write_index(sweep.index, table, summary_plots, scenario_plots, meta, note.strip(),
-                sections=[strata_section(sweep.root, results=rows)])
+                sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)])
     print(format_table(table), file=stream)
     return table

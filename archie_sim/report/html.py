@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Sequence
 
-from archie_sim.report.summary import PlannerSummary, display_rows
+from archie_sim.report.summary import PlannerSummary, html_summary
 
 STYLE = """
 body { font-family: sans-serif; margin: 1.5em; color: #222; max-width: 1400px; }
@@ -54,15 +54,7 @@ def write_index(
                      f"finished {esc(str(meta.get('finished')))}; {esc(str(meta.get('cpu', '')))}")
         parts.append("</p>")
     parts.append("<h2>Summary per planner</h2>")
-    header, body = display_rows(table)
-    parts.append("<table><tr>" + "".join(f"<th>{esc(h)}</th>" for h in header) + "</tr>")
-    for summary, row in zip(table, body):
-        bad = {2: summary.success_rate < 1, 4: summary.collision_rate > 0,
-               5: bool(summary.contact_rate)}
-        parts.append("<tr>" + "".join(
-            f"<td class='bad'>{esc(c)}</td>" if bad.get(i) else f"<td>{esc(c)}</td>" for i, c in enumerate(row)
-        ) + "</tr>")
-    parts.append("</table>")
+    parts.append(html_summary(table))
     parts.append("<p>Rates are over all runs (contact: over simulated runs). Ratio quantiles count a "
                  "failure on a scenario that has an optimum as an infinite ratio. Columns are in "
                  "<code>summary.csv</code>; every run is in <code>results.csv</code>.</p>")

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import csv
 import math
-from collections import Counter
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
+import pandas as pd
 
+from archie_sim.report.tables import html_table, text_table
 from archie_sim.results import RunResult, format_cell
 
 
@@ -40,50 +41,75 @@ class PlannerSummary:
 SUMMARY_COLUMNS = tuple(f.name for f in fields(PlannerSummary))
 
 
-def _quantile(values: Sequence[float], q: float) -> float | None:
-    if not values:
+def _quantile(values, q: float) -> float | None:
+    """The inverted-CDF `q`-quantile of `values` (the smallest value with at least a share
+    `q` of them at or below it), or None when there are none."""
+    values = np.asarray(values, dtype=float)
+    if not len(values):
         return None
-    return float(np.quantile(np.asarray(values, dtype=float), q, method="inverted_cdf"))
+    return float(np.quantile(values, q, method="inverted_cdf"))
 
 
-def summarize(rows: Iterable[RunResult], order: Sequence[str] | None = None) -> list[PlannerSummary]:
-    groups: dict[str, list[RunResult]] = {}
-    for row in rows:
-        groups.setdefault(row.planner, []).append(row)
-    labels = [p for p in (order or []) if p in groups] + sorted(p for p in groups if p not in (order or []))
+def runs_frame(rows: Iterable[RunResult]) -> pd.DataFrame:
+    """One line per run with what the summary counts: ``scenario``, ``planner``, ``status``,
+    ``solved``, ``collides`` (a solved path that collides), ``simulated``, ``touched`` (a
+    simulated run that touched), ``ratio`` (NaN where the scenario has no optimum, ``inf``
+    for a run that did not solve one that has) and ``plan_ms`` (NaN where not timed)."""
+    records = []
+    for r in rows:
+        simulated = r.sim_status not in ("skipped", "")
+        ratio = math.nan
+        if r.optimal_length_m is not None:
+            ratio = r.ratio if r.solved and r.ratio is not None else math.inf
+        records.append((r.scenario, r.planner, r.status, r.solved, r.solved and r.collides, simulated,
+                        simulated and r.sim_touched, ratio,
+                        math.nan if r.plan_ms_median is None else r.plan_ms_median))
+    columns = ["scenario", "planner", "status", "solved", "collides", "simulated", "touched", "ratio", "plan_ms"]
+    return pd.DataFrame.from_records(records, columns=columns)
+
+
+def summarize_frame(frame: pd.DataFrame, order: Sequence[str] | None = None) -> list[PlannerSummary]:
+    """The summary of a `runs_frame`, one `PlannerSummary` per planner: those of `order`
+    first (in that order), then the others by name."""
+    if frame.empty:
+        return []
+    groups = frame.groupby("planner", sort=False)
+    counts = groups[["solved", "collides", "simulated", "touched"]].sum()
+    sizes = groups.size()
+    failures = frame[~frame["solved"]].groupby(["planner", "status"]).size()
+    present = set(sizes.index)
+    labels = [p for p in (order or []) if p in present] + sorted(p for p in present if p not in (order or []))
     table = []
     for label in labels:
-        runs = groups[label]
-        n = len(runs)
-        solved = sum(r.solved for r in runs)
-        failures = Counter(r.status for r in runs if not r.solved)
-        collisions = sum(r.solved and r.collides for r in runs)
-        simulated = [r for r in runs if r.sim_status not in ("skipped", "")]
-        contacts = sum(r.sim_touched for r in simulated)
-        ratios = [
-            (r.ratio if r.solved and r.ratio is not None else math.inf)
-            for r in runs
-            if r.optimal_length_m is not None
-        ]
-        times = [r.plan_ms_median for r in runs if r.plan_ms_median is not None]
+        n = int(sizes[label])
+        solved, collisions, simulated, contacts = (int(counts.at[label, c]) for c in counts.columns)
+        group = groups.get_group(label)
+        ratios = group["ratio"].dropna().to_numpy()
+        times = group["plan_ms"].dropna().to_numpy()
+        failed = failures[label] if label in failures.index.get_level_values(0) else {}
         table.append(
             PlannerSummary(
                 planner=label,
                 runs=n,
                 solved=solved,
                 success_rate=solved / n,
-                failures=" ".join(f"{k}={v}" for k, v in sorted(failures.items())),
+                failures=" ".join(f"{k}={int(v)}" for k, v in sorted(dict(failed).items())),
                 collisions=collisions,
                 collision_rate=collisions / n,
-                sim_runs=len(simulated),
+                sim_runs=simulated,
                 contacts=contacts,
-                contact_rate=contacts / len(simulated) if simulated else None,
+                contact_rate=contacts / simulated if simulated else None,
                 ratio_median=_quantile(ratios, 0.5),
                 ratio_p95=_quantile(ratios, 0.95),
-                plan_ms_median=float(np.median(times)) if times else None,
+                plan_ms_median=float(np.median(times)) if len(times) else None,
             )
         )
     return table
+
+
+def summarize(rows: Iterable[RunResult], order: Sequence[str] | None = None) -> list[PlannerSummary]:
+    """The summary of `rows`, one `PlannerSummary` per planner (`summarize_frame`)."""
+    return summarize_frame(runs_frame(rows), order)
 
 
 SIGNIFICANT = 6  # significant digits of summary.csv's floats
@@ -120,20 +146,34 @@ DISPLAY = (
     ("ratio p95", "ratio_p95", "ratio"),
     ("plan ms med", "plan_ms_median", "ms"),
 )
+"""The displayed columns: (title, `PlannerSummary` field, how it is shown)."""
+
+ALARMS = {
+    "success_rate": lambda s: s.success_rate < 1,
+    "collision_rate": lambda s: s.collision_rate > 0,
+    "contact_rate": lambda s: bool(s.contact_rate),
+}
+"""The fields whose displayed cell is highlighted (in HTML) when the test holds."""
 
 
 def display_rows(table: Sequence[PlannerSummary]) -> tuple[list[str], list[list[str]]]:
+    """The displayed header and cells of the summary (`DISPLAY`); a missing value is ``-``."""
     header = [title for title, _, _ in DISPLAY]
     body = [[_show(getattr(row, name), kind) or "-" for _, name, kind in DISPLAY] for row in table]
-    for line in body:
-        line[3] = line[3] or "-"
     return header, body
+
+
+def alarms(summary: PlannerSummary) -> set[str]:
+    """The titles of the displayed columns to highlight for this summary (`ALARMS`)."""
+    return {title for title, name, _ in DISPLAY if name in ALARMS and ALARMS[name](summary)}
 
 
 def format_table(table: Sequence[PlannerSummary]) -> str:
     """The summary as fixed-width text (what `sweep` and `report` print)."""
+    return text_table(*display_rows(table))
+
+
+def html_summary(table: Sequence[PlannerSummary]) -> str:
+    """The summary as an HTML table, alarming cells highlighted."""
     header, body = display_rows(table)
-    widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(header)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths)), "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in body]
-    return "\n".join(lines)
+    return html_table(header, body, [alarms(summary) for summary in table])

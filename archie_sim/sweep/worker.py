@@ -1,7 +1,9 @@
 """What a sweep worker runs: one task is one scenario with the planner configs still to run
-on it. The worker computes the optimum once (the reference of every ratio) and runs each
-config through `archie_sim.runner.run_one`. Tasks carry the scenario's YAML text and each
-planner's ``module:Class`` target, so they run on any machine that has the code.
+on it. The worker computes the optimum once (the reference of every ratio) and the
+scenario's `archie_sim.difficulty.Difficulty` from it (stored with the reference, so the
+report never plans), then runs each config through `archie_sim.runner.run_one`. Tasks carry
+the scenario's YAML text and each planner's ``module:Class`` target, so they run on any
+machine that has the code.
 
 A slow planner is timed over fewer repeats (none starts once `REPEAT_SHARE` of the limit is
 used; the `repeats` column says how many ran). Each run (its repeats and its simulation) is
@@ -15,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from archie_sim.difficulty import scenario_difficulty
 from archie_sim.results import RunResult
 from archie_sim.runner import reference_plan, run_one
 from archie_sim.scenario import Scenario, parse_scenario
@@ -67,7 +70,7 @@ class RunRecord:
 class TaskOutput:
     scenario: str
     scenario_data: dict
-    reference: dict  # status, length (m or None), waypoints
+    reference: dict  # status, length (m or None), waypoints, message, difficulty (`Difficulty.to_record`)
     runs: tuple[RunRecord, ...]
 
 
@@ -90,6 +93,7 @@ def run_task(task: SweepTask) -> TaskOutput:
     except Exception as exc:  # noqa: BLE001 - e.g. the optimal planner cannot be imported
         reference = Plan.failed(PlanStatus.ERROR, f"optimum: {type(exc).__name__}: {exc}")
     optimal_length = reference.length if reference.solved else None
+    difficulty = scenario_difficulty(scenario, reference).to_record()
     runs = []
     for ref in task.planners:
         try:
@@ -112,7 +116,8 @@ def run_task(task: SweepTask) -> TaskOutput:
         scenario=scenario.name,
         scenario_data=scenario.to_dict(),
         reference={"status": reference.status.value, "length": optimal_length,
-                   "waypoints": reference.waypoints.tolist(), "message": reference.message},
+                   "waypoints": reference.waypoints.tolist(), "message": reference.message,
+                   "difficulty": difficulty},
         runs=tuple(runs),
     )
 
@@ -124,4 +129,6 @@ def rows_for_failed_task(done: Done) -> TaskOutput:
     first_line = (done.error or "").strip().splitlines()[-1:] or [""]
     message = f"worker: {first_line[0]}"
     runs = tuple(RunRecord(failed_result(scenario, ref.label, status, message), []) for ref in task.planners)
-    return TaskOutput(scenario.name, scenario.to_dict(), {"status": "error", "length": None, "waypoints": []}, runs)
+    difficulty = scenario_difficulty(scenario, Plan.failed(PlanStatus.ERROR)).to_record()
+    reference = {"status": "error", "length": None, "waypoints": [], "difficulty": difficulty}
+    return TaskOutput(scenario.name, scenario.to_dict(), reference, runs)
