@@ -23,6 +23,7 @@ from typing import Iterable
 from xml.etree import ElementTree as ET
 
 from archie_sim.results import RunResult
+from archie_sim.tables import text_table
 
 DEFAULT_RATIO_TOL = 0.01
 DEFAULT_TIME_FLOOR_MS = 1.0
@@ -166,12 +167,7 @@ def format_report(result: GateResult, show_all: bool = False) -> str:
         body.append([r.verdict.upper() if r.failed else r.verdict, r.scenario, r.planner, status, ratio, time, what])
     lines = []
     if body:
-        widths = [max(len(h), *(len(row[i]) for row in body)) for i, h in enumerate(header)]
-        widths[-1] = len(header[-1])
-        lines.append("  ".join(h.ljust(w) for h, w in zip(header, widths)))
-        lines.append("  ".join("-" * w for w in widths))
-        lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in body]
-        lines.append("")
+        lines += [text_table(header, body, free_last=True), ""]
     if new_by_planner:
         lines.append("new rows (not in the baseline, not gated): "
                      + ", ".join(f"{planner} x{count}" for planner, count in new_by_planner.items()))

@@ -57,6 +57,7 @@ def test_html_references_only_existing_local_files(swept):
         assert (swept / ref).is_file(), ref
     for png in (swept / "plots").glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "bintree&#x27;s tree regrown by the report" in (swept / "index.html").read_text()  # --tree says so
 
 
 def test_report_command_redraws_from_files(swept, capsys):
@@ -81,3 +82,13 @@ def test_summary_counts_failures_honestly():
     assert summary.collision_rate == pytest.approx(1 / 11) and summary.contact_rate == 1.0
     assert summary.ratio_p95 == float("inf")  # the failure is never averaged away
     assert summary.ratio_median == pytest.approx(1.05)
+
+
+def test_html_summary_marks_the_alarming_cells_by_column():
+    from archie_sim.report.summary import html_summary
+
+    rows = [RunResult("s", "p", "aborted", 3, optimal_length_m=1.0),
+            RunResult("s", "q", "solved", 3, ratio=1.0, optimal_length_m=1.0, collides=True)]
+    p_row, q_row = html_summary(summarize(rows)).splitlines()[1:3]
+    assert p_row.count("class='bad'") == 1 and "<td class='bad'>0.0%</td><td>aborted=1</td>" in p_row
+    assert q_row.count("class='bad'") == 1 and "<td>-</td><td class='bad'>100.0%</td>" in q_row

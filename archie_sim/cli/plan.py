@@ -9,6 +9,7 @@ import sys
 from archie_sim.cli._args import positive_int
 from archie_sim.runner import RunOutcome, run_one
 from archie_sim.scenario import load_scenarios
+from archie_sim.tables import text_line
 from planner.registry import parse_config
 
 
@@ -56,20 +57,34 @@ def _fmt(value, digits: int = 3) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
 
+COLUMNS = (  # title, width (characters), flush right
+    ("scenario", 14, False), ("planner", 14, False), ("status", 13, False), ("obst", 4, True),
+    ("length_m", 9, True), ("optimal_m", 9, True), ("ratio", 7, True), ("clear_m", 8, True),
+    ("collides", 8, True), ("plan_ms", 8, True),
+)
+"""The columns of the text output: fixed widths, so that each line is printed as it is planned."""
+_WIDTHS = [width for _, width, _ in COLUMNS]
+_RIGHT = {k for k, (_, _, right) in enumerate(COLUMNS) if right}
+
+
+def _line(cells) -> str:
+    return text_line(cells, _WIDTHS, _RIGHT, sep=" ")
+
+
 def run(args) -> int:
     config = parse_config(args.planner)
     scenarios = load_scenarios(args.scenarios)
     out = sys.stdout
     if not args.json:
-        print(f"{'scenario':<14} {'planner':<14} {'status':<13} {'obst':>4} {'length_m':>9} {'optimal_m':>9} "
-              f"{'ratio':>7} {'clear_m':>8} {'collides':>8} {'plan_ms':>8}", file=out)
+        print(_line([title for title, _, _ in COLUMNS]), file=out)
     for scenario in scenarios:
         outcome = run_one(scenario, config, repeats=args.repeats)
         if args.json:
             print(json.dumps(plan_record(outcome), default=str), file=out, flush=True)
             continue
         row = outcome.result
-        print(f"{row.scenario:<14} {row.planner:<14} {row.status:<13} {row.n_obstacles:>4} {_fmt(row.path_length_m):>9} "
-              f"{_fmt(row.optimal_length_m):>9} {_fmt(row.ratio, 4):>7} {_fmt(row.min_clearance_m):>8} "
-              f"{'yes' if row.collides else 'no':>8} {row.plan_ms_median:>8.3f}", file=out, flush=True)
+        cells = [row.scenario, row.planner, str(row.status), str(row.n_obstacles), _fmt(row.path_length_m),
+                 _fmt(row.optimal_length_m), _fmt(row.ratio, 4), _fmt(row.min_clearance_m),
+                 "yes" if row.collides else "no", f"{row.plan_ms_median:.3f}"]
+        print(_line(cells), file=out, flush=True)
     return 0

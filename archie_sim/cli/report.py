@@ -13,7 +13,7 @@ def register(subparsers) -> None:
         "report",
         help="(re)write a sweep folder's summary.csv, plots and index.html",
         description="Redraw the report of a sweep folder from results.csv, paths.jsonl and "
-        "trajectories/ (no planning, no simulation).",
+        "trajectories/ (no simulation, and no planning except that --tree regrows bintree's tree).",
     )
     parser.add_argument("dir", type=Path, metavar="DIR", help="a sweep's output folder")
     add_report_options(parser)

@@ -15,7 +15,9 @@ def add_report_options(parser) -> None:
                         help="scenario pictures to draw: none, failures (any planner not solved, "
                         "colliding or touching), all, or auto (all up to 200 scenarios, else failures)")
     parser.add_argument("--tree", action="store_true",
-                        help="draw bintree's tree of candidate waypoints in light grey")
+                        help="draw bintree's tree of candidate waypoints in light grey; the sweep does not "
+                        "store it: the report regrows it by running bintree again (default parameters, "
+                        "at most 5000 nodes)")
 
 
 def register(subparsers) -> None:

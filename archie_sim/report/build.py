@@ -29,6 +29,8 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
     from archie_sim.report import plots as report_plots
     from archie_sim.report.html import write_index
     from archie_sim.report.scenario_plot import (
+        TREE_MAX_NODES,
+        TREE_NOTE,
         draw_scenario,
         legend_text,
         needs_attention,
@@ -100,6 +102,11 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
         note = f"{missing} scenarios have no stored geometry in paths.jsonl and are not drawn."
     if mode != "all":
         note += f" Scenario pictures: {mode} (of {len(by_scenario)} scenarios)."
+    if tree and scenario_plots:
+        tree_note = (f"Grey trees: {TREE_NOTE} (bintree run again with its default parameters, at most "
+                     f"{TREE_MAX_NODES} nodes; the sweep does not store trees).")
+        note += " " + tree_note
+        print(f"archie-sim report: --tree: {tree_note}", file=sys.stderr)
     from archie_sim.report.strata import strata_section
 
     write_index(sweep.index, table, summary_plots, scenario_plots, meta, note.strip(),

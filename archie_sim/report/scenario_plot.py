@@ -51,9 +51,14 @@ def legend_text(row: RunResult) -> str:
     return text
 
 
+TREE_NOTE = "bintree's tree regrown by the report"
+
+
 def tree_edges(scenario: Scenario, max_nodes: int = TREE_MAX_NODES) -> tuple[list, bool]:
-    """bintree's tree as (parent waypoint, child waypoint) pairs, from its public `grow`
-    (default parameters except `max_nodes`), and whether that cap cut it short."""
+    """bintree's tree as (parent waypoint, child waypoint) pairs, and whether the `max_nodes`
+    cap cut it short. The sweep does not store the tree: this runs bintree's public `grow`
+    again (default parameters except `max_nodes`), so it is the tree of bintree's default
+    config, whatever parameters the sweep's bintree rows used."""
     from planner.bintree import BintreePlanner
 
     growth = BintreePlanner(max_nodes=max_nodes).grow(scenario.problem())
@@ -93,7 +98,7 @@ def draw_scenario(
                 ax.add_collection(LineCollection(edges, colors="#c8c8c8", linewidths=0.6, zorder=2))
                 ends = np.array([b for _, b in edges])
                 ax.plot(ends[:, 0], ends[:, 1], ".", color="#b0b0b0", ms=3, zorder=2,
-                        label=f"bintree tree ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})")
+                        label=f"{TREE_NOTE} ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})")
         if reference and reference.get("waypoints") and reference.get("status") == "solved":
             ref = np.asarray(reference["waypoints"], dtype=float)
             ax.plot(ref[:, 0], ref[:, 1], color="black", lw=2.6, alpha=0.45, zorder=3,

@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from archie_sim.report.tables import html_table, text_table
+from archie_sim.tables import html_table, text_table
 from archie_sim.results import RunResult, format_cell
 
 

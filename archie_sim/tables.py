@@ -1,4 +1,5 @@
-"""Tables as text (fixed-width columns, for a terminal) and as HTML (for the report page).
+"""Tables as text (fixed-width columns, for a terminal: the summary, the strata, the gate's
+report, ``plan``'s lines) and as HTML (for the report page).
 
 A table is a header (column titles) and rows of already formatted cells (strings). Cells to
 highlight in HTML are named by their column title, never by position.
