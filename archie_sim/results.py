@@ -105,6 +105,14 @@ def format_cell(value, significant: int | None = None) -> str:
     return str(value)
 
 
+def json_cell(value):
+    """One cell as a JSON value (``run --json``, ``plan --json``): a non-finite float becomes
+    null, as JSON has no infinity; anything else is returned as it is."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def _parse_cell(text: str, kind: str):
     if kind == "str":
         return text

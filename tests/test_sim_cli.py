@@ -9,6 +9,7 @@ import pytest
 from archie_sim.cli import main
 from archie_sim.results import CONTRACT_COLUMNS
 from archie_sim.scenario import Scenario, save_scenario
+from archie_sim.sweep.folder import TRAJECTORY_DT
 
 pytestmark = pytest.mark.sim
 
@@ -41,6 +42,8 @@ def test_json_has_the_results_columns_and_the_csv_the_trajectory(short_scenario,
     assert rows[0] == ["t", "x", "y", "yaw"]
     assert float(rows[1][0]) == 0.0 and len(rows) > 100
     assert float(rows[-1][0]) == pytest.approx(record["sim_duration_s"])
+    ticks = [float(t) for t, *_ in rows[1:]]
+    assert max(b - a for a, b in zip(ticks, ticks[1:])) < TRAJECTORY_DT  # every sample, not thinned
 
 
 @pytest.mark.skipif(not HAVE_OPTIMAL, reason="planner.optimal is not written yet")

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 
 from archie_sim.cli._args import positive_int
+from archie_sim.results import json_cell
 from archie_sim.runner import RunOutcome, run_one
 from archie_sim.scenario import load_scenarios
 from archie_sim.tables import text_line
@@ -26,12 +26,6 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
-def _number(value):
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return None
-    return value
-
-
 def plan_record(outcome: RunOutcome) -> dict:
     """The contract's JSON object for `plan --json`."""
     row = outcome.result
@@ -41,12 +35,12 @@ def plan_record(outcome: RunOutcome) -> dict:
         "planner": row.planner,
         "status": row.status,
         "n_obstacles": row.n_obstacles,
-        "length": _number(row.path_length_m),
-        "optimal_length": _number(row.optimal_length_m),
-        "ratio": _number(row.ratio),
+        "length": json_cell(row.path_length_m),
+        "optimal_length": json_cell(row.optimal_length_m),
+        "ratio": json_cell(row.ratio),
         "plan_ms": row.plan_ms_median,
         "waypoints": [[float(x), float(y)] for x, y in outcome.plan.waypoints],
-        "min_clearance": _number(row.min_clearance_m),
+        "min_clearance": json_cell(row.min_clearance_m),
         "collides": row.collides,
         "stats": outcome.plan.stats,
         "message": outcome.plan.message,

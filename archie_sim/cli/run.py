@@ -8,11 +8,8 @@ the results table's columns plus ``sim_message``), writes the executed trajector
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
-import math
-import re
 import sys
 from pathlib import Path
 
@@ -42,17 +39,12 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
-def json_value(value):
-    """A JSON-ready copy of a result cell: non-finite floats become null."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def result_record(outcome) -> dict:
     """The results table's columns of `outcome` as a JSON object (``stats`` as an object),
     plus ``sim_message``."""
-    record = {key: json_value(value) for key, value in dataclasses.asdict(outcome.result).items()}
+    from archie_sim.results import json_cell
+
+    record = {key: json_cell(value) for key, value in dataclasses.asdict(outcome.result).items()}
     try:
         record["stats"] = json.loads(record.get("stats") or "{}")
     except ValueError:
@@ -62,19 +54,10 @@ def result_record(outcome) -> dict:
 
 
 def trajectory_file(out: Path, scenario: str, planner: str) -> Path:
-    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", planner).strip("_")
-    return out / f"{scenario}.{safe}.trajectory.csv"
+    """``OUT/<scenario>.<planner>.trajectory.csv``, the planner label made file-name-safe."""
+    from archie_sim.sweep.folder import safe_name
 
-
-def write_trajectory(path: Path, trajectory) -> Path:
-    """CSV with header ``t,x,y,yaw`` (s, m, m, rad)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["t", "x", "y", "yaw"])
-        for t, x, y, yaw in trajectory:
-            writer.writerow([repr(round(float(t), 6)), repr(float(x)), repr(float(y)), repr(float(yaw))])
-    return path
+    return out / f"{scenario}.{safe_name(planner)}.trajectory.csv"
 
 
 def _fmt(value, unit: str = "", digits: int = 3) -> str:
@@ -110,6 +93,7 @@ def summary(outcome) -> str:
 def run(args) -> int:
     from archie_sim.runner import run_one
     from archie_sim.scenario import load_scenario
+    from archie_sim.sweep.folder import write_trajectory
     from planner.registry import parse_config
 
     scenario = load_scenario(args.scenario)
@@ -125,7 +109,8 @@ def run(args) -> int:
         notes.append(f"nothing simulated: the plan is {outcome.result.status}")
     else:
         if args.out:
-            path = write_trajectory(trajectory_file(Path(args.out), scenario.name, config.label), outcome.sim.trajectory)
+            path = trajectory_file(Path(args.out), scenario.name, config.label)
+            write_trajectory(path, outcome.sim.trajectory, min_dt=0.0)  # every simulated tick
             notes.append(f"trajectory written to {path}")
         if args.video:
             notes.append(f"video written to {args.video}")

@@ -127,7 +127,7 @@ def decimate(trajectory, min_dt: float = TRAJECTORY_DT) -> np.ndarray:
 
 def write_trajectory(path: Path, trajectory, min_dt: float = TRAJECTORY_DT) -> None:
     """A (T, 4) array of t (s), x, y (m), yaw (rad) as CSV with a header, thinned to one
-    sample per `min_dt` seconds."""
+    sample per `min_dt` seconds (every sample when `min_dt` is 0)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     array = decimate(trajectory, min_dt)
     np.savetxt(path, array, fmt="%.5f", delimiter=",", header="t,x,y,yaw", comments="")
