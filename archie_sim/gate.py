@@ -24,6 +24,7 @@ from xml.etree import ElementTree as ET
 
 from archie_sim.results import RunResult
 from archie_sim.tables import text_table
+from planner.problem import PlanStatus
 
 DEFAULT_RATIO_TOL = 0.01
 DEFAULT_TIME_FLOOR_MS = 1.0
@@ -93,15 +94,15 @@ def check_row(
     reasons: list[str] = []
     notes: list[str] = []
     if base.status != new.status:
-        worse = (base.solved and not new.solved) or (new.status == "error" and base.status != "error")
+        worse = (base.solved and not new.solved) or (new.status is PlanStatus.ERROR and base.status is not PlanStatus.ERROR)
         (reasons if worse else notes).append(f"status {base.status} -> {new.status}"
                                              + (f" ({new.error})" if new.error and worse else ""))
     if new.collides and not base.collides:
         reasons.append(f"path now collides (min clearance {_fmt(new.min_clearance_m)} m)")
     elif base.collides and not new.collides:
         notes.append("path no longer collides")
-    base_simulated = base.sim_status not in ("skipped", "")
-    new_simulated = new.sim_status not in ("skipped", "")
+    base_simulated = base.simulated
+    new_simulated = new.simulated
     if new.sim_touched and not base.sim_touched:
         if base_simulated:
             reasons.append(f"touches in simulation ({new.sim_contacts} contact ticks, sim {new.sim_status})")

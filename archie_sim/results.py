@@ -17,15 +17,18 @@ from pathlib import Path
 from typing import Iterator
 
 from archie_sim.errors import ResultsError
-
-SIM_STATUSES = ("reached", "contact", "timeout", "skipped", "error")
+from archie_sim.sim.status import SimStatus
+from planner.problem import PlanStatus
 
 
 @dataclass(frozen=True, slots=True)
 class RunResult:
+    """One row. `status` and `sim_status` are enums (`PlanStatus`, `SimStatus`; given as
+    the enum or its string value, and written as the value)."""
+
     scenario: str
     planner: str
-    status: str
+    status: PlanStatus
     n_obstacles: int
     path_length_m: float | None = None
     optimal_length_m: float | None = None
@@ -36,7 +39,7 @@ class RunResult:
     n_waypoints: int = 0
     min_clearance_m: float | None = None
     collides: bool = False
-    sim_status: str = "skipped"
+    sim_status: SimStatus = SimStatus.SKIPPED
     sim_contacts: int = 0
     sim_min_clearance_m: float | None = None
     sim_path_length_m: float | None = None
@@ -48,6 +51,10 @@ class RunResult:
     file: str = ""
     sim_first_contact_s: float | None = None
     stats: str = "{}"  # the planner's stats as a JSON object
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", PlanStatus(self.status))
+        object.__setattr__(self, "sim_status", SimStatus(self.sim_status or SimStatus.SKIPPED))
 
     def to_row(self) -> dict[str, str]:
         return {name: format_cell(getattr(self, name)) for name in COLUMNS}
@@ -74,11 +81,16 @@ class RunResult:
 
     @property
     def solved(self) -> bool:
-        return self.status == "solved"
+        return self.status is PlanStatus.SOLVED
+
+    @property
+    def simulated(self) -> bool:
+        """The plan was executed in the simulation (whatever the outcome)."""
+        return self.sim_status is not SimStatus.SKIPPED
 
     @property
     def sim_touched(self) -> bool:
-        return self.sim_status == "contact" or self.sim_contacts > 0
+        return self.sim_status is SimStatus.CONTACT or self.sim_contacts > 0
 
 
 COLUMNS = tuple(f.name for f in dataclasses.fields(RunResult))
@@ -116,6 +128,10 @@ def json_cell(value):
 def _parse_cell(text: str, kind: str):
     if kind == "str":
         return text
+    if kind == "PlanStatus":
+        return PlanStatus(text)
+    if kind == "SimStatus":
+        return SimStatus(text) if text else SimStatus.SKIPPED  # an empty cell: not simulated
     if kind == "bool":
         if text.lower() not in ("true", "false"):
             raise ValueError(text)

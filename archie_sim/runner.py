@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 
 from archie_sim.results import RunResult, stats_json
 from archie_sim.scenario import Scenario
+from archie_sim.sim.status import SimStatus
 from planner.check import polyline_clearance
 from planner.problem import TOL, Plan, PlanStatus, Problem
 from planner.registry import PlannerConfig, parse_config
@@ -95,7 +96,7 @@ def run_one(
     result = RunResult(
         scenario=scenario.name,
         planner=config.label,
-        status=plan.status.value,
+        status=plan.status,
         n_obstacles=scenario.n_obstacles,
         path_length_m=plan.length,
         optimal_length_m=optimal_length,
@@ -128,6 +129,6 @@ def run_one(
             sim_wall_s=sim.wall_s,
             tracking_error_max_m=sim.tracking_error_max_m,
             sim_first_contact_s=sim.first_contact_s,
-            error=result.error or (sim.message if sim.status == "error" else ""),
+            error=result.error or (sim.message if sim.status is SimStatus.ERROR else ""),
         )
     return RunOutcome(result=result, plan=plan, reference=reference, sim=sim, timings_ms=tuple(timings))

@@ -28,6 +28,8 @@ from pathlib import Path
 from archie_sim import __version__
 from archie_sim.errors import ResultsError
 from archie_sim.results import RunResult, read_results
+from archie_sim.sim.status import SimStatus
+from planner.problem import PlanStatus
 from planner.registry import parse_config
 
 SCHEMA = """
@@ -49,8 +51,8 @@ CREATE TABLE progress
     FOREIGN KEY (runid) REFERENCES runs(id) ON DELETE CASCADE);
 """
 
-STATUSES = ("solved", "no_path", "aborted", "limit", "invalid_start", "invalid_goal", "error")
-SIM_STATUSES = ("reached", "contact", "timeout", "skipped", "error")
+STATUSES = tuple(status.value for status in PlanStatus)  # the enum's values, in its order
+SIM_STATUSES = tuple(status.value for status in SimStatus)
 
 # Run properties: (column, SQL type as in OMPL's logs, value from a RunResult).
 RUN_PROPERTIES = (

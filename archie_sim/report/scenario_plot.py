@@ -14,6 +14,8 @@ import numpy as np
 
 from archie_sim.results import RunResult
 from archie_sim.scenario import Scenario
+from archie_sim.sim.status import SimStatus
+from planner.problem import PlanStatus
 
 OPTIMAL_LABEL = "optimal"
 TREE_MAX_NODES = 5000  # the drawn tree is grown to at most this many nodes
@@ -46,7 +48,7 @@ def legend_text(row: RunResult) -> str:
         text = f"{row.planner}: {row.status.upper()}"
     if row.sim_touched:
         text += f", sim contact ({row.sim_contacts})"
-    elif row.sim_status not in ("skipped", "reached", ""):
+    elif row.sim_status not in (SimStatus.SKIPPED, SimStatus.REACHED):
         text += f", sim {row.sim_status}"
     return text
 
@@ -67,7 +69,7 @@ def tree_edges(scenario: Scenario, max_nodes: int = TREE_MAX_NODES) -> tuple[lis
     nodes = list(growth.tree.nodes())
     where = {node.key: node.waypoint for node in nodes}
     edges = [(where[node.parent], node.waypoint) for node in nodes if node.parent in where]
-    return edges, growth.status.value == "limit"
+    return edges, growth.status is PlanStatus.LIMIT
 
 
 def draw_scenario(
@@ -99,7 +101,7 @@ def draw_scenario(
                 ends = np.array([b for _, b in edges])
                 ax.plot(ends[:, 0], ends[:, 1], ".", color="#b0b0b0", ms=3, zorder=2,
                         label=f"{TREE_NOTE} ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})")
-        if reference and reference.get("waypoints") and reference.get("status") == "solved":
+        if reference and reference.get("waypoints") and reference.get("status") == PlanStatus.SOLVED:
             ref = np.asarray(reference["waypoints"], dtype=float)
             ax.plot(ref[:, 0], ref[:, 1], color="black", lw=2.6, alpha=0.45, zorder=3,
                     label=f"optimum: {reference['length']:.3f} m")
@@ -109,7 +111,7 @@ def draw_scenario(
             colour = colours.get(row.planner, "#333333")
             points = paths.get(row.planner) or []
             label = legend_text(row)
-            if row.planner == OPTIMAL_LABEL and reference and reference.get("status") == "solved":
+            if row.planner == OPTIMAL_LABEL and reference and reference.get("status") == PlanStatus.SOLVED:
                 ax.plot([], [], color=colour, lw=1.4, label=label)  # drawn as the optimum
             elif len(points) >= 2:
                 pts = np.asarray(points, dtype=float)
@@ -143,8 +145,8 @@ def needs_attention(rows: Sequence[RunResult]) -> bool:
     """A scenario worth a picture under ``--plots failures``: some planner did not solve it,
     collided, touched in simulation or did not reach the goal."""
     return any(
-        (not r.solved and r.status != "no_path") or r.collides or r.sim_touched
-        or r.sim_status not in ("skipped", "reached", "")
+        (not r.solved and r.status is not PlanStatus.NO_PATH) or r.collides or r.sim_touched
+        or r.sim_status not in (SimStatus.SKIPPED, SimStatus.REACHED)
         for r in rows
     )
 

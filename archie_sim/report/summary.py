@@ -57,7 +57,7 @@ def runs_frame(rows: Iterable[RunResult]) -> pd.DataFrame:
     for a run that did not solve one that has) and ``plan_ms`` (NaN where not timed)."""
     records = []
     for r in rows:
-        simulated = r.sim_status not in ("skipped", "")
+        simulated = r.simulated
         ratio = math.nan
         if r.optimal_length_m is not None:
             ratio = r.ratio if r.solved and r.ratio is not None else math.inf

@@ -31,9 +31,9 @@ from archie_sim.sim.follower import (
     turning_angle,
 )
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
+from archie_sim.sim.status import SimStatus
 from archie_sim.sim.tracking import path_length, tracking_error_max
 
-SIM_STATUSES = ("reached", "contact", "timeout", "error")
 TIMEOUT_FACTOR = 3.0
 TIMEOUT_SLACK_S = 10.0
 CORNER_ALLOWANCE_S = 1.0
@@ -62,7 +62,7 @@ class SimOutcome:
       from t = 0.
     """
 
-    status: str
+    status: SimStatus
     contact_ticks: int
     first_contact_s: float | None
     min_clearance_m: float | None
@@ -75,7 +75,7 @@ class SimOutcome:
 
     @property
     def reached(self) -> bool:
-        return self.status == "reached"
+        return self.status is SimStatus.REACHED
 
 
 def default_timeout(waypoints, speed: float, turn_rate: float) -> float:
@@ -239,9 +239,9 @@ class _Run:
         if distance is not None and (self.min_clearance is None or distance < self.min_clearance):
             self.min_clearance = distance
 
-    def verdict(self, points) -> tuple[str, str]:
+    def verdict(self, points) -> tuple[SimStatus, str]:
         if self.error:
-            return "error", f"simulation failed: {self.error}"
+            return SimStatus.ERROR, f"simulation failed: {self.error}"
         last = self.rows[-1]
         gap = math.hypot(points[-1][0] - last[1], points[-1][1] - last[2])
         if self.arrived:
@@ -252,5 +252,5 @@ class _Run:
             ending = f"timed out after {last[0]:.2f} s, {gap:.3f} m from the goal"
         if self.contact_ticks:
             where = f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
-            return "contact", f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact); {ending}"
-        return ("reached" if self.arrived else "timeout"), ending
+            return SimStatus.CONTACT, f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact); {ending}"
+        return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending

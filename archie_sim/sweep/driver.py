@@ -217,7 +217,7 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
                 output = finished.value if finished.ok else rows_for_failed_task(finished)
                 _store(sweep, output, finished.task.source)
                 ran += len(output.runs)
-                progress.update(len(output.runs), sum(1 for r in output.runs if r.result.status != "solved"))
+                progress.update(len(output.runs), sum(1 for r in output.runs if not r.result.solved))
     finally:
         progress.close()
     rows = finalize_results(sweep, scenarios.rank, labels)

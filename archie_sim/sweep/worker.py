@@ -74,7 +74,7 @@ class TaskOutput:
     runs: tuple[RunRecord, ...]
 
 
-def failed_result(scenario: Scenario, label: str, status: str, message: str, optimal_length=None, repeats=0) -> RunResult:
+def failed_result(scenario: Scenario, label: str, status: PlanStatus, message: str, optimal_length=None, repeats=0) -> RunResult:
     return RunResult(
         scenario=scenario.name, planner=label, status=status, n_obstacles=scenario.n_obstacles,
         optimal_length_m=optimal_length, repeats=repeats, error=message, file=scenario.file,
@@ -104,10 +104,10 @@ def run_task(task: SweepTask) -> TaskOutput:
                     repeat_budget_s=task.time_limit * REPEAT_SHARE if task.time_limit else None,
                 )
         except RunTimeLimit as exc:
-            runs.append(RunRecord(failed_result(scenario, ref.label, "limit", f"run {exc}", optimal_length), []))
+            runs.append(RunRecord(failed_result(scenario, ref.label, PlanStatus.LIMIT, f"run {exc}", optimal_length), []))
             continue
         except Exception as exc:  # noqa: BLE001 - a bug outside plan(): reported, sweep goes on
-            runs.append(RunRecord(failed_result(scenario, ref.label, "error", f"{type(exc).__name__}: {exc}", optimal_length), []))
+            runs.append(RunRecord(failed_result(scenario, ref.label, PlanStatus.ERROR, f"{type(exc).__name__}: {exc}", optimal_length), []))
             continue
         trajectory = getattr(outcome.sim, "trajectory", None) if outcome.sim is not None else None
         runs.append(RunRecord(outcome.result, outcome.plan.waypoints.tolist(),
@@ -125,10 +125,10 @@ def run_task(task: SweepTask) -> TaskOutput:
 def rows_for_failed_task(done: Done) -> TaskOutput:
     task: SweepTask = done.task
     scenario = parse_scenario(task.scenario_text, task.source)
-    status = "limit" if done.timed_out else "error"
+    status = PlanStatus.LIMIT if done.timed_out else PlanStatus.ERROR
     first_line = (done.error or "").strip().splitlines()[-1:] or [""]
     message = f"worker: {first_line[0]}"
     runs = tuple(RunRecord(failed_result(scenario, ref.label, status, message), []) for ref in task.planners)
     difficulty = scenario_difficulty(scenario, Plan.failed(PlanStatus.ERROR)).to_record()
-    reference = {"status": "error", "length": None, "waypoints": [], "difficulty": difficulty}
+    reference = {"status": PlanStatus.ERROR.value, "length": None, "waypoints": [], "difficulty": difficulty}
     return TaskOutput(scenario.name, scenario.to_dict(), reference, runs)
