@@ -94,7 +94,8 @@ def check_row(
     reasons: list[str] = []
     notes: list[str] = []
     if base.status != new.status:
-        worse = (base.solved and not new.solved) or (new.status is PlanStatus.ERROR and base.status is not PlanStatus.ERROR)
+        error = PlanStatus.ERROR
+        worse = (base.solved and not new.solved) or (new.status is error and base.status is not error)
         (reasons if worse else notes).append(f"status {base.status} -> {new.status}"
                                              + (f" ({new.error})" if new.error and worse else ""))
     if new.collides and not base.collides:

@@ -111,7 +111,8 @@ def test_a_folder_without_stored_difficulty_says_so(tmp_path):
 
     folder = _folder(tmp_path, [("old", {})])
     warn = io.StringIO()
-    page = strata_section(folder, results=[RunResult("old", "p", "solved", 3, ratio=1.0, optimal_length_m=1.0)], warn=warn)
+    rows = [RunResult("old", "p", "solved", 3, ratio=1.0, optimal_length_m=1.0)]
+    page = strata_section(folder, results=rows, warn=warn)
     assert NOT_RECORDED in page and warn.getvalue().strip() == f"archie-sim report: {NOT_RECORDED}"
     assert not (folder / "difficulty.csv").exists()
 

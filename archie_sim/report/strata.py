@@ -26,9 +26,16 @@ from pathlib import Path
 import pandas as pd
 
 from archie_sim.difficulty import COLUMNS, Difficulty
-from archie_sim.report.summary import SUMMARY_COLUMNS, PlannerSummary, alarms, display_rows, runs_frame, summarize_frame
-from archie_sim.tables import html_table, text_table
+from archie_sim.report.summary import (
+    SUMMARY_COLUMNS,
+    PlannerSummary,
+    alarms,
+    display_rows,
+    runs_frame,
+    summarize_frame,
+)
 from archie_sim.results import format_cell
+from archie_sim.tables import html_table, text_table
 
 __all__ = [
     "DIFFICULTY_FILE", "DIMENSIONS", "Difficulty", "read_difficulty", "strata_html", "strata_section",

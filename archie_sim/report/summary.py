@@ -17,8 +17,8 @@ from typing import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from archie_sim.tables import html_table, text_table
 from archie_sim.results import RunResult, format_cell
+from archie_sim.tables import html_table, text_table
 
 
 @dataclass(frozen=True)

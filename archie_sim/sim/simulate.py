@@ -252,5 +252,6 @@ class _Run:
             ending = f"timed out after {last[0]:.2f} s, {gap:.3f} m from the goal"
         if self.contact_ticks:
             where = f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
-            return SimStatus.CONTACT, f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact); {ending}"
+            touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
+            return SimStatus.CONTACT, f"{touched}; {ending}"
         return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending

@@ -74,7 +74,9 @@ class TaskOutput:
     runs: tuple[RunRecord, ...]
 
 
-def failed_result(scenario: Scenario, label: str, status: PlanStatus, message: str, optimal_length=None, repeats=0) -> RunResult:
+def failed_result(
+    scenario: Scenario, label: str, status: PlanStatus, message: str, optimal_length=None, repeats=0
+) -> RunResult:
     return RunResult(
         scenario=scenario.name, planner=label, status=status, n_obstacles=scenario.n_obstacles,
         optimal_length_m=optimal_length, repeats=repeats, error=message, file=scenario.file,
@@ -104,10 +106,13 @@ def run_task(task: SweepTask) -> TaskOutput:
                     repeat_budget_s=task.time_limit * REPEAT_SHARE if task.time_limit else None,
                 )
         except RunTimeLimit as exc:
-            runs.append(RunRecord(failed_result(scenario, ref.label, PlanStatus.LIMIT, f"run {exc}", optimal_length), []))
+            result = failed_result(scenario, ref.label, PlanStatus.LIMIT, f"run {exc}", optimal_length)
+            runs.append(RunRecord(result, []))
             continue
         except Exception as exc:  # noqa: BLE001 - a bug outside plan(): reported, sweep goes on
-            runs.append(RunRecord(failed_result(scenario, ref.label, PlanStatus.ERROR, f"{type(exc).__name__}: {exc}", optimal_length), []))
+            message = f"{type(exc).__name__}: {exc}"
+            result = failed_result(scenario, ref.label, PlanStatus.ERROR, message, optimal_length)
+            runs.append(RunRecord(result, []))
             continue
         trajectory = getattr(outcome.sim, "trajectory", None) if outcome.sim is not None else None
         runs.append(RunRecord(outcome.result, outcome.plan.waypoints.tolist(),
