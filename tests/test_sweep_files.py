@@ -92,3 +92,20 @@ def test_difficulty_csv_round_trips(tmp_path_factory, gap, n):
     for name in ("optimal_length_m", "narrowest_gap_m", "narrowest_gap_over_width"):
         a, b = getattr(row, name), getattr(back, name)
         assert (a is None and b is None) or math.isclose(a, b, rel_tol=0, abs_tol=1e-9) or a == b
+
+
+def test_statuses_are_enums_written_as_their_values():
+    import pytest
+
+    from archie_sim.errors import ResultsError
+    from archie_sim.sim.status import SimStatus
+    from planner.problem import PlanStatus
+
+    row = RunResult("s", "p", "solved", 1, sim_status="contact")
+    assert row.status is PlanStatus.SOLVED and row.sim_status is SimStatus.CONTACT
+    cells = row.to_row()
+    assert (cells["status"], cells["sim_status"]) == ("solved", "contact")
+    assert RunResult.from_row(cells) == row
+    assert RunResult.from_row({**cells, "sim_status": ""}).sim_status is SimStatus.SKIPPED  # an older file
+    with pytest.raises(ResultsError, match="x.csv: status: cannot read 'bogus'"):
+        RunResult.from_row({**cells, "status": "bogus"}, "x.csv")
