@@ -5,8 +5,8 @@
     DIR/results.csv                      one row per scenario x planner (the contract)
     DIR/meta.json                        provenance
     DIR/paths.jsonl                      one JSON object per line: the scenario itself
-                                         ("kind": "scenario"), its optimum ("reference") and
-                                         every planner's waypoints ("path")
+                                         ("kind": "scenario"), its optimum and difficulty
+                                         ("reference") and every planner's waypoints ("path")
     DIR/trajectories/<scenario>__<planner>.csv   executed trajectory: t (s), x, y (m), yaw (rad),
                                          one sample per 0.02 s
     DIR/summary.csv, DIR/plots/*.png, DIR/index.html   the report
