@@ -1,7 +1,8 @@
 """The report of a sweep folder: summary.csv, summary PNGs, scenario PNGs and index.html.
 
-Everything is redrawn from the folder's files (results.csv, paths.jsonl, trajectories/), so
-`archie-sim report DIR` needs no planner and no simulation.
+Everything is redrawn from the folder's files (results.csv, paths.jsonl with each scenario's
+stored difficulty, trajectories/), so `archie-sim report DIR` needs no simulation and no
+planner, except that ``tree=True`` (``--tree``) regrows bintree's tree to draw it.
 
 Memory: the rows of results.csv are held (compact, slotted `RunResult` objects: the summary,
 its quantiles and the summary plots need them all); paths.jsonl is never loaded whole: one
