@@ -42,25 +42,48 @@ MAX_FINE_CELLS = 40_000_000
 _BIG = 1 << 20  # "no site": larger than any lattice index
 
 
-def edt_sq(mask: np.ndarray, rows=slice(None), cols=slice(None), chunk: int = 512) -> np.ndarray:
+def edt_sq(mask: np.ndarray, chunk: int = 1024) -> np.ndarray:
     """Exact squared Euclidean distance (index units) from each element of the 2-D boolean
-    `mask` to the nearest True element, evaluated at ``[rows, cols]`` (slices). Where the mask
-    has no True element the result is at least ``2**40``. Separable algorithm of Felzenszwalb
-    and Huttenlocher, vectorised over rows; returns int64."""
+    `mask` to the nearest True element (int64). Where the mask has no True element the result
+    is at least ``2**40``. Separable algorithm of Felzenszwalb and Huttenlocher: a 1-D pass
+    down the columns, then the lower envelope of parabolas along the rows, vectorised over
+    rows."""
     mask = np.asarray(mask, dtype=bool)
     h, w = mask.shape
+    f_all = np.empty((h, w), dtype=np.float64)
     idx = np.arange(h, dtype=np.int64)[:, None]
+    for c0 in range(0, w, chunk):
+        m = mask[:, c0:c0 + chunk]
+        last = np.where(m, idx, -_BIG)
+        np.maximum.accumulate(last, axis=0, out=last)
+        nxt = np.where(m, idx, _BIG + h)
+        nxt = np.minimum.accumulate(nxt[::-1], axis=0)[::-1]
+        f_all[:, c0:c0 + chunk] = np.minimum(idx - last, nxt - idx).astype(np.float64) ** 2
+    out = np.empty((h, w), dtype=np.int64)
+    xs = np.arange(w)
+    for start in range(0, h, chunk):
+        out[start:start + chunk] = _envelope(f_all[start:start + chunk], xs)
+    return out
+
+
+def within_sq(mask: np.ndarray, t_sq: float) -> np.ndarray:
+    """Boolean: elements whose squared Euclidean distance (index units) to the nearest True
+    element of `mask` is at most `t_sq`. Exact; cheap when `t_sq` is small."""
+    mask = np.asarray(mask, dtype=bool)
+    h, w = mask.shape
+    idx = np.arange(w, dtype=np.int64)[None, :]
     last = np.where(mask, idx, -_BIG)
-    np.maximum.accumulate(last, axis=0, out=last)
-    nxt = np.where(mask, idx, _BIG + h)
-    nxt = np.minimum.accumulate(nxt[::-1], axis=0)[::-1]
-    d1 = np.minimum(idx - last, nxt - idx)[rows]
+    np.maximum.accumulate(last, axis=1, out=last)
+    nxt = np.where(mask, idx, _BIG + w)
+    nxt = np.minimum.accumulate(nxt[:, ::-1], axis=1)[:, ::-1]
+    row_sq = np.minimum(idx - last, nxt - idx) ** 2  # along the row, to the nearest True
     del last, nxt
-    f_all = (d1.astype(np.float64)) ** 2
-    out_cols = np.arange(w)[cols]
-    out = np.empty((f_all.shape[0], out_cols.size), dtype=np.int64)
-    for start in range(0, f_all.shape[0], chunk):
-        out[start:start + chunk] = _envelope(f_all[start:start + chunk], out_cols)
+    reach = math.isqrt(int(math.floor(t_sq)))
+    out = row_sq <= t_sq
+    for dy in range(1, min(reach, h - 1) + 1):
+        lim = t_sq - dy * dy
+        out[dy:] |= row_sq[:-dy] <= lim
+        out[:-dy] |= row_sq[dy:] <= lim
     return out
 
 
@@ -169,30 +192,53 @@ def cover_occupancy(
     if not bnd.any():
         return np.zeros((0, 3))
     fine = np.repeat(np.repeat(grid, s, axis=0), s, axis=1) if s > 1 else grid
-    # far sub-cells: free, centre farther than `tolerance` from every occupied centre
-    t_sq = (tolerance / h) ** 2 * (1 + 1e-12)
-    far = ~fine & (edt_sq(fine) > t_sq)
-    del fine
-    # r2[i, j]: squared radius (half sub-cell units) of the largest circle about the centre of
-    # sub-cell (i, j) meeting no far square; capped at max_radius
     cap_sq = int(math.floor((2.0 * max_radius / h) ** 2))
-    if far.any():
-        lattice = _lattice_of(far)
-        r2 = edt_sq(lattice, rows=slice(1, None, 2), cols=slice(1, None, 2))
-        del lattice
-        np.minimum(r2, cap_sq, out=r2)
-    else:
-        r2 = np.full(far.shape, cap_sq, dtype=np.int64)
-    del far
+    r2 = np.maximum(_radius_by_cells(fine, tolerance / h), _radius_by_nodes(fine, tolerance / h))
+    del fine
+    np.minimum(r2, cap_sq, out=r2)
     chosen = _greedy(bnd, r2, s, cap_sq)
     chosen = _prune(bnd, chosen, s)
     circles = np.empty((len(chosen), 3))
-    for n, (ci, cj, rr) in enumerate(chosen):
-        # lattice (2i+1, 2j+1) in half sub-cells; back to cells of the unpadded grid
-        u = (ci + 0.5) / s - pad  # row coordinate from the top, in cells
-        v = (cj + 0.5) / s - pad
+    for n, (li, lj, rr) in enumerate(chosen):
+        u = li / (2.0 * s) - pad  # row coordinate from the top of the unpadded grid, in cells
+        v = lj / (2.0 * s) - pad
         circles[n] = (ox + v * resolution, oy + (height - u) * resolution, math.sqrt(rr) * h / 2.0)
     return circles
+
+
+def _radius_by_cells(fine: np.ndarray, t: float) -> np.ndarray:
+    """Squared Tight radius (half sub-cell units, int32, floored) about every lattice node,
+    by whole cells: a free cell whose centre lies farther than `t` (sub-cells) from every
+    occupied centre is far (its farthest point may be), and the radius is the distance to
+    the nearest far square."""
+    far = ~fine & ~within_sq(fine, t * t * (1 + 1e-12))
+    shape = (2 * fine.shape[0] + 1, 2 * fine.shape[1] + 1)
+    if not far.any():
+        return np.full(shape, np.iinfo(np.int32).max, dtype=np.int32)
+    return np.minimum(edt_sq(_lattice_of(far)), np.iinfo(np.int32).max).astype(np.int32)
+
+
+_SQRT_HALF = math.sqrt(0.5)
+
+
+def _radius_by_nodes(fine: np.ndarray, t: float) -> np.ndarray:
+    """Squared Tight radius (half sub-cell units, int32, floored) about every lattice node,
+    by nodes: every point lies within sqrt(1/2) of a node and the distance to the occupied
+    squares is 1-Lipschitz, so a circle is Tight if no node within its radius + sqrt(1/2)
+    lies farther than ``t - sqrt(1/2)`` from them (nodes' distances are exact: the nearest
+    point of a square to a node is a node)."""
+    lattice = _lattice_of(fine)
+    lim = 2.0 * t - _SQRT_HALF
+    if lim <= 0:
+        return np.zeros(lattice.shape, dtype=np.int32)
+    bad = ~within_sq(lattice, lim * lim * (1 - 1e-12))
+    del lattice
+    if not bad.any():
+        return np.full(bad.shape, np.iinfo(np.int32).max, dtype=np.int32)
+    dist = np.sqrt(edt_sq(bad).astype(np.float64)) - _SQRT_HALF
+    np.maximum(dist, 0.0, out=dist)
+    r2 = np.floor(np.minimum(dist * dist * (1 - 1e-12), np.iinfo(np.int32).max))
+    return r2.astype(np.int32)
 
 
 def _lattice_of(cells: np.ndarray) -> np.ndarray:
@@ -218,11 +264,9 @@ def _lattice_of(cells: np.ndarray) -> np.ndarray:
     return lat
 
 
-def _far_corner_sq(ci, cj, bi, bj, s: int):
-    """Squared distance (half sub-cell units) from sub-cell centres (ci, cj) to the farthest
+def _far_corner_sq(li, lj, bi, bj, s: int):
+    """Squared distance (half sub-cell units) from lattice nodes (li, lj) to the farthest
     corner of cells (bi, bj); broadcasts."""
-    li = 2 * ci + 1
-    lj = 2 * cj + 1
     top = 2 * s * bi
     left = 2 * s * bj
     dy = np.maximum(np.abs(li - top), np.abs(li - top - 2 * s))
@@ -230,53 +274,72 @@ def _far_corner_sq(ci, cj, bi, bj, s: int):
     return dy * dy + dx * dx
 
 
+_MAX_CANDIDATES = 1500
+
+
+def _best(li, lj, lr, ui, uj, s: int):
+    """Among candidate nodes (li, lj) with squared radii lr, the one holding most of the cells
+    (ui, uj), then the one needing the smallest radius: (index, held mask, needed r^2)."""
+    d = _far_corner_sq(li[:, None], lj[:, None], ui[None, :], uj[None, :], s)
+    held = d <= lr[:, None]
+    gain = held.sum(axis=1)
+    need = np.where(held, d, 0).max(axis=1)
+    best = int(np.lexsort((lj, li, need, -gain))[0])
+    return best, held[best], int(need[best])
+
+
 def _greedy(bnd: np.ndarray, r2: np.ndarray, s: int, cap_sq: int) -> list[tuple[int, int, int]]:
-    """Greedy cover of the boundary cells: ``[(ci, cj, radius_sq)]`` in sub-cell centres and
+    """Greedy cover of the boundary cells: ``[(li, lj, radius_sq)]`` in lattice nodes and
     squared half sub-cell units."""
-    fh, fw = r2.shape
-    reach = math.isqrt(cap_sq) // 2 + 1  # sub-cells from a cell's corner to a candidate centre
-    span = (2 * reach) // s + 2  # cells around b whose squares a candidate can hold
+    lh, lw = r2.shape
+    reach = math.isqrt(cap_sq) + 1  # lattice units from a cell's corner to a candidate
+    span = reach // s + 2  # cells around b whose squares a candidate can hold
     uncovered = bnd.copy()
-    order = np.argwhere(bnd)
     chosen: list[tuple[int, int, int]] = []
-    for bi, bj in order:
+    for bi, bj in np.argwhere(bnd):
         if not uncovered[bi, bj]:
             continue
-        i0, i1 = max(bi * s - reach, 0), min(bi * s + s + reach, fh)
-        j0, j1 = max(bj * s - reach, 0), min(bj * s + s + reach, fw)
-        ci, cj = np.mgrid[i0:i1, j0:j1]
-        ci, cj = ci.ravel(), cj.ravel()
-        cr = r2[i0:i1, j0:j1].ravel()
-        ok = _far_corner_sq(ci, cj, bi, bj, s) <= cr
-        ci, cj, cr = ci[ok], cj[ok], cr[ok]
-        if ci.size == 0:
+        i0, i1 = max(2 * s * bi - reach, 0), min(2 * s * (bi + 1) + reach + 1, lh)
+        j0, j1 = max(2 * s * bj - reach, 0), min(2 * s * (bj + 1) + reach + 1, lw)
+        li, lj = np.mgrid[i0:i1, j0:j1]
+        li, lj = li.ravel(), lj.ravel()
+        lr = r2[i0:i1, j0:j1].ravel().astype(np.int64)
+        ok = _far_corner_sq(li, lj, bi, bj, s) <= lr
+        li, lj, lr = li[ok], lj[ok], lr[ok]
+        if li.size == 0:
             raise AssertionError(f"boundary cell {bi, bj} cannot be covered: this is a bug")
         a0, a1 = max(bi - span, 0), min(bi + span + 1, bnd.shape[0])
         b0, b1 = max(bj - span, 0), min(bj + span + 1, bnd.shape[1])
         ui, uj = np.nonzero(uncovered[a0:a1, b0:b1])
         ui, uj = ui + a0, uj + b0
-        d = _far_corner_sq(ci[:, None], cj[:, None], ui[None, :], uj[None, :], s)
-        held = d <= cr[:, None]
-        gain = held.sum(axis=1)
-        need = np.where(held, d, 0).max(axis=1)
-        best = np.lexsort((need, -gain))[0]
-        uncovered[ui[held[best]], uj[held[best]]] = False
-        chosen.append((int(ci[best]), int(cj[best]), int(need[best])))
+        stride = 1
+        while li.size > _MAX_CANDIDATES * stride * stride:
+            stride *= 2
+        if stride > 1:  # coarse pass on every stride-th node, then all nodes near the best
+            coarse = np.nonzero((li % stride == 0) & (lj % stride == 0))[0]
+            if coarse.size:
+                k, _, _ = _best(li[coarse], lj[coarse], lr[coarse], ui, uj, s)
+                near = np.nonzero((np.abs(li - li[coarse[k]]) < stride) & (np.abs(lj - lj[coarse[k]]) < stride))[0]
+                li, lj, lr = li[near], lj[near], lr[near]
+        k, held, need = _best(li, lj, lr, ui, uj, s)
+        uncovered[ui[held], uj[held]] = False
+        chosen.append((int(li[k]), int(lj[k]), need))
     return chosen
 
 
 def _prune(bnd: np.ndarray, chosen, s: int) -> list[tuple[int, int, int]]:
     """Drop circles whose boundary cells are all held by other circles (smallest first), then
-    shrink each circle to the cells it alone is assigned."""
+    shrink each circle to the cells assigned to it (each cell to the first circle holding it)."""
     held = []
     count = np.zeros(bnd.shape, dtype=np.int32)
-    for ci, cj, rr in chosen:
-        reach = (math.isqrt(rr) // 2 + 1) // s + 2
-        a0, a1 = max(ci // s - reach, 0), min(ci // s + reach + 1, bnd.shape[0])
-        b0, b1 = max(cj // s - reach, 0), min(cj // s + reach + 1, bnd.shape[1])
+    for li, lj, rr in chosen:
+        reach = (math.isqrt(rr) + 1) // (2 * s) + 2
+        ci, cj = li // (2 * s), lj // (2 * s)
+        a0, a1 = max(ci - reach, 0), min(ci + reach + 1, bnd.shape[0])
+        b0, b1 = max(cj - reach, 0), min(cj + reach + 1, bnd.shape[1])
         ui, uj = np.nonzero(bnd[a0:a1, b0:b1])
         ui, uj = ui + a0, uj + b0
-        d = _far_corner_sq(ci, cj, ui, uj, s)
+        d = _far_corner_sq(li, lj, ui, uj, s)
         inside = d <= rr
         held.append((ui[inside], uj[inside], d[inside]))
         count[ui[inside], uj[inside]] += 1
@@ -287,18 +350,18 @@ def _prune(bnd: np.ndarray, chosen, s: int) -> list[tuple[int, int, int]]:
             alive[n] = False
             count[ui, uj] -= 1
     owner = np.full(bnd.shape, -1, dtype=np.int64)
-    for n in range(len(chosen) - 1, -1, -1):  # the first circle (greedy order) owns a cell
+    for n in range(len(chosen) - 1, -1, -1):
         if alive[n]:
             ui, uj, _ = held[n]
             owner[ui, uj] = n
     out = []
-    for n, (ci, cj, _) in enumerate(chosen):
+    for n, (li, lj, _) in enumerate(chosen):
         if not alive[n]:
             continue
         ui, uj, d = held[n]
         mine = owner[ui, uj] == n
         if mine.any():
-            out.append((ci, cj, int(d[mine].max())))
+            out.append((li, lj, int(d[mine].max())))
     return out
 
 
