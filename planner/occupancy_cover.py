@@ -27,7 +27,7 @@ cell in row-major order, choose among the centres whose largest Tight circle hol
 one that holds most uncovered boundary cells, give it the smallest radius that holds them,
 repeat; then drop circles whose cells are all held by others. Where the tolerance is below
 the resolution the grid is first cut into ``s x s`` sub-cells (s odd), which changes nothing
-above but the lattice.
+above but the lattice (`subdivision`).
 """
 
 from __future__ import annotations
@@ -149,11 +149,27 @@ def closed_grid(occupied: np.ndarray, pad: int = 1) -> np.ndarray:
     return np.pad(np.asarray(occupied, dtype=bool), pad, constant_values=True)
 
 
-def subdivision(resolution: float, tolerance: float) -> int:
+_BULGE = (math.sqrt(2.0) - 1.0) / 2.0  # how far a square's circumscribed circle bulges past an edge, in sides
+
+
+def layers(s: int) -> int:
+    """How many rows of sub-cells beyond a cell's edge its circumscribed circle enters, with
+    the cell cut into s x s sub-cells."""
+    return math.floor(_BULGE * s) + 1
+
+
+def subdivision(resolution: float, tolerance: float, limit: int = 51) -> int:
     """The odd number s of sub-cells per cell side the cover works with: the smallest odd s
-    with ``tolerance * s >= resolution``."""
-    s = max(1, math.ceil(resolution / tolerance * (1 - 1e-12)))
-    return s if s % 2 else s + 1
+    for which a boundary cell's circumscribed circle is Tight by sub-cells, that is
+    ``tolerance * s >= layers(s) * resolution``. ValueError when none up to `limit` is (the
+    tolerance must exceed (sqrt(2) - 1) / 2 = 0.207 cells: no circle holding a cell is
+    tighter)."""
+    for s in range(1, limit + 1, 2):
+        if tolerance * s >= layers(s) * resolution * (1 - 1e-12):
+            return s
+    raise ValueError(
+        f"tolerance {tolerance} m is too small for cells of {resolution} m: the circle round a cell "
+        f"bulges {_BULGE * resolution:.4g} m past its edges")
 
 
 def cover_occupancy(
