@@ -231,7 +231,7 @@ def _radius_by_cells(fine: np.ndarray, t: float) -> np.ndarray:
     shape = (2 * fine.shape[0] + 1, 2 * fine.shape[1] + 1)
     if not far.any():
         return np.full(shape, np.iinfo(np.int32).max, dtype=np.int32)
-    return np.minimum(edt_sq(_lattice_of(far)), np.iinfo(np.int32).max).astype(np.int32)
+    return np.minimum(edt_sq(lattice_of(far)), np.iinfo(np.int32).max).astype(np.int32)
 
 
 _SQRT_HALF = math.sqrt(0.5)
@@ -243,7 +243,7 @@ def _radius_by_nodes(fine: np.ndarray, t: float) -> np.ndarray:
     squares is 1-Lipschitz, so a circle is Tight if no node within its radius + sqrt(1/2)
     lies farther than ``t - sqrt(1/2)`` from them (nodes' distances are exact: the nearest
     point of a square to a node is a node)."""
-    lattice = _lattice_of(fine)
+    lattice = lattice_of(fine)
     lim = 2.0 * t - _SQRT_HALF
     if lim <= 0:
         return np.zeros(lattice.shape, dtype=np.int32)
@@ -257,7 +257,7 @@ def _radius_by_nodes(fine: np.ndarray, t: float) -> np.ndarray:
     return r2.astype(np.int32)
 
 
-def _lattice_of(cells: np.ndarray) -> np.ndarray:
+def lattice_of(cells: np.ndarray) -> np.ndarray:
     """The half-cell lattice ``(2H+1, 2W+1)``: True at every node (centre, edge midpoint or
     corner) of a True cell's closed square."""
     h, w = cells.shape

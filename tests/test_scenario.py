@@ -63,7 +63,7 @@ def test_round_trip_through_yaml():
         (lambda t: t.replace("[3.0, 0.0, 0.5]", "[3.0, 0.0]"), "bad.yaml: obstacles[1]: expected a list [x, y, r] of 3 numbers, got [3.0, 0.0]"),
         (lambda t: t.replace("hip_length: 0.3", "hip_length: wide"), "bad.yaml: robot.hip_length: expected a number, got str 'wide'"),
         (lambda t: t.replace("hip_length: 0.3", "hip_length: -0.3"), "bad.yaml: robot.hip_length: must not be negative, got -0.3"),
-        (lambda t: t.replace("schema: 1", "schema: 2"), "bad.yaml: schema: unsupported schema 2 (this archie-sim reads schema 1)"),
+        (lambda t: t.replace("schema: 1", "schema: 3"), "bad.yaml: schema: unsupported schema 3 (this archie-sim reads schemas 1 and 2)"),
         (lambda t: t.replace("name: fig87", "name: fig 87"), "bad.yaml: name: expected letters, digits, '-' or '_', got 'fig 87'"),
         (lambda t: t.replace("start: [0.0, 0.0]", "start: [true, 0.0]"), "bad.yaml: start[0]: expected a number, got bool True"),
         (lambda t: "- just\n- a list\n", "bad.yaml: (top level): expected a mapping of keys, got list"),

@@ -1,4 +1,5 @@
-"""Scenario files (YAML, schema 1): loaded and validated here, and nowhere else.
+"""Scenario files (YAML, schema 1, and schema 2 which may also name a ROS map): loaded and
+validated here, and nowhere else (the map block: `archie_sim.scenario.map_ref`).
 
 A scenario holds *physical* obstacles (cylinders ``[x, y, r]``, metres) and the robot's
 size; `Scenario.problem()` inflates them into planning disks
@@ -18,13 +19,16 @@ import numpy as np
 import yaml
 
 from archie_sim.errors import ScenarioError
+from archie_sim.scenario.map_ref import MapRef, check_inside, map_from_dict
 from planner.problem import Problem
 
 SCHEMA = 1
+SCHEMA_MAP = 2  # schema 2: schema 1 plus an optional `map` block
+SCHEMAS = (SCHEMA, SCHEMA_MAP)
 DEFAULT_HIP_LENGTH = 0.3
 DEFAULT_MARGIN = 0.05
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
-TOP_KEYS = ("schema", "name", "description", "start", "goal", "robot", "obstacles")
+TOP_KEYS = ("schema", "name", "description", "start", "goal", "robot", "obstacles", "map")
 REQUIRED_KEYS = ("name", "start", "goal", "obstacles")
 ROBOT_KEYS = ("hip_length", "margin")
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available: ~10x faster
@@ -43,6 +47,7 @@ class Scenario:
     hip_length: float = DEFAULT_HIP_LENGTH
     margin: float = DEFAULT_MARGIN
     file: str = field(default="", compare=False)
+    map: MapRef | None = None
 
     @property
     def footprint_radius(self) -> float:
@@ -65,13 +70,15 @@ class Scenario:
         return Problem.from_disks(self.start, self.goal, disks)
 
     def to_dict(self) -> dict:
-        """The file form (schema 1), ready for `yaml.safe_dump`."""
-        data = {"schema": SCHEMA, "name": self.name}
+        """The file form (schema 1, or 2 with a map), ready for `yaml.safe_dump`."""
+        data = {"schema": SCHEMA if self.map is None else SCHEMA_MAP, "name": self.name}
         if self.description:
             data["description"] = self.description
         data["start"] = [float(v) for v in self.start]
         data["goal"] = [float(v) for v in self.goal]
         data["robot"] = {"hip_length": float(self.hip_length), "margin": float(self.margin)}
+        if self.map is not None:
+            data["map"] = self.map.to_dict()
         data["obstacles"] = [[float(v) for v in ob] for ob in self.obstacles]
         return data
 
@@ -136,8 +143,10 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
         if key not in data:
             _fail(source, key, "missing required key")
     schema = data.get("schema", SCHEMA)
-    if schema != SCHEMA:
-        _fail(source, "schema", f"unsupported schema {schema!r} (this archie-sim reads schema {SCHEMA})")
+    if schema not in SCHEMAS or isinstance(schema, bool):
+        _fail(source, "schema", f"unsupported schema {schema!r} (this archie-sim reads schemas 1 and 2)")
+    if "map" in data and schema != SCHEMA_MAP:
+        _fail(source, "map", "a map needs 'schema: 2'")
     name = data["name"]
     if not isinstance(name, str) or not NAME_PATTERN.match(name):
         _fail(source, "name", f"expected letters, digits, '-' or '_', got {name!r}")
@@ -169,6 +178,10 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
         if r < 0:
             _fail(source, f"obstacles[{i}][2]", f"radius must not be negative, got {r!r}")
         obstacles.append((x, y, r))
+    map_ref = None
+    if "map" in data:
+        map_ref = map_from_dict(source, data["map"])
+        check_inside(source, map_ref, {"start": start, "goal": goal})
     return Scenario(
         name=name,
         start=start,
@@ -178,6 +191,7 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
         hip_length=hip_length,
         margin=margin,
         file=source,
+        map=map_ref,
     )
 
 
