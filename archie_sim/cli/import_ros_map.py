@@ -75,9 +75,8 @@ def run(args) -> int:
         min_distance=pick(args.min_distance, DEFAULT_MIN_DISTANCE),
         unknown=pick(args.unknown, "occupied"),
         max_radius=pick(args.max_radius, DEFAULT_MAX_RADIUS),
+        on_reject=lambda line: print(f"archie-sim import: skipped {line}", file=sys.stderr),
     )
-    for line in result.rejected:
-        print(f"archie-sim import: skipped {line}", file=sys.stderr)
     short = f" (drew {result.n_drawn} of {result.n_asked} asked)" if result.n_drawn < result.n_asked else ""
     print(f"wrote {len(result.scenarios)} scenarios{short}, {result.n_circles} circles in "
           f"{result.circles_file.name} and {result.readme.name} to {args.out}")

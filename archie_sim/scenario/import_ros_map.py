@@ -256,9 +256,11 @@ def import_ros_map(
     min_distance: float = DEFAULT_MIN_DISTANCE,
     unknown: str = "occupied",
     max_radius: float = DEFAULT_MAX_RADIUS,
+    on_reject=None,
 ) -> ImportResult:
     """Write the scenarios of one ROS map (see the module); ScenarioError for a bad map or
-    option, and when no valid query remains."""
+    option, and when no valid query remains. `on_reject(line)`, when given, is called with
+    each rejected given query's line as it is found."""
     map_path = Path(map_path)
     source = str(map_path)
     if unknown not in UNKNOWN_AS:
@@ -291,6 +293,8 @@ def import_ros_map(
             pairs.append(((float(sx), float(sy)), (float(gx), float(gy))))
         else:
             rejected.append(f"{source}: --query {k + 1} ({sx:g},{sy:g},{gx:g},{gy:g}): {reason}")
+            if on_reject is not None:
+                on_reject(rejected[-1])
     drawn = draw_queries(space, circles, inflation, min_distance, n_queries, seed)
     pairs.extend(drawn)
     if not pairs:
