@@ -39,7 +39,13 @@ def default_maps() -> list[Path]:
 def main(argv=None) -> int:
     sys.path.insert(0, str(REPO))
     from archie_sim.scenario.ros_map import load_ros_map
-    from planner.occupancy_cover import DEFAULT_MAX_RADIUS, DEFAULT_TOLERANCE, cover_occupancy, covered_free_area, naive_cover
+    from planner.occupancy_cover import (
+        DEFAULT_MAX_RADIUS,
+        DEFAULT_TOLERANCE,
+        cover_occupancy,
+        covered_free_area,
+        naive_cover,
+    )
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("maps", nargs="*", type=Path)

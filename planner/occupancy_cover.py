@@ -78,7 +78,7 @@ def within_sq(mask: np.ndarray, t_sq: float) -> np.ndarray:
     nxt = np.minimum.accumulate(nxt[:, ::-1], axis=1)[:, ::-1]
     row_sq = np.minimum(idx - last, nxt - idx) ** 2  # along the row, to the nearest True
     del last, nxt
-    reach = math.isqrt(int(math.floor(t_sq)))
+    reach = math.isqrt(math.floor(t_sq))
     out = row_sq <= t_sq
     for dy in range(1, min(reach, h - 1) + 1):
         lim = t_sq - dy * dy
@@ -208,7 +208,7 @@ def cover_occupancy(
     if not bnd.any():
         return np.zeros((0, 3))
     fine = np.repeat(np.repeat(grid, s, axis=0), s, axis=1) if s > 1 else grid
-    cap_sq = int(math.floor((2.0 * max_radius / h) ** 2))
+    cap_sq = math.floor((2.0 * max_radius / h) ** 2)
     r2 = np.maximum(_radius_by_cells(fine, tolerance / h), _radius_by_nodes(fine, tolerance / h))
     del fine
     np.minimum(r2, cap_sq, out=r2)
@@ -405,10 +405,10 @@ def covered_free_area(circles, occupied, resolution: float, origin=(0.0, 0.0), s
     step = resolution / k
     for x, y, r in np.asarray(circles, dtype=float).reshape(-1, 3):
         # sample point (a, b) of the fine grid: x = ox + (b + 0.5) * step, y = oy + (H*k - a - 0.5) * step
-        b0 = max(int(math.floor((x - r - ox) / step)), 0)
-        b1 = min(int(math.ceil((x + r - ox) / step)) + 1, width * k)
-        a0 = max(int(math.floor(height * k - (y + r - oy) / step)) - 1, 0)
-        a1 = min(int(math.ceil(height * k - (y - r - oy) / step)) + 1, height * k)
+        b0 = max(math.floor((x - r - ox) / step), 0)
+        b1 = min(math.ceil((x + r - ox) / step) + 1, width * k)
+        a0 = max(math.floor(height * k - (y + r - oy) / step) - 1, 0)
+        a1 = min(math.ceil(height * k - (y - r - oy) / step) + 1, height * k)
         if b0 >= b1 or a0 >= a1:
             continue
         px = ox + (np.arange(b0, b1) + 0.5) * step

@@ -14,9 +14,12 @@ from PIL import Image
 
 from archie_sim.cli import main
 from archie_sim.errors import ScenarioError
-from archie_sim.scenario import load_scenario, load_scenarios, parse_scenario
-from archie_sim.scenario import map_ref
-from archie_sim.scenario.import_ros_map import ENDPOINT_MARGIN, import_ros_map, label_regions
+from archie_sim.scenario import load_scenario, load_scenarios, map_ref, parse_scenario
+from archie_sim.scenario.import_ros_map import (
+    ENDPOINT_MARGIN,
+    import_ros_map,
+    label_regions,
+)
 
 DATA = Path(__file__).resolve().parent / "data" / "ros_maps"
 

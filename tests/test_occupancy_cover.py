@@ -11,12 +11,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planner.occupancy_cover import (
-    boundary_cells,
     cover_occupancy,
     covered_free_area,
     edt_sq,
-    naive_cover,
     layers,
+    naive_cover,
     subdivision,
     within_sq,
 )

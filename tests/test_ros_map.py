@@ -71,7 +71,7 @@ def test_negate_reads_white_as_occupied(tmp_path):
 
 def test_scale_and_raw_modes_read_as_trinary(tmp_path):
     for mode in ("scale", "raw", "trinary"):
-        m = load_ros_map(write_map(tmp_path, [[0, 128, 255]], name=mode, **{"mode": mode}))
+        m = load_ros_map(write_map(tmp_path, [[0, 128, 255]], name=mode, mode=mode))
         assert m.occupancy.tolist() == [[O, U, F]], mode
 
 

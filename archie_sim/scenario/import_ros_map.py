@@ -32,7 +32,12 @@ import numpy as np
 from archie_sim.errors import ScenarioError
 from archie_sim.scenario.map_ref import MapRef
 from archie_sim.scenario.ros_map import UNKNOWN_AS, RosMap, load_ros_map
-from archie_sim.scenario.schema import DEFAULT_HIP_LENGTH, DEFAULT_MARGIN, Scenario, save_scenario
+from archie_sim.scenario.schema import (
+    DEFAULT_HIP_LENGTH,
+    DEFAULT_MARGIN,
+    Scenario,
+    save_scenario,
+)
 from planner.occupancy_cover import (
     DEFAULT_MAX_RADIUS,
     DEFAULT_TOLERANCE,
