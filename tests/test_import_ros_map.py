@@ -223,17 +223,32 @@ def test_given_queries_are_checked_with_a_reason(tmp_path, capsys):
             "--query", "1,1,4,4",        # across the wall
             "--query", "0.1,1,1,4",      # start 0.05 m from the outer wall
             "--query", "1,1,1,1.5",      # too close together
-            "--query", "1,1,1,7"]        # goal outside the map
+            "--query", "1,1,1,7",        # goal outside the map
+            "--query", "0.27,1,1,4"]     # start 0.22 m from the wall: beyond the inflation, not its margin
     assert main(args) == 0
     captured = capsys.readouterr()
     assert "wrote 1 scenarios" in captured.out
     lines = captured.err.strip().splitlines()
-    assert len(lines) == 4
+    assert len(lines) == 5
     assert "--query 2 (1,1,4,4): start and goal are not in one connected region" in lines[0]
     assert "--query 3 (0.1,1,1,4): start (0.1, 1) lies 0.050 m from an occupied cell" in lines[1]
     assert "--query 4 (1,1,1,1.5): start and goal are 0.500 m apart (at least 1 m needed)" in lines[2]
     assert "--query 5 (1,1,1,7): goal (1, 7) lies outside the map's extent" in lines[3]
+    assert "--query 6 (0.27,1,1,4): start (0.27, 1) lies 0.220 m from an occupied cell or the map's edge " \
+           "(at least 0.250 m needed)" in lines[4]
     assert load_scenario(out / "room-q000.yaml").goal == (1.0, 4.0)
+
+
+def test_a_query_inside_a_planning_disk_of_the_circle_model_is_refused(tmp_path):
+    # with a 0.3 m tolerance the circles bulge up to 0.3 m into the room: a start 0.26-0.31 m
+    # from the wall is clear of the wall by the inflation and its margin but not of the circles
+    map_path = write_map(tmp_path / "maps", room(pillar=False))
+    rejected = []
+    with pytest.raises(ScenarioError, match="no valid start/goal pair"):
+        import_ros_map(map_path, tmp_path / "out", queries_given=[(0.36, 2.5, 2.5, 2.5), (0.31, 2.0, 3.0, 3.0)],
+                       tolerance=0.3, min_distance=0.5, on_reject=rejected.append)
+    assert len(rejected) == 2
+    assert all("lies inside the planning disk of circle" in line for line in rejected), rejected
 
 
 def test_no_valid_query_is_exit_2(tmp_path, capsys):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from planner.occupancy_cover import (
@@ -160,7 +160,7 @@ def grids(draw):
 @given(
     grid=grids(),
     resolution=st.sampled_from([0.05, 0.1, 0.2]),
-    tolerance=st.sampled_from([0.05, 0.1, 0.17]),
+    tolerance=st.one_of(st.sampled_from([0.05, 0.1, 0.17]), st.floats(0.045, 0.3)),
     max_radius=st.sampled_from([0.25, 1.0]),
     origin=st.tuples(st.sampled_from([0.0, -1.3]), st.sampled_from([0.0, 2.7])),
 )
@@ -198,6 +198,30 @@ def test_distance_transforms_match_brute_force(shape, density, seed, t_sq):
     else:
         assert (edt_sq(mask) >= 2**40).all()
         assert not within_sq(mask, t_sq).any()
+
+
+@settings(max_examples=60, deadline=None)
+@given(grid=grids(), tolerance=st.floats(0.02, 0.3), by=st.sampled_from(["cells", "nodes"]))
+@example(grid=np.zeros((1, 1), dtype=bool), tolerance=0.046875, by="nodes")  # needs the sqrt(1/2) term
+def test_each_tight_radius_bound_is_tight_at_every_node(grid, tolerance, by):
+    """The lemma under the cover: about every lattice node, the circle of the radius either
+    bound gives (not only the radii the greedy uses) stays within tolerance. At one cell per
+    cell (no subdivision), whatever the tolerance."""
+    from planner.occupancy_cover import _radius_by_cells, _radius_by_nodes
+
+    resolution = 0.1
+    padded = np.pad(grid, 2, constant_values=True)  # as the cover pads: outside is blocked
+    bound = {"cells": _radius_by_cells, "nodes": _radius_by_nodes}[by]
+    r2 = bound(padded, tolerance / resolution).astype(np.float64)
+    h = padded.shape[0]
+    li, lj = np.nonzero((r2 > 0) & (r2 < 2**30))  # nodes with a circle, and a far point somewhere
+    if li.size == 0:
+        return
+    x = lj / 2.0 * resolution
+    y = (h - li / 2.0) * resolution
+    r = np.sqrt(r2[li, lj]) / 2.0 * resolution
+    worst = blocked_distance(circle_samples(np.column_stack([x, y, r]), rings=4, angles=24), padded, resolution, (0, 0))
+    assert worst.max() <= tolerance + SLACK
 
 
 # ---------------------------------------------------------------- worked examples
