@@ -275,6 +275,13 @@ def test_bad_options_are_one_line(tmp_path, capsys, extra, words):
     assert len(err.splitlines()) == 1 and words in err, err
 
 
+def test_the_map_may_not_lie_in_the_output_folder(tmp_path, capsys):
+    map_path = write_map(tmp_path / "out" / "maps", room())
+    assert main(["import", "ros-map", str(map_path), "--out", str(tmp_path / "out"), "--queries", "1"]) == 2
+    assert "--out: the map lies inside the output folder" in capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "out").rglob("*")) == ["maps", "room.pgm", "room.yaml"]
+
+
 def test_a_bad_map_is_exit_2(tmp_path, capsys):
     assert main(["import", "ros-map", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "out")]) == 2
     assert capsys.readouterr().err.strip() == f"archie-sim import: {tmp_path / 'none.yaml'}: (file): no such file"

@@ -277,6 +277,9 @@ def import_ros_map(
     max_radius = _positive(source, "--max-radius", max_radius)
     if n_queries < 0:
         raise ScenarioError(f"{source}: --queries: must not be negative, got {n_queries!r}")
+    if map_path.resolve().is_relative_to(Path(out).resolve()):
+        raise ScenarioError(f"{source}: --out: the map lies inside the output folder {out}, where its YAML "
+                            "would be read as a scenario: choose another folder")
     m = load_ros_map(map_path)
     occupied = m.occupied(unknown)
     t0 = time.perf_counter()
