@@ -15,19 +15,29 @@ extent (a map blocks everything outside its image). Conventions: the grid is ``(
 row 0 at the top; cell (row, col) is the square [ox + col*res, ox + (col+1)*res] x
 [oy + (H-1-row)*res, oy + (H-row)*res] in metres, with ``origin = (ox, oy)``.
 
-How (all exact, in integer arithmetic on a lattice of half cells): a free cell whose centre
-lies farther than `tolerance` from every occupied cell centre is *far*; since the largest
-distance from a cell's points to an occupied cell is reached at a corner and equals the
-distance between the two centres, every point of a cell that is not far lies within
-`tolerance` of the blocked region. A circle that meets no far cell is therefore Tight. For
-every cell centre the largest such radius is the exact distance to the union of far squares
-(a Euclidean distance transform on the half-cell lattice, whose nodes hold the nearest point
-of any square to a cell centre). The cover is then greedy: take the first uncovered boundary
-cell in row-major order, choose among the centres whose largest Tight circle holds it the
-one that holds most uncovered boundary cells, give it the smallest radius that holds them,
-repeat; then drop circles whose cells are all held by others. Where the tolerance is below
-the resolution the grid is first cut into ``s x s`` sub-cells (s odd), which changes nothing
-above but the lattice (`subdivision`).
+Candidate centres are the nodes of the lattice of half cells (cell centres, edge midpoints
+and corners). About each node two lower bounds on the largest Tight radius are computed, and
+the larger is used:
+
+- *by cells*: a free cell whose centre lies farther than `tolerance` from every occupied
+  cell centre is *far*. The largest distance from a cell's points to an occupied cell is
+  reached at a corner and equals the distance between the two centres, so every point of a
+  cell that is not far lies within `tolerance` of the blocked region, and a circle that meets
+  no far square is Tight. Its radius bound is the exact distance from the node to the union
+  of far squares (the nearest point of a square to a node is a node).
+- *by nodes*: every point lies within sqrt(1/2) half cells of a node, and the distance to the
+  blocked region is 1-Lipschitz; so a circle is Tight if no node within its radius plus
+  sqrt(1/2) lies farther than `tolerance` minus sqrt(1/2) from the blocked region (exact at
+  the nodes, for the same reason).
+
+Both are exact Euclidean distance transforms on the lattice, compared in integers. The cover
+is then greedy: take the first uncovered boundary cell in row-major order; among the nodes
+whose largest Tight circle holds it (all four corners), choose the one that holds most
+uncovered boundary cells, give it the smallest radius that holds them; repeat; then drop
+circles whose cells are all held by others and shrink each circle to the cells it holds
+first. Where the tolerance is too small for one cell's circumscribed circle to be Tight by
+cells, the grid is first cut into ``s x s`` sub-cells (s odd, `subdivision`), which changes
+nothing above but the lattice.
 """
 
 from __future__ import annotations
