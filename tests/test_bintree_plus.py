@@ -1,5 +1,6 @@
 """bintree-plus: safe, complete and near-optimal on the seed maps and on random disks."""
 
+import functools
 import math
 
 import numpy as np
@@ -194,9 +195,12 @@ def test_property_safe_complete_never_below_optimum(disks, gy, clustered):
         return
     optimum = OPTIMAL.plan(problem)
     if optimum.status is PlanStatus.NO_PATH:
+        # the tree search cannot prove that no path exists: only the fallback to optimal can
         assert plan.status is PlanStatus.NO_PATH
+        assert plan.stats["fallback"] == 1 and "ran out of branches" in plan.stats["fallback_reason"]
         return
     assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0, plan.stats["fallback_reason"]  # bintree-plus's own path
     assert plan.length <= optimum.length * 1.05 + 1e-9
 
 
@@ -235,17 +239,48 @@ def test_regression_maps_are_near_optimal(name):
     assert plan.length <= optimum.length * 1.01
 
 
+# ---------------------------------------------------------------- large maps: the grid path
+@functools.cache
+def large_maps() -> tuple:
+    """Generated maps of 48 to 160 disks, walls and traps among them: bintree-plus tests its
+    segments through the grid (`grid_from=48`) on every one."""
+    from archie_sim.scenario.generate import generate_scenarios
+
+    return tuple(generate_scenarios(6, (48, 160), clusters=3, seed=11))
+
+
+@pytest.mark.parametrize("index", range(6))
+def test_large_map_is_planned_through_the_grid_without_fallback(index):
+    problem = large_maps()[index].problem()
+    assert problem.n_disks >= PLUS.grid_from
+    optimum = OPTIMAL.plan(problem)
+    plan = PLUS.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0, plan.stats["fallback_reason"]
+    assert plan.stats["nodes_expanded"] > 0  # a real search, not the straight line
+    assert plan.length <= optimum.length * 1.01
+    without_grid = BintreePlusPlanner(grid_from=10**9).plan(problem)
+    assert without_grid.stats["fallback"] == 0
+    np.testing.assert_array_equal(plan.waypoints, without_grid.waypoints)
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(disks=st.lists(disk, min_size=1, max_size=14), gy=st.floats(-2.0, 2.0))
 def test_property_grid_walk_agrees_with_the_exact_checker(disks, gy):
-    """The grid-walk blocking test (used on large maps) forced on small ones."""
+    """The grid-walk blocking test (used on large maps) forced on small ones: bintree-plus's
+    own path (no fallback), the very plan of the plain-Python blocking test."""
     problem = Problem.from_disks([0.0, 0.0], [10.0, gy], np.array(disks).reshape(-1, 3))
     plan = BintreePlusPlanner(grid_from=1).plan(problem)
     if problem.endpoint_status() is not None:
         assert plan.status is problem.endpoint_status()
         return
     optimum = OPTIMAL.plan(problem)
-    if optimum.solved:
-        assert_sound(problem, plan, optimum)
-    else:
+    if not optimum.solved:
         assert plan.status is optimum.status
+        assert plan.stats["fallback"] == 1  # only optimal proves no_path
+        return
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0, plan.stats["fallback_reason"]
+    plain = PLUS.plan(problem)
+    assert plain.stats["fallback"] == 0
+    np.testing.assert_array_equal(plan.waypoints, plain.waypoints)

@@ -162,10 +162,9 @@ def test_no_longer_than_a_grid_path_and_complete(problem):
         assert result.length >= straight(problem) - 1e-9
 
 
-OTHERS = [name for name in registry.available() if name != "optimal" and not name.startswith("ompl")]
+OTHERS = [name for name in registry.names() if name != "optimal" and not name.startswith("ompl")]  # no skip: all numpy-only
 
 
-@pytest.mark.skipif(not OTHERS, reason="no other planner is registered and importable")
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(problems(max_disks=6))
 def test_no_longer_than_any_collision_free_path_of_another_planner(problem):
@@ -174,6 +173,8 @@ def test_no_longer_than_any_collision_free_path_of_another_planner(problem):
         other = registry.make(name).plan(problem)
         if not other.solved:
             continue
+        if name == "bintree-plus":  # its own path, not optimal's through the fallback
+            assert other.stats["fallback"] == 0, f"bintree-plus fell back: {other.stats['fallback_reason']}"
         if polyline_clearance(other.waypoints, problem.centres, problem.radii).collides:
             continue
         assert result.solved, f"{name} found a collision-free path where optimal found none"

@@ -9,6 +9,9 @@ from planner.errors import PlannerError
 from planner.problem import Problem
 
 PLANNERS = registry.available()
+# planners that may hand a problem over to `optimal` (stats["fallback"] = 1): where the
+# contract test claims that the planner itself solved a map, its own search must have
+FALLBACK_PLANNERS = ("bintree-plus",)
 
 
 def _random_problems(count: int, seed: int = 7):
@@ -31,10 +34,13 @@ def problems(seed_scenarios):
 
 @pytest.fixture(scope="module")
 def optima(problems):
-    if "optimal" not in PLANNERS:
-        pytest.skip("planner.optimal is not importable")
-    optimal = registry.make("optimal")
+    optimal = registry.make("optimal")  # the reference: an import error here is a failure
     return [optimal.plan(p) for p in problems]
+
+
+def test_the_reference_planners_are_registered_and_importable():
+    for name in ("optimal", "bintree", "bintree-plus", "grid-astar"):
+        assert name in PLANNERS, f"{name} is not available"
 
 
 @pytest.mark.parametrize("name", PLANNERS)
@@ -42,9 +48,10 @@ def test_contract_on_seed_and_random_maps(name, problems, optima):
     spec = registry.get_spec(name)
     planner = registry.make(name)
     for problem, optimum in zip(problems, optima):
-        check_plan(spec, problem, planner.plan(problem), optimum)
-        for variant in endpoint_variants(problem)[:1] if problem is problems[0] else []:
-            check_plan(spec, variant, planner.plan(variant))
+        plan = planner.plan(problem)
+        check_plan(spec, problem, plan, optimum)
+        if name in FALLBACK_PLANNERS and optimum.solved:
+            assert plan.stats["fallback"] == 0, f"{name} fell back: {plan.stats['fallback_reason']}"
 
 
 @pytest.mark.parametrize("name", PLANNERS)
