@@ -92,15 +92,17 @@ def _write(path, rows):
 def test_command_exit_codes_and_junit(tmp_path, capsys):
     base = _write(tmp_path / "base" / "results.csv", BASE)
     same = _write(tmp_path / "same.csv", BASE)
-    worse = _write(tmp_path / "worse" / "results.csv", _with(0, ratio=1.5))
+    _write(tmp_path / "worse" / "results.csv", _with(0, ratio=1.5))  # a folder holding results.csv
     assert main(["check", str(same), "--baseline", str(tmp_path / "base")]) == 0
     junit = tmp_path / "junit.xml"
     assert main(["check", str(tmp_path / "worse"), "--baseline", str(base), "--junit", str(junit)]) == 1
     out = capsys.readouterr().out
     assert "FAIL" in out and "fig87" in out and "check: FAILED" in out
-    assert ET.parse(junit).getroot().find("testsuite").get("failures") == "1"
+    suite = ET.parse(junit).getroot().find("testsuite")
+    assert suite.get("failures") == "1"
+    (failed,) = [c for c in suite.findall("testcase") if c.find("failure") is not None]
+    assert (failed.get("classname"), failed.get("name")) == ("fig87", "bintree")
     assert main(["check", str(tmp_path / "nothing"), "--baseline", str(base)]) == 2
     (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
     assert main(["check", str(tmp_path / "junk.csv"), "--baseline", str(base)]) == 2
     assert "missing column" in capsys.readouterr().err
-    assert worse.exists()

@@ -28,10 +28,6 @@ class _Sources(html.parser.HTMLParser):
 def swept(tmp_path_factory, repo_root):
     from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.scenario import save_scenario
-    from planner.registry import available
-
-    if not {"bintree", "optimal"} <= set(available()):
-        pytest.skip("bintree and optimal are not registered")
     root = tmp_path_factory.mktemp("report")
     for scenario in generate_scenarios(2, 6, clusters=1, seed=11):
         save_scenario(scenario, root / "maps" / f"{scenario.name}.yaml")

@@ -1,7 +1,6 @@
 """`archie-sim run`: JSON keys, trajectory CSV, GIF, errors and exit codes."""
 
 import csv
-import importlib.util
 import json
 
 import pytest
@@ -13,7 +12,6 @@ from archie_sim.sweep.folder import TRAJECTORY_DT
 
 pytestmark = pytest.mark.sim
 
-HAVE_OPTIMAL = importlib.util.find_spec("planner.optimal") is not None
 
 
 @pytest.fixture
@@ -23,7 +21,6 @@ def short_scenario(tmp_path):
     return save_scenario(scenario, tmp_path / "short.yaml")
 
 
-@pytest.mark.skipif(not HAVE_OPTIMAL, reason="planner.optimal is not written yet")
 def test_json_has_the_results_columns_and_the_csv_the_trajectory(short_scenario, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(short_scenario), "--planner", "optimal", "--json", "--out", str(out)]) == 0
@@ -46,7 +43,6 @@ def test_json_has_the_results_columns_and_the_csv_the_trajectory(short_scenario,
     assert max(b - a for a, b in zip(ticks, ticks[1:])) < TRAJECTORY_DT  # every sample, not thinned
 
 
-@pytest.mark.skipif(not HAVE_OPTIMAL, reason="planner.optimal is not written yet")
 def test_video_writes_an_animated_gif(short_scenario, tmp_path, capsys):
     from PIL import Image
 

@@ -1,6 +1,5 @@
 """End-to-end physics runs: scene + follower + checker (headless PyBullet)."""
 
-import importlib.util
 import math
 
 import numpy as np
@@ -16,7 +15,6 @@ from archie_sim.sim.simulate import SimOutcome, simulate_plan
 pytestmark = pytest.mark.sim
 
 SEED_FILES = sorted(__import__("pathlib").Path(__file__).resolve().parents[1].joinpath("scenarios", "seed").glob("*.yaml"))
-HAVE_OPTIMAL = importlib.util.find_spec("planner.optimal") is not None
 
 
 def forward_reach(hip_length: float) -> float:
@@ -69,7 +67,6 @@ def test_path_through_an_obstacle_reports_contact_and_is_stopped():
     assert "touched obstacle 0" in sim.message and "stuck" in sim.message
 
 
-@pytest.mark.skipif(not HAVE_OPTIMAL, reason="planner.optimal is not written yet")
 @pytest.mark.parametrize("path", SEED_FILES, ids=lambda p: p.stem)
 def test_optimal_plan_on_every_seed_map_is_executed_cleanly(path):
     from archie_sim.scenario import load_scenario
@@ -190,7 +187,6 @@ def test_setup_errors_are_sim_errors(monkeypatch, tmp_path):
         simulate_plan(scenario, [(0, 0), (1, 0)], gui=True)
 
 
-@pytest.mark.skipif(not HAVE_OPTIMAL, reason="planner.optimal is not written yet")
 def test_runner_fills_the_simulation_columns():
     from archie_sim.runner import run_one
     from archie_sim.scenario import load_scenario

@@ -88,7 +88,9 @@ def test_a_dying_worker_loses_only_its_scenario(tmp_path, two_scenarios, fake_pl
     crashed = [r for r in rows if r.planner == "testing-sleep:crash=true"]
     assert all(r.status == "error" and "worker process died" in r.error for r in crashed)
     # the crash takes the whole scenario task down: its other run is an error row too, never lost
-    assert {r.scenario for r in rows} == {r.scenario for r in crashed}
+    straight = [r for r in rows if r.planner == "testing-straight"]
+    assert len(crashed) == len(straight) == 2
+    assert all(r.status == "error" and "worker process died" in r.error for r in straight)
 
 
 def test_budgets_expand_planners_with_a_time_limit(fake_planners):
