@@ -196,13 +196,21 @@ def test_overlapping_pair_uses_outer_tangent_and_free_arcs():
     disks = [(0.0, 0.0, 1.0), (1.2, 0.0, 1.0)]
     problem, result = plan((0.6, -3.0), (0.6, 3.0), disks)
     assert_valid(problem, result)
-    # it must not go through the lens where the disks overlap
-    assert result.length > 6.0
-    # symmetric: the left and right detours have equal length, closed form around the
-    # outer boundary: tangent to disk 0 ... arc ... tangent
-    for piece in result.pieces:
-        if isinstance(piece, Arc):
-            assert piece.radius == 1.0
+    # symmetric: the left and right detours have equal length. Around the outer boundary on
+    # the right: a tangent from the start to disk 1, its arc, a tangent to the goal (disk 0
+    # stays clear of both tangents); start and goal are sqrt(0.6^2 + 3^2) m from disk 1's
+    # centre, seen 2 atan(3 / 0.6) apart the short way (across the lens), so 2 pi minus that
+    # the way round
+    d = math.hypot(0.6, 3.0)
+    around = 2 * math.pi - 2 * math.atan2(3.0, 0.6)
+    assert result.length == pytest.approx(one_disk_length(d, d, 1.0, around), rel=1e-12)
+    assert result.length > 6.8  # never through the lens where the disks overlap (6 m straight)
+    kinds = [type(piece) for piece in result.pieces]
+    assert kinds == [Segment, Arc, Segment]
+    arc = result.pieces[1]
+    assert arc.radius == 1.0 and tuple(arc.centre) in ((0.0, 0.0), (1.2, 0.0))
+    side = np.sign(arc.centre[0] - 0.6)  # the whole path on the outer side of that disk
+    assert np.all(side * (result.waypoints[:, 0] - 0.6) >= -1e-12)
 
 
 def test_polyline_refined_next_to_a_nearly_touching_disk():
