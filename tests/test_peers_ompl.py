@@ -33,11 +33,16 @@ def test_planner_package_imports_without_ompl():
         module.OmplRRTstarPlanner(time_limit=0)
 
 
+# Budgets (seconds) wide enough that a loaded machine still finds an exact solution: the
+# anytime planners spend the whole budget, so a test costs what its budget says.
+BUDGET = 1.0
+
+
 @pytest.mark.parametrize("name", OMPL_PLANNERS)
 def test_solves_a_small_map(name):
     pytest.importorskip("ompl", reason="the ompl extra is not installed (pip install -e '.[ompl]')")
     problem = Problem.from_disks([0, 0], [4, 0], [[2, 0, 1], [2, 2.2, 0.5]])
-    plan = registry.make(name, time_limit=0.1, seed=3).plan(problem)
+    plan = registry.make(name, time_limit=BUDGET, seed=3).plan(problem)
     assert plan.status is PlanStatus.SOLVED, plan.message
     np.testing.assert_allclose(plan.waypoints[0], [0, 0], atol=1e-9)
     np.testing.assert_allclose(plan.waypoints[-1], [4, 0], atol=1e-9)
@@ -47,7 +52,7 @@ def test_solves_a_small_map(name):
     assert plan.length > optimum * 0.99
     assert clearance.value > -0.1
     stats = plan.stats
-    assert stats["seed"] == 3 and stats["time_limit_s"] == 0.1 and stats["ompl_status"] == "EXACT_SOLUTION"
+    assert stats["seed"] == 3 and stats["time_limit_s"] == BUDGET and stats["ompl_status"] == "EXACT_SOLUTION"
     # the motion check step is the resolution times the diagonal of the bounds (metres)
     (x0, y0), (x1, y1) = stats["bounds"]
     assert stats["motion_check_step_m"] == pytest.approx(0.01 * np.hypot(x1 - x0, y1 - y0))
@@ -67,10 +72,18 @@ def test_statuses(name):
 
 
 def test_simplify_shortens_the_path():
+    """The plan is the simplified path, shorter than the raw one it was made from and close to
+    the optimum; with `simplify` off the plan is the raw path itself. (OMPL only promises that
+    simplifying never lengthens a path.)"""
     pytest.importorskip("ompl", reason="the ompl extra is not installed (pip install -e '.[ompl]')")
     problem = Problem.from_disks([0, 0], [4, 0], [[2, 0, 1]])
-    raw = registry.make("ompl-rrtstar", time_limit=0.05, simplify=False).plan(problem)
-    simple = registry.make("ompl-rrtstar", time_limit=0.05).plan(problem)
+    optimum = 2 * np.sqrt(3) + np.pi / 3  # two tangents of sqrt(3) m and a sixth of the circle
+    raw = registry.make("ompl-rrtstar", time_limit=BUDGET / 2, simplify=False).plan(problem)
+    simple = registry.make("ompl-rrtstar", time_limit=BUDGET / 2).plan(problem)
     assert raw.solved and simple.solved
     assert "simplify_ms" in simple.stats and "simplify_ms" not in raw.stats
-    assert simple.length <= simple.stats["raw_length"] + 1e-12
+    assert raw.length == pytest.approx(raw.stats["raw_length"], rel=1e-12)
+    assert raw.stats["states"] == raw.stats["raw_states"]
+    # a sampled path is never exactly taut: shortcutting and smoothing always shorten it
+    assert simple.length < simple.stats["raw_length"] * (1 - 1e-6)
+    assert optimum * 0.99 < simple.length < optimum * 1.02  # may cut a disk's edge between motion checks
