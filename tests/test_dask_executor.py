@@ -142,21 +142,21 @@ def test_bounded_window_streams_many_tasks(cluster):
     assert seen == 200
 
 
-def test_without_the_extra_one_line_says_how_to_install(monkeypatch, tmp_path, capsys):
+def test_without_the_extra_one_line_says_how_to_install(monkeypatch, tmp_path, capsys, repo_root):
     from archie_sim import cli
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    code = cli.main(["sweep", "scenarios/seed", "--no-sim", "--executor", "dask-local", "--out", str(tmp_path / "o")])
+    code = cli.main(["sweep", str(repo_root / "scenarios" / "seed"), "--no-sim", "--executor", "dask-local", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and 'pip install -e ".[dask]"' in err[0]
 
 
-def test_dask_needs_a_scheduler_address(tmp_path, capsys):
+def test_dask_needs_a_scheduler_address(tmp_path, capsys, repo_root):
     pytest.importorskip("distributed")
     from archie_sim import cli
 
-    code = cli.main(["sweep", "scenarios/seed", "--no-sim", "--executor", "dask", "--out", str(tmp_path / "o")])
+    code = cli.main(["sweep", str(repo_root / "scenarios" / "seed"), "--no-sim", "--executor", "dask", "--out", str(tmp_path / "o")])
     assert code == 2
     assert "--scheduler" in capsys.readouterr().err
 

@@ -4,18 +4,18 @@ the gate against reports/baseline. Regenerate the baseline, after an intended ch
 
 import io
 
-import pytest
-
 from archie_sim.gate import compare, format_report
 from archie_sim.results import read_results
 from archie_sim.sweep import SweepOptions, run_sweep
 from planner.registry import available
 
+REGENERATE = "archie-sim sweep scenarios/seed --out reports/baseline"
+
 
 def test_seed_maps_against_the_baseline(repo_root, tmp_path):
     baseline_file = repo_root / "reports" / "baseline" / "results.csv"
-    if not baseline_file.exists():
-        pytest.skip(f"no baseline at {baseline_file} (create it with: archie-sim sweep scenarios/seed --out reports/baseline)")
+    # committed: a missing baseline is a failure, never a silently disabled gate
+    assert baseline_file.is_file(), f"no baseline at {baseline_file} (create it with: {REGENERATE})"
     baseline = read_results(baseline_file)
     planners = [p for p in dict.fromkeys(r.planner for r in baseline) if p.split(":")[0] in available()]
     assert planners, "no planner of the baseline is available"

@@ -10,7 +10,7 @@ from archie_sim.errors import ScenarioError
 from archie_sim.scenario.ompl_circles import circle_scenarios, read_obstacles, read_queries
 from archie_sim.scenario import load_scenarios
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "ompl_circles"
+DATA = Path(__file__).resolve().parent / "data" / "ompl_circles"  # OMPL's raw files (BSD, see README)
 
 
 def _write(folder: Path, obstacles: str, queries: str) -> Path:
@@ -73,7 +73,6 @@ def test_unknown_format_is_a_usage_error(tmp_path):
     assert exit_info.value.code == 2
 
 
-@pytest.mark.skipif(not DATA.is_dir(), reason="OMPL circle data not found beside the repository")
 def test_real_data_gives_100_valid_scenarios(tmp_path):
     assert main(["import", "ompl-circles", str(DATA), "--out", str(tmp_path)]) == 0
     scenarios = load_scenarios([tmp_path])
@@ -85,8 +84,6 @@ def test_real_data_gives_100_valid_scenarios(tmp_path):
 def test_committed_scenarios_match_a_fresh_import(repo_root, tmp_path):
     committed = repo_root / "scenarios" / "ompl_circles"
     assert len(list(committed.glob("*.yaml"))) == 100
-    if not DATA.is_dir():
-        pytest.skip("OMPL circle data not found beside the repository")
     main(["import", "ompl-circles", str(DATA), "--out", str(tmp_path)])
     for path in sorted(committed.iterdir()):
         assert path.read_text() == (tmp_path / path.name).read_text(), path.name

@@ -4,6 +4,7 @@ import sqlite3
 
 import pytest
 
+import archie_sim
 from archie_sim.cli import main
 from archie_sim.export.ompl_db import export_ompl_db
 from archie_sim.results import RunResult
@@ -37,7 +38,7 @@ def test_one_experiment_per_results_file(tmp_path):
     tables = {name for (name,) in _rows(db, "SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
     assert {"experiments", "plannerConfigs", "enums", "runs", "progress", "bestPlannerConfigs",
             "bestPlannerConfigsPerExperiment"} <= tables
-    assert _rows(db, "SELECT name, runcount, timelimit, version FROM experiments") == [("sweep", 2, 0.05, "archie-sim 0.1.0")]
+    assert _rows(db, "SELECT name, runcount, timelimit, version FROM experiments") == [("sweep", 2, 0.05, f"archie-sim {archie_sim.__version__}")]
     assert _rows(db, "SELECT name, settings FROM plannerConfigs ORDER BY id") == [
         ("optimal", ""), ("ompl-rrtstar:time_limit=0.05", "time_limit = 0.05;")]
     runs = _rows(
