@@ -70,10 +70,45 @@ class SleepingPlanner:
         return StraightPlanner().plan(problem)
 
 
+@dataclass(frozen=True)
+class BlockingPlanner:
+    """Plans the straight line for its first `after` calls, then blocks until the file
+    ``GATE/release`` exists (forever, unless a test creates it): a sweep that is certain to
+    be mid-run when it is killed. Calls are counted across processes in the folder `gate`
+    (one file ``call-K`` per call, created atomically); a call that blocks first writes
+    ``GATE/blocked-K``. `poll` is the wait between checks for the release file (seconds)."""
+
+    name: ClassVar[str] = "testing-block"
+    gate: str = ""
+    after: int = 0
+    poll: float = 0.02
+
+    def plan(self, problem: Problem) -> Plan:
+        if not self.gate:
+            raise ValueError("testing-block needs gate=FOLDER")
+        os.makedirs(self.gate, exist_ok=True)
+        call = 0
+        while True:  # claim the next call number: O_EXCL makes the count exact across processes
+            try:
+                os.close(os.open(os.path.join(self.gate, f"call-{call}"), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+                break
+            except FileExistsError:
+                call += 1
+        release = os.path.join(self.gate, "release")
+        if call >= self.after and not os.path.exists(release):
+            with open(os.path.join(self.gate, f"blocked-{call}"), "w"):
+                pass
+            while not os.path.exists(release):
+                time.sleep(self.poll)
+        return StraightPlanner().plan(problem)
+
+
 SPECS: dict[str, PlannerSpec] = {
     "testing-straight": PlannerSpec("testing-straight", "planner.testing:StraightPlanner", "test: straight line", safe=False, complete=False),
     "testing-raise": PlannerSpec("testing-raise", "planner.testing:RaisingPlanner", "test: always raises", safe=False, complete=False),
     "testing-sleep": PlannerSpec("testing-sleep", "planner.testing:SleepingPlanner", "test: sleeps or crashes", safe=False, complete=False),
+    "testing-block": PlannerSpec("testing-block", "planner.testing:BlockingPlanner", "test: blocks after N calls until released",
+                                 safe=False, complete=False),
 }
 
 

@@ -26,10 +26,12 @@ SWEEP_SCRIPT = (
 )
 
 
-def _kill_sweep_after_rows(args, results, rows: int, deadline_s: float) -> None:
-    """Run ``archie-sim ARGS`` (test planners installed) in its own process group, wait
-    until `results` holds `rows` data rows, then SIGKILL the whole group (the sweep, its
-    workers or cluster) mid-run."""
+def _kill_blocked_sweep(args, results, gate, rows: int, deadline_s: float) -> None:
+    """Run ``archie-sim ARGS`` (test planners installed) in its own process group; ARGS use
+    the ``testing-block`` planner with ``gate=GATE``, so the sweep finishes some tasks and then
+    blocks for good. Once `results` holds `rows` data rows and a call has blocked, SIGKILL the
+    whole group (the sweep, its workers or cluster): a kill that always lands mid-sweep.
+    `deadline_s` only bounds a sweep that never gets there (a failure)."""
     import os
     import signal
     import subprocess
@@ -41,19 +43,21 @@ def _kill_sweep_after_rows(args, results, rows: int, deadline_s: float) -> None:
     deadline = time.monotonic() + deadline_s
     try:
         while time.monotonic() < deadline:
-            if results.exists() and len(results.read_bytes().splitlines()) >= 1 + rows:
+            blocked = any(Path(gate).glob("blocked-*"))
+            if blocked and results.exists() and len(results.read_bytes().splitlines()) >= 1 + rows:
                 break
             if process.poll() is not None:
                 pytest.fail(f"sweep ended before it was killed: {process.stderr.read().decode()[-2000:]}")
             time.sleep(0.02)
         else:
-            pytest.fail("no rows within the deadline")
+            pytest.fail(f"the sweep did not reach {rows} rows and a blocked call within {deadline_s} s")
         os.killpg(process.pid, signal.SIGKILL)
     finally:
         process.wait(timeout=30)
+        process.stderr.close()
 
 
 @pytest.fixture
-def kill_sweep_after_rows():
-    """`_kill_sweep_after_rows(args, results, rows, deadline_s)`: a sweep interrupted mid-run."""
-    return _kill_sweep_after_rows
+def kill_blocked_sweep():
+    """`_kill_blocked_sweep(args, results, gate, rows, deadline_s)`: a sweep killed mid-run."""
+    return _kill_blocked_sweep

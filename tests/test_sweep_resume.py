@@ -1,45 +1,58 @@
-"""`--resume` after a killed sweep: no duplicates, no lost rows."""
+"""`--resume` after a killed sweep (local pool, or the client of a ``dask-local`` sweep): no
+duplicates, no lost rows, and paths.jsonl still has every finished run's path.
+
+The kill is deterministic: the ``testing-block`` planner lets the first `FINISHED` scenarios
+through and then blocks until released, so the sweep is always stuck mid-run when it is
+killed, with exactly `FINISHED` scenarios' rows written."""
 
 import io
 
-from archie_sim.scenario.generate import generate_scenarios
+import pytest
+
 from archie_sim.results import read_results
 from archie_sim.scenario import save_scenario
+from archie_sim.scenario.generate import generate_scenarios
 from archie_sim.sweep import SweepOptions, run_sweep
+from archie_sim.sweep.folder import SweepDir, read_artifacts
 from planner import registry, testing
 
-PLANNERS = ["testing-straight", "testing-sleep:seconds=0.15"]
+COUNT = 12
+FINISHED = 3
 
 
-def test_resume_after_kill(tmp_path, monkeypatch, kill_sweep_after_rows):
+@pytest.mark.parametrize("executor", ["local", "dask-local"])
+def test_resume_after_kill(tmp_path, monkeypatch, kill_blocked_sweep, executor):
+    if executor == "dask-local":
+        pytest.importorskip("distributed")
     monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
+    gate = tmp_path / "gate"
+    planners = ["testing-straight", f"testing-block:after={FINISHED},gate={gate}"]
     maps = tmp_path / "maps"
-    for scenario in generate_scenarios(12, 3, seed=5):
+    for scenario in generate_scenarios(COUNT, 3, seed=5):
         save_scenario(scenario, maps / f"{scenario.name}.yaml")
     out = tmp_path / "out"
-    args = ["sweep", str(maps), "--planners", ",".join(PLANNERS), "--no-sim", "--repeats", "1",
-            "--jobs", "1", "--plots", "none", "--out", str(out)]
+    args = ["sweep", str(maps), "--planners", ",".join(planners), "--no-sim", "--repeats", "1",
+            "--executor", executor, "--jobs", "2", "--time-limit", "600", "--plots", "none", "--out", str(out)]
     results = out / "results.csv"
-    kill_sweep_after_rows(args, results, 3 * len(PLANNERS), 60)
+    kill_blocked_sweep(args, results, gate, FINISHED * len(planners), 120)
     before = read_results(results)
-    assert 3 <= len(before) // len(PLANNERS) < 12, "killed too late to test resuming"
+    assert len(before) == FINISHED * len(planners)  # every further task is blocked: no more rows
 
-    resumed = run_sweep(
-        SweepOptions(paths=(str(maps),), planners=tuple(PLANNERS), out=out, simulate=False, repeats=1,
-                     jobs=2, resume=True, plots="none"),
-        stream=io.StringIO(),
-    )
+    (gate / "release").touch()  # from now on testing-block plans at once
+    options = dict(paths=(str(maps),), planners=tuple(planners), out=out, simulate=False, repeats=1,
+                   resume=True, plots="none", executor=executor)
+    resumed = run_sweep(SweepOptions(jobs=2, **options), stream=io.StringIO())
     after = read_results(results)
     keys = [r.key for r in after]
-    assert len(keys) == len(set(keys)) == 12 * len(PLANNERS)
+    assert len(keys) == len(set(keys)) == COUNT * len(planners)
     assert resumed.skipped == len({r.key for r in before}) and resumed.ran == len(keys) - resumed.skipped
     by_key = {r.key: r for r in after}
     for row in before:  # finished rows are kept as they were
         assert by_key[row.key] == row
     assert all(r.status == "solved" for r in after)
-    again = run_sweep(
-        SweepOptions(paths=(str(maps),), planners=tuple(PLANNERS), out=out, simulate=False, repeats=1,
-                     jobs=1, resume=True, plots="none"),
-        stream=io.StringIO(),
-    )
+    artifacts = read_artifacts(SweepDir(out))
+    assert len(artifacts.scenarios) == COUNT
+    assert {(s, p) for s, paths in artifacts.paths.items() for p in paths} == set(keys)
+
+    again = run_sweep(SweepOptions(jobs=1, **options), stream=io.StringIO())
     assert again.ran == 0 and len(read_results(results)) == len(keys)
