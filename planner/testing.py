@@ -76,7 +76,7 @@ class BlockingPlanner:
     ``GATE/release`` exists (forever, unless a test creates it): a sweep that is certain to
     be mid-run when it is killed. Calls are counted across processes in the folder `gate`
     (one file ``call-K`` per call, created atomically); a call that blocks first writes
-    ``GATE/blocked-K``. `poll` is the wait between checks for the release file (seconds)."""
+    ``GATE/blocked-K`` holding its process id. `poll` is the wait between checks for the release file (seconds)."""
 
     name: ClassVar[str] = "testing-block"
     gate: str = ""
@@ -96,8 +96,8 @@ class BlockingPlanner:
                 call += 1
         release = os.path.join(self.gate, "release")
         if call >= self.after and not os.path.exists(release):
-            with open(os.path.join(self.gate, f"blocked-{call}"), "w"):
-                pass
+            with open(os.path.join(self.gate, f"blocked-{call}"), "w") as marker:
+                marker.write(f"{os.getpid()}\n")
             while not os.path.exists(release):
                 time.sleep(self.poll)
         return StraightPlanner().plan(problem)

@@ -69,10 +69,11 @@ def test_dask_local_gives_the_same_rows_as_the_local_pool(scenarios, tmp_path):
 
 
 def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, cluster, testing_planners):
-    import distributed
-
+    """Every testing-block call blocks until released, so the worker killed is certainly
+    running a task: it is killed first, then the calls are released."""
+    gate = tmp_path / "gate"
     out = tmp_path / "killed"
-    planners = ("testing-sleep:seconds=0.4", "optimal")
+    planners = (f"testing-block:after=0,gate={gate}", "optimal")
     done = {}
 
     def sweep():
@@ -80,19 +81,15 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, 
 
     runner = threading.Thread(target=sweep)
     runner.start()
-    with distributed.Client(cluster.scheduler_address, set_as_default=False) as client:
-        # wait until tasks are running, then kill the worker process running one of them
-        deadline = time.time() + 60
-        victim = None
-        while time.time() < deadline and victim is None:
-            busy = [w for w, keys in client.processing().items() if keys]
-            if busy:
-                victim = busy[0]
-            else:
-                time.sleep(0.05)
-        assert victim is not None, "no task ever started"
-        pids = client.run(os.getpid)
-        os.kill(pids[victim], signal.SIGKILL)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(gate.glob("blocked-*")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        blocked = sorted(gate.glob("blocked-*"))
+        assert blocked, "no task ever started"
+        os.kill(int(blocked[0].read_text()), signal.SIGKILL)  # the worker process running that task
+    finally:
+        (gate / "release").touch()
     runner.join(timeout=180)
     assert not runner.is_alive()
     rows = _rows(out / "results.csv")
@@ -100,17 +97,17 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, 
     assert len(keys) == len(set(keys)) == 12
     # the interrupted task was re-run on another worker: nothing lost, nothing failed
     assert all(r["status"] == "solved" for r in rows), [r["error"] for r in rows if r["status"] != "solved"]
+    assert len(list(gate.glob("call-*"))) >= 6 + 1  # one call per scenario, and the re-run
 
 
 def test_a_task_past_its_timeout_is_reported_and_stopped(cluster):
     from archie_sim.sweep.executors.dask import DaskExecutor
 
     executor = DaskExecutor(scheduler=cluster.scheduler_address, retries=0)
-    began = time.perf_counter()
-    outcomes = {d.task: d for d in executor.map_unordered(time.sleep, [0.1, 60.0, 0.2], timeout=3.0)}
-    assert time.perf_counter() - began < 40
+    # a task of an hour: if the timeout did not stop it, pytest-timeout fails the test
+    outcomes = {d.task: d for d in executor.map_unordered(time.sleep, [0.1, 3600.0, 0.2], timeout=3.0)}
     assert outcomes[0.1].ok and outcomes[0.2].ok
-    slow = outcomes[60.0]
+    slow = outcomes[3600.0]
     assert slow.timed_out and not slow.ok and "limit 3 s" in slow.error
 
 
