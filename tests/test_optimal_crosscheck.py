@@ -9,8 +9,13 @@ own rotation phase, so no two polygons share exactly collinear edges (a known tr
 extremitypathfinder). The optimum must lie between the two bounds, and the bounds must be
 close (the library really found the polygon optimum). Maps are small (at most 6 disks):
 polygon preparation is slow.
+
+pyvisgraph runs in the default suite. extremitypathfinder (2.7) needs numpy < 2, so it cannot
+share the project's environment; its half of the test runs in a venv of its own, with
+``tests/crosscheck_epf.sh`` (it skips elsewhere, saying so).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -52,12 +57,16 @@ def merged_obstacles(problem: Problem, circumscribed: bool, seed: int):
     return rings, union
 
 
+MAP_COUNT = 6
+
+
+@functools.cache
 def maps():
     """Small seeded maps: 1-6 disks, often overlapping, start and goal well clear of the
     circumscribed polygons, the straight line blocked."""
     rng = np.random.default_rng(20240601)
     out = []
-    while len(out) < 6:
+    while len(out) < MAP_COUNT:
         n = int(rng.integers(1, 7))
         centres = rng.uniform(-2.0, 2.0, (n, 2))
         radii = rng.uniform(0.3, 1.0, n)
@@ -70,10 +79,7 @@ def maps():
         result = PLANNER.plan(problem)
         if result.solved and len(result.pieces) > 1:
             out.append((problem, result))
-    return out
-
-
-MAPS = maps()
+    return tuple(out)
 
 
 def pyvisgraph_length(problem: Problem, rings):
@@ -86,7 +92,8 @@ def pyvisgraph_length(problem: Problem, rings):
 
 
 def extremitypathfinder_length(problem: Problem, rings):
-    epf = pytest.importorskip("extremitypathfinder", reason="extremitypathfinder is not installed")
+    epf = pytest.importorskip("extremitypathfinder", reason="extremitypathfinder is not installed (it needs "
+                              "numpy < 2): run tests/crosscheck_epf.sh")
     env = epf.PolygonEnvironment()
     box = 20.0
     env.store([(-box, -box), (box, -box), (box, box), (-box, box)], rings, validate=True)
@@ -98,9 +105,9 @@ LIBRARIES = {"pyvisgraph": pyvisgraph_length, "extremitypathfinder": extremitypa
 
 
 @pytest.mark.parametrize("library", sorted(LIBRARIES))
-@pytest.mark.parametrize("index", range(len(MAPS)))
+@pytest.mark.parametrize("index", range(MAP_COUNT))
 def test_optimum_lies_between_inscribed_and_circumscribed_polygon_paths(library, index):
-    problem, result = MAPS[index]
+    problem, result = maps()[index]
     shortest = LIBRARIES[library]
     lower_rings, _ = merged_obstacles(problem, circumscribed=False, seed=index)
     upper_rings, upper_union = merged_obstacles(problem, circumscribed=True, seed=index)

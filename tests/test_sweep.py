@@ -69,7 +69,7 @@ def test_sweep_writes_every_file_and_the_same_rows_twice(tmp_path, two_scenarios
 
 def test_raising_sleeping_and_crashing_planners_become_rows(tmp_path, two_scenarios, fake_planners):
     planners = ["testing-raise", "testing-sleep:seconds=30", "testing-straight"]
-    outcome = _sweep(two_scenarios, tmp_path / "out", planners, time_limit=0.5)
+    outcome = _sweep(two_scenarios, tmp_path / "out", planners, time_limit=2.0)  # ample for the others
     rows = {(r.scenario, r.planner): r for r in read_results(outcome.sweep.results)}
     assert len(rows) == 6
     for (scenario, planner), row in rows.items():
