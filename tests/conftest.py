@@ -20,6 +20,14 @@ def seed_scenarios():
     return load_scenarios([SEED_DIR])
 
 
+@pytest.fixture
+def testing_planners(monkeypatch):
+    """The test planners of `planner.testing` added to the registry, for this test only."""
+    from planner import registry, testing
+
+    monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
+
+
 SWEEP_SCRIPT = (
     "import sys; from planner import testing; testing.install(); "
     "from archie_sim.cli import main; sys.exit(main(sys.argv[1:]))"

@@ -30,13 +30,6 @@ def scenarios(tmp_path):
 
 
 @pytest.fixture
-def testing_planners(monkeypatch):
-    from planner import registry, testing
-
-    monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
-
-
-@pytest.fixture
 def cluster():
     distributed = pytest.importorskip("distributed")
     import logging
@@ -85,9 +78,9 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, 
         deadline = time.monotonic() + 120
         while not list(gate.glob("blocked-*")) and time.monotonic() < deadline:
             time.sleep(0.02)
-        blocked = sorted(gate.glob("blocked-*"))
+        blocked = list(gate.glob("blocked-*"))
         assert blocked, "no task ever started"
-        os.kill(int(blocked[0].read_text()), signal.SIGKILL)  # the worker process running that task
+        os.kill(int(min(blocked).read_text()), signal.SIGKILL)  # the worker process running that task
     finally:
         (gate / "release").touch()
     runner.join(timeout=180)
@@ -143,7 +136,8 @@ def test_without_the_extra_one_line_says_how_to_install(monkeypatch, tmp_path, c
     from archie_sim import cli
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    code = cli.main(["sweep", str(repo_root / "scenarios" / "seed"), "--no-sim", "--executor", "dask-local", "--out", str(tmp_path / "o")])
+    seed = str(repo_root / "scenarios" / "seed")
+    code = cli.main(["sweep", seed, "--no-sim", "--executor", "dask-local", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and 'pip install -e ".[dask]"' in err[0]
@@ -153,7 +147,8 @@ def test_dask_needs_a_scheduler_address(tmp_path, capsys, repo_root):
     pytest.importorskip("distributed")
     from archie_sim import cli
 
-    code = cli.main(["sweep", str(repo_root / "scenarios" / "seed"), "--no-sim", "--executor", "dask", "--out", str(tmp_path / "o")])
+    seed = str(repo_root / "scenarios" / "seed")
+    code = cli.main(["sweep", seed, "--no-sim", "--executor", "dask", "--out", str(tmp_path / "o")])
     assert code == 2
     assert "--scheduler" in capsys.readouterr().err
 

@@ -38,7 +38,8 @@ def test_one_experiment_per_results_file(tmp_path):
     tables = {name for (name,) in _rows(db, "SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
     assert {"experiments", "plannerConfigs", "enums", "runs", "progress", "bestPlannerConfigs",
             "bestPlannerConfigsPerExperiment"} <= tables
-    assert _rows(db, "SELECT name, runcount, timelimit, version FROM experiments") == [("sweep", 2, 0.05, f"archie-sim {archie_sim.__version__}")]
+    experiments = _rows(db, "SELECT name, runcount, timelimit, version FROM experiments")
+    assert experiments == [("sweep", 2, 0.05, f"archie-sim {archie_sim.__version__}")]
     assert _rows(db, "SELECT name, settings FROM plannerConfigs ORDER BY id") == [
         ("optimal", ""), ("ompl-rrtstar:time_limit=0.05", "time_limit = 0.05;")]
     runs = _rows(

@@ -162,7 +162,8 @@ def test_no_longer_than_a_grid_path_and_complete(problem):
         assert result.length >= straight(problem) - 1e-9
 
 
-OTHERS = [name for name in registry.names() if name != "optimal" and not name.startswith("ompl")]  # no skip: all numpy-only
+# every other numpy-only planner, registered or not: an import error fails, never skips
+OTHERS = [name for name in registry.names() if name != "optimal" and not name.startswith("ompl")]
 
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])

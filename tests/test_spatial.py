@@ -7,6 +7,7 @@ Metres. A segment *enters* (is blocked by) a disk when it comes closer to the ce
 limit) are filtered out with `assume`: these tests judge the logic, not the last bit.
 """
 
+import itertools
 import math
 from unittest import mock
 
@@ -113,12 +114,15 @@ def test_walk_worked_examples():
 def test_walk_visits_every_crossed_cell_in_order_and_no_other(a, b, cell, origin):
     grid = DiskGrid(np.zeros((0, 2)), np.zeros(0), cell, origin)
     walk = list(grid.walk(a, b))
-    key = lambda p: (math.floor((p[0] - origin[0]) / cell), math.floor((p[1] - origin[1]) / cell))  # noqa: E731
+    def key(p):
+        return math.floor((p[0] - origin[0]) / cell), math.floor((p[1] - origin[1]) / cell)
+
+
     assert walk[0] == key(a)
     on_edge = any(abs(v - round(v)) < 1e-9 for v in ((b[0] - origin[0]) / cell, (b[1] - origin[1]) / cell))
     assert walk[-1] == key(b) or on_edge  # b on a cell edge: the walk may end in the cell beside
     assert len(walk) == len(set(walk))
-    for (x0, y0), (x1, y1) in zip(walk, walk[1:]):  # a 4-connected staircase, one cell a step
+    for (x0, y0), (x1, y1) in itertools.pairwise(walk):  # a 4-connected staircase, one cell a step
         assert abs(x1 - x0) + abs(y1 - y0) == 1
         assert (x1 - x0) * (b[0] - a[0]) >= 0 and (y1 - y0) * (b[1] - a[1]) >= 0
     assert cells_crossed(a, b, cell, origin) <= set(walk)

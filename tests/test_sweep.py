@@ -11,12 +11,6 @@ from archie_sim.scenario import save_scenario
 from archie_sim.sweep import SweepOptions, parse_budgets, resolve_planners, run_sweep
 from archie_sim.sweep.progress import Progress
 from archie_sim.errors import ArchieError
-from planner import registry, testing
-
-
-@pytest.fixture
-def fake_planners(monkeypatch):
-    monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
 
 
 @pytest.fixture
@@ -43,7 +37,7 @@ def _untimed(rows):
     return [dataclasses.replace(r, **{c: None for c in TIMING_COLUMNS}) for r in rows]
 
 
-def test_sweep_writes_every_file_and_the_same_rows_twice(tmp_path, two_scenarios, fake_planners):
+def test_sweep_writes_every_file_and_the_same_rows_twice(tmp_path, two_scenarios, testing_planners):
     planners = ["testing-straight", "optimal"]
     first = _sweep(two_scenarios, tmp_path / "a", planners)
     second = _sweep(two_scenarios, tmp_path / "b", planners)
@@ -67,7 +61,7 @@ def test_sweep_writes_every_file_and_the_same_rows_twice(tmp_path, two_scenarios
     assert meta["packages"]["numpy"]
 
 
-def test_raising_sleeping_and_crashing_planners_become_rows(tmp_path, two_scenarios, fake_planners):
+def test_raising_sleeping_and_crashing_planners_become_rows(tmp_path, two_scenarios, testing_planners):
     planners = ["testing-raise", "testing-sleep:seconds=30", "testing-straight"]
     outcome = _sweep(two_scenarios, tmp_path / "out", planners, time_limit=2.0)  # ample for the others
     rows = {(r.scenario, r.planner): r for r in read_results(outcome.sweep.results)}
@@ -81,7 +75,7 @@ def test_raising_sleeping_and_crashing_planners_become_rows(tmp_path, two_scenar
             assert row.status == "solved"
 
 
-def test_a_dying_worker_loses_only_its_scenario(tmp_path, two_scenarios, fake_planners):
+def test_a_dying_worker_loses_only_its_scenario(tmp_path, two_scenarios, testing_planners):
     outcome = _sweep(two_scenarios, tmp_path / "out", ["testing-straight", "testing-sleep:crash=true"])
     rows = read_results(outcome.sweep.results)
     assert len(rows) == 4
@@ -93,7 +87,7 @@ def test_a_dying_worker_loses_only_its_scenario(tmp_path, two_scenarios, fake_pl
     assert all(r.status == "error" and "worker process died" in r.error for r in straight)
 
 
-def test_budgets_expand_planners_with_a_time_limit(fake_planners):
+def test_budgets_expand_planners_with_a_time_limit(testing_planners):
     refs = resolve_planners(["testing-straight", "testing-raise"], parse_budgets("0.01,1"))
     assert [r.label for r in refs] == [
         "testing-straight:time_limit=0.01", "testing-straight:time_limit=1.0", "testing-raise"]

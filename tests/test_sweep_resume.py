@@ -14,17 +14,15 @@ from archie_sim.scenario import save_scenario
 from archie_sim.scenario.generate import generate_scenarios
 from archie_sim.sweep import SweepOptions, run_sweep
 from archie_sim.sweep.folder import SweepDir, read_artifacts
-from planner import registry, testing
 
 COUNT = 12
 FINISHED = 3
 
 
 @pytest.mark.parametrize("executor", ["local", "dask-local"])
-def test_resume_after_kill(tmp_path, monkeypatch, kill_blocked_sweep, executor):
+def test_resume_after_kill(tmp_path, testing_planners, kill_blocked_sweep, executor):
     if executor == "dask-local":
         pytest.importorskip("distributed")
-    monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
     gate = tmp_path / "gate"
     planners = ["testing-straight", f"testing-block:after={FINISHED},gate={gate}"]
     maps = tmp_path / "maps"
