@@ -235,7 +235,8 @@ def test_directed_tangents_touch_both_circles():
                 ccw1 = cross(p1[k] - c1, direction)
                 ccw2 = cross(p2[k] - centres[k], direction)
                 assert np.sign(ccw1) == s1 and np.sign(ccw2) == s2
-            # the last circle is inside circle 1's reach: only some tangents exist
+            # the last circle lies inside circle 1 (0.54 m + 0.3 m < 1 m): no tangent at all
+            assert not valid[2]
     valid, *_ = directed_tangents(c1, r1, 1, centres[2:], radii[2:], -1)
     assert not valid[0]  # inner tangent of overlapping circles does not exist
 
