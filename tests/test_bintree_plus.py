@@ -214,6 +214,7 @@ def test_generated_maps_with_clusters_are_safe_and_complete():
         plan = PLUS.plan(problem)
         if optimum.solved:
             assert_sound(problem, plan, optimum)
+            assert plan.stats["fallback"] == 0, f"{scenario.name}: {plan.stats['fallback_reason']}"
         else:
             assert plan.status is optimum.status
 
