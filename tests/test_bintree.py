@@ -179,8 +179,12 @@ def test_invalid_end_points():
     assert BintreePlanner().plan(Problem.from_disks([0.5, 0], [3, 0], disks)).status is PlanStatus.INVALID_START
     assert BintreePlanner().plan(Problem.from_disks([-3, 0], [0, 0.2], disks)).status is PlanStatus.INVALID_GOAL
     assert BintreePlanner().plan(Problem.from_disks([np.nan, 0], [3, 0], disks)).status is PlanStatus.INVALID_START
-    on_boundary = BintreePlanner().plan(Problem.from_disks([-1, 0], [3, 0], disks))  # touching is allowed
-    assert on_boundary.status in (PlanStatus.SOLVED, PlanStatus.ABORTED)
+    on_boundary = Problem.from_disks([-1, 0], [3, 0], disks)  # touching is allowed: a valid start
+    assert on_boundary.endpoint_status() is None
+    # the seed's tangents from a point on the circle are degenerate, so its only branches fail:
+    # it aborts (faithfully), and never calls the start invalid
+    plan = BintreePlanner().plan(on_boundary)
+    assert plan.status is PlanStatus.ABORTED and "every branch failed" in plan.message
 
 
 def test_wall_of_overlapping_disks_aborts():
