@@ -30,13 +30,6 @@ def scenarios(tmp_path):
 
 
 @pytest.fixture
-def testing_planners(monkeypatch):
-    from planner import registry, testing
-
-    monkeypatch.setattr(registry, "SPECS", {**registry.SPECS, **testing.SPECS})
-
-
-@pytest.fixture
 def cluster():
     distributed = pytest.importorskip("distributed")
     import logging
@@ -69,10 +62,11 @@ def test_dask_local_gives_the_same_rows_as_the_local_pool(scenarios, tmp_path):
 
 
 def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, cluster, testing_planners):
-    import distributed
-
+    """Every testing-block call blocks until released, so the worker killed is certainly
+    running a task: it is killed first, then the calls are released."""
+    gate = tmp_path / "gate"
     out = tmp_path / "killed"
-    planners = ("testing-sleep:seconds=0.4", "optimal")
+    planners = (f"testing-block:after=0,gate={gate}", "optimal")
     done = {}
 
     def sweep():
@@ -80,19 +74,15 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, 
 
     runner = threading.Thread(target=sweep)
     runner.start()
-    with distributed.Client(cluster.scheduler_address, set_as_default=False) as client:
-        # wait until tasks are running, then kill the worker process running one of them
-        deadline = time.time() + 60
-        victim = None
-        while time.time() < deadline and victim is None:
-            busy = [w for w, keys in client.processing().items() if keys]
-            if busy:
-                victim = busy[0]
-            else:
-                time.sleep(0.05)
-        assert victim is not None, "no task ever started"
-        pids = client.run(os.getpid)
-        os.kill(pids[victim], signal.SIGKILL)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(gate.glob("blocked-*")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        blocked = list(gate.glob("blocked-*"))
+        assert blocked, "no task ever started"
+        os.kill(int(min(blocked).read_text()), signal.SIGKILL)  # the worker process running that task
+    finally:
+        (gate / "release").touch()
     runner.join(timeout=180)
     assert not runner.is_alive()
     rows = _rows(out / "results.csv")
@@ -100,17 +90,17 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, 
     assert len(keys) == len(set(keys)) == 12
     # the interrupted task was re-run on another worker: nothing lost, nothing failed
     assert all(r["status"] == "solved" for r in rows), [r["error"] for r in rows if r["status"] != "solved"]
+    assert len(list(gate.glob("call-*"))) >= 6 + 1  # one call per scenario, and the re-run
 
 
 def test_a_task_past_its_timeout_is_reported_and_stopped(cluster):
     from archie_sim.sweep.executors.dask import DaskExecutor
 
     executor = DaskExecutor(scheduler=cluster.scheduler_address, retries=0)
-    began = time.perf_counter()
-    outcomes = {d.task: d for d in executor.map_unordered(time.sleep, [0.1, 60.0, 0.2], timeout=3.0)}
-    assert time.perf_counter() - began < 40
+    # a task of an hour: if the timeout did not stop it, pytest-timeout fails the test
+    outcomes = {d.task: d for d in executor.map_unordered(time.sleep, [0.1, 3600.0, 0.2], timeout=3.0)}
     assert outcomes[0.1].ok and outcomes[0.2].ok
-    slow = outcomes[60.0]
+    slow = outcomes[3600.0]
     assert slow.timed_out and not slow.ok and "limit 3 s" in slow.error
 
 
@@ -142,21 +132,23 @@ def test_bounded_window_streams_many_tasks(cluster):
     assert seen == 200
 
 
-def test_without_the_extra_one_line_says_how_to_install(monkeypatch, tmp_path, capsys):
+def test_without_the_extra_one_line_says_how_to_install(monkeypatch, tmp_path, capsys, repo_root):
     from archie_sim import cli
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    code = cli.main(["sweep", "scenarios/seed", "--no-sim", "--executor", "dask-local", "--out", str(tmp_path / "o")])
+    seed = str(repo_root / "scenarios" / "seed")
+    code = cli.main(["sweep", seed, "--no-sim", "--executor", "dask-local", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and 'pip install -e ".[dask]"' in err[0]
 
 
-def test_dask_needs_a_scheduler_address(tmp_path, capsys):
+def test_dask_needs_a_scheduler_address(tmp_path, capsys, repo_root):
     pytest.importorskip("distributed")
     from archie_sim import cli
 
-    code = cli.main(["sweep", "scenarios/seed", "--no-sim", "--executor", "dask", "--out", str(tmp_path / "o")])
+    seed = str(repo_root / "scenarios" / "seed")
+    code = cli.main(["sweep", seed, "--no-sim", "--executor", "dask", "--out", str(tmp_path / "o")])
     assert code == 2
     assert "--scheduler" in capsys.readouterr().err
 
