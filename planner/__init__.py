@@ -5,6 +5,8 @@ by name), `planner.check` (exact clearance of a path).
 """
 
 from planner.errors import ArchieError, PlannerError, ProblemError
-from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Segment
+from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Query, Segment, World
 
-__all__ = ["ArchieError", "PlannerError", "ProblemError", "TOL", "Arc", "Plan", "PlanStatus", "Problem", "Segment"]
+__all__ = [
+    "ArchieError", "PlannerError", "ProblemError", "TOL", "Arc", "Plan", "PlanStatus", "Problem", "Query", "Segment", "World",
+]

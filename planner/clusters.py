@@ -20,7 +20,8 @@ _PYTHON_BELOW = 32  # up to this many disks, `angular_extent` runs in plain Pyth
 class DiskClusters:
     """Lazy connected components of overlapping disks ``centres (N, 2)``, ``radii (N,)``.
 
-    A per-call helper with caches (not a value): make one per planning problem.
+    A helper with caches (not a value), made once per world (`planner.problem.World.derived`):
+    the components it has found stay valid for every later query on the same disks.
     """
 
     def __init__(self, centres: np.ndarray, radii: np.ndarray) -> None:
@@ -44,7 +45,7 @@ class DiskClusters:
 
     @property
     def found(self) -> int:
-        """How many clusters have been found so far."""
+        """How many clusters have been found so far (by every caller of this instance)."""
         return len(self._members)
 
     def _grow(self, seed: int) -> None:

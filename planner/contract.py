@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.check import polyline_clearance
-from planner.problem import TOL, Plan, PlanStatus, Problem, polyline_length
+from planner.problem import TOL, Plan, PlanStatus, Problem, Query, polyline_length
 from planner.registry import PlannerSpec
 
 
@@ -55,11 +55,12 @@ def check_plan(spec: PlannerSpec, problem: Problem, plan: Plan, optimum: Plan | 
 
 
 def endpoint_variants(problem: Problem) -> list[Problem]:
-    """The problem with its start, then its goal, moved to the centre of the first disk."""
+    """The problem with its start, then its goal, moved to the centre of the first disk (two
+    queries on the same world)."""
     if problem.n_disks == 0 or problem.radii[0] <= TOL:
         return []
     centre = problem.centres[0]
     return [
-        Problem(centre, problem.goal, problem.centres, problem.radii),
-        Problem(problem.start, centre, problem.centres, problem.radii),
+        Problem(world=problem.world, query=Query(centre, problem.goal)),
+        Problem(world=problem.world, query=Query(problem.start, centre)),
     ]

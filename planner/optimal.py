@@ -40,7 +40,7 @@ from typing import ClassVar
 import numpy as np
 
 from planner.geometry import segment_points_distance, segments_points_distance
-from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Segment
+from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Segment, World
 from planner.spatial import DiskGrid
 from planner.tangents import directed_tangents
 
@@ -128,9 +128,38 @@ class _Circle:
     verified: list  # segment already known to be free
 
 
+class _Prepared:
+    """What `optimal` derives from a world once and shares between its queries: the reduced
+    disks (`reduce_disks`), their coordinates as plain lists, the neighbour cache of
+    `_Search.neighbours` and the uniform grid of long-segment blocking tests."""
+
+    def __init__(self, world: World) -> None:
+        index = reduce_disks(world.centres, world.radii)
+        self.index = index
+        self.c = world.centres[index]
+        self.r = world.radii[index]
+        self.n = len(index)
+        self.rmax = float(self.r.max()) if self.n else 0.0
+        self.cx = self.c[:, 0].tolist()
+        self.cy = self.c[:, 1].tolist()
+        self.rl = self.r.tolist()
+        self.neighbours: dict[int, tuple] = {}
+        self._grid: DiskGrid | None = None
+
+    @classmethod
+    def of(cls, world: World) -> _Prepared:
+        return world.derived("optimal.prepared", cls)
+
+    def grid(self) -> DiskGrid:
+        """The uniform grid over the reduced disks (built on first use)."""
+        if self._grid is None:
+            self._grid = DiskGrid.build(self.c, self.r)
+        return self._grid
+
+
 class _Search:
-    """One planning call (mutable working state; a backward search shares only the prepared
-    disks and the neighbour cache of its forward search)."""
+    """One planning call (mutable working state over the world's `_Prepared` disks; a
+    backward search shares them with its forward search)."""
 
     def __init__(self, planner: OptimalPlanner, problem: Problem, shared: "_Search | None" = None) -> None:
         """A search from `problem.start` to `problem.goal`; with `shared`, the search from the
@@ -140,24 +169,15 @@ class _Search:
         ends = (problem.start, problem.goal) if shared is None else (problem.goal, problem.start)
         self.start = np.array(ends[0], dtype=float)
         self.goal = np.array(ends[1], dtype=float)
-        if shared is not None:
-            for name in ("index", "c", "r", "n", "rmax", "eager", "reach", "grid", "cx", "cy", "rl", "_neighbours"):
-                setattr(self, name, getattr(shared, name))
-        else:
-            index = reduce_disks(problem.centres, problem.radii)
-            self.index = index
-            self.c = problem.centres[index]
-            self.r = problem.radii[index]
-            self.n = len(index)
-            self.rmax = float(self.r.max()) if self.n else 0.0
-            self.eager = self.n <= planner.eager_disks
-            reach = planner.local_reach if planner.local_reach is not None else 4.0 * self.rmax
-            self.reach = float(reach)
-            self.grid = None if self.eager else DiskGrid.build(self.c, self.r)
-            self.cx = self.c[:, 0].tolist()
-            self.cy = self.c[:, 1].tolist()
-            self.rl = self.r.tolist()
-            self._neighbours: dict[int, tuple] = {}
+        prepared: _Prepared = _Prepared.of(problem.world) if shared is None else shared.prepared
+        self.prepared: _Prepared = prepared
+        self.index, self.c, self.r, self.n, self.rmax = prepared.index, prepared.c, prepared.r, prepared.n, prepared.rmax
+        self.cx, self.cy, self.rl = prepared.cx, prepared.cy, prepared.rl
+        self._neighbours = prepared.neighbours
+        self.eager = self.n <= planner.eager_disks
+        reach = planner.local_reach if planner.local_reach is not None else 4.0 * self.rmax
+        self.reach = float(reach)
+        self.grid = None if self.eager else prepared.grid()
         self.circles: dict[tuple[int, int], _Circle] = {}
         self.made: set[int] = set()
         self._target_arrays = None

@@ -1,4 +1,4 @@
-"""The values that travel between planners: `Problem` in, `Plan` out.
+"""The values that travel between planners: `Problem` (a `World` and a `Query`) in, `Plan` out.
 
 Conventions used throughout `planner`: lengths in metres, angles in radians, angles measured
 counter-clockwise from the +x axis, sweeps positive counter-clockwise. Arrays are float64 and
@@ -9,7 +9,10 @@ inflated by the robot footprint and margin).
 from __future__ import annotations
 
 import enum
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Mapping, Union
 
@@ -45,40 +48,67 @@ def _point(value, what: str) -> np.ndarray:
     return point
 
 
-@dataclass(frozen=True, eq=False)
-class Problem:
-    """A start, a goal and N planning disks (centres ``(N, 2)``, radii ``(N,)``, metres).
+def _disk_arrays(centres, radii) -> tuple[np.ndarray, np.ndarray]:
+    centres = np.array(centres, dtype=float).reshape(-1, 2)
+    radii = np.array(radii, dtype=float).reshape(-1)
+    if centres.shape[0] != radii.shape[0]:
+        raise ProblemError(f"{centres.shape[0]} centres but {radii.shape[0]} radii")
+    if not (np.all(np.isfinite(centres)) and np.all(np.isfinite(radii))):
+        raise ProblemError("disk centres and radii must be finite")
+    if np.any(radii < 0):
+        raise ProblemError("disk radii must not be negative")
+    centres.setflags(write=False)
+    radii.setflags(write=False)
+    return centres, radii
 
-    Disks may overlap, nest or coincide. Start and goal may be anywhere (also inside a disk
-    or non-finite): planners report that through `endpoint_status`, never by raising.
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """N planning disks (centres ``(N, 2)``, radii ``(N,)``, metres) and what planners derive
+    from them once (OMPL's space information, without the query).
+
+    Disks may overlap, nest or coincide. `derived` keeps structures built from the disks
+    (reductions, spatial indexes, clusters) for every later query on the same world; `World.of`
+    returns one shared instance per distinct disk content in a process, so that two problems
+    read from two files with the same obstacles share those structures. A world pickles as
+    its disks (the derived structures are rebuilt where needed).
     """
 
-    start: np.ndarray
-    goal: np.ndarray
     centres: np.ndarray
     radii: np.ndarray
+    _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", _point(self.start, "start"))
-        object.__setattr__(self, "goal", _point(self.goal, "goal"))
-        centres = np.array(self.centres, dtype=float).reshape(-1, 2)
-        radii = np.array(self.radii, dtype=float).reshape(-1)
-        if centres.shape[0] != radii.shape[0]:
-            raise ProblemError(f"{centres.shape[0]} centres but {radii.shape[0]} radii")
-        if not (np.all(np.isfinite(centres)) and np.all(np.isfinite(radii))):
-            raise ProblemError("disk centres and radii must be finite")
-        if np.any(radii < 0):
-            raise ProblemError("disk radii must not be negative")
-        centres.setflags(write=False)
-        radii.setflags(write=False)
+        centres, radii = _disk_arrays(self.centres, self.radii)
         object.__setattr__(self, "centres", centres)
         object.__setattr__(self, "radii", radii)
 
     @classmethod
-    def from_disks(cls, start, goal, disks) -> "Problem":
-        """Build from an ``(N, 3)`` array-like of ``[x, y, R]`` rows."""
+    def of(cls, centres, radii) -> World:
+        """The process's shared world with these disks (made on first use; a small bounded
+        cache keyed by the disks' bytes)."""
+        centres, radii = _disk_arrays(centres, radii)
+        data = centres.tobytes() + radii.tobytes()
+        key = (len(radii), hashlib.blake2b(data, digest_size=16).digest())
+        with _WORLDS_LOCK:
+            world = _WORLDS.get(key)
+            if world is not None and world.centres.tobytes() + world.radii.tobytes() == data:
+                _WORLDS.move_to_end(key)
+                return world
+            world = cls(centres, radii)
+            _WORLDS[key] = world
+            while len(_WORLDS) > WORLD_CACHE_SIZE:
+                _WORLDS.popitem(last=False)
+            return world
+
+    @classmethod
+    def from_disks(cls, disks) -> World:
+        """`World.of` from an ``(N, 3)`` array-like of ``[x, y, R]`` rows."""
         disks = np.array(disks, dtype=float).reshape(-1, 3)
-        return cls(start=start, goal=goal, centres=disks[:, :2], radii=disks[:, 2])
+        return cls.of(disks[:, :2], disks[:, 2])
+
+    def __reduce__(self):
+        return (World.of, (np.array(self.centres), np.array(self.radii)))
 
     @property
     def n_disks(self) -> int:
@@ -88,6 +118,16 @@ class Problem:
     def disks(self) -> np.ndarray:
         """``(N, 3)`` array of ``[x, y, R]`` rows (a copy)."""
         return np.column_stack([self.centres, self.radii]) if self.n_disks else np.zeros((0, 3))
+
+    def derived(self, key, builder):
+        """The structure named `key` built from this world: ``builder(world)`` on the first
+        call, the same object on every later one. Builders must depend on the disks and on
+        `key` only (never on a query), and what they return is shared by every query."""
+        try:
+            return self._derived[key]
+        except KeyError:
+            value = builder(self)
+            return self._derived.setdefault(key, value)
 
     def inside(self, point) -> bool:
         """True when `point` is closer to some centre than that disk's radius minus `TOL`
@@ -100,6 +140,90 @@ class Problem:
         distances = np.hypot(*(self.centres - point).T)
         return bool(np.any(distances < self.radii - TOL))
 
+
+WORLD_CACHE_SIZE = 16
+"""How many distinct worlds a process keeps (least recently used first out)."""
+_WORLDS: OrderedDict[tuple, World] = OrderedDict()
+_WORLDS_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True, eq=False)
+class Query:
+    """A start and a goal (metres): what is asked of a world (OMPL's problem definition).
+    Either may be anywhere, also inside a disk or not finite."""
+
+    start: np.ndarray
+    goal: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _point(self.start, "start"))
+        object.__setattr__(self, "goal", _point(self.goal, "goal"))
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class Problem:
+    """One query on one world: what a planner is given.
+
+    ``Problem(start, goal, centres, radii)`` (the world made or found with `World.of`) or
+    ``Problem(world=..., query=...)``. The read-only views `start`, `goal`, `centres`, `radii`
+    are the query's and the world's arrays. Start and goal may be anywhere (also inside a disk
+    or non-finite): planners report that through `endpoint_status`, never by raising.
+    """
+
+    world: World
+    query: Query
+
+    def __init__(self, start=None, goal=None, centres=None, radii=None, *, world=None, query=None) -> None:
+        if query is None:
+            query = Query(start, goal)
+        elif start is not None or goal is not None:
+            raise ProblemError("give either start and goal or a query, not both")
+        if world is None:
+            world = World.of(np.zeros((0, 2)) if centres is None else centres, np.zeros(0) if radii is None else radii)
+        elif centres is not None or radii is not None:
+            raise ProblemError("give either centres and radii or a world, not both")
+        object.__setattr__(self, "world", world)
+        object.__setattr__(self, "query", query)
+
+    @classmethod
+    def from_disks(cls, start, goal, disks) -> "Problem":
+        """Build from an ``(N, 3)`` array-like of ``[x, y, R]`` rows."""
+        query = Query(start, goal)
+        return cls(world=World.from_disks(disks), query=query)
+
+    def __reduce__(self):
+        return (_problem, (self.world, self.query))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.query.start
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.query.goal
+
+    @property
+    def centres(self) -> np.ndarray:
+        return self.world.centres
+
+    @property
+    def radii(self) -> np.ndarray:
+        return self.world.radii
+
+    @property
+    def n_disks(self) -> int:
+        return self.world.n_disks
+
+    @property
+    def disks(self) -> np.ndarray:
+        """``(N, 3)`` array of ``[x, y, R]`` rows (a copy)."""
+        return self.world.disks
+
+    def inside(self, point) -> bool:
+        """True when `point` is closer to some centre than that disk's radius minus `TOL`
+        (touching a boundary is not inside), or not finite."""
+        return self.world.inside(point)
+
     def endpoint_status(self) -> PlanStatus | None:
         """`INVALID_START` / `INVALID_GOAL` when an end point is inside a disk or not finite,
         else None. Every planner calls this first."""
@@ -108,6 +232,10 @@ class Problem:
         if self.inside(self.goal):
             return PlanStatus.INVALID_GOAL
         return None
+
+
+def _problem(world: World, query: Query) -> Problem:
+    return Problem(world=world, query=query)
 
 
 @dataclass(frozen=True, eq=False)

@@ -2,7 +2,7 @@
 validated here, and nowhere else (the map block: `archie_sim.scenario.map_ref`).
 
 A scenario holds *physical* obstacles (cylinders ``[x, y, r]``, metres) and the robot's
-size; `Scenario.problem()` inflates them into planning disks
+size; `Scenario.world()` inflates them into planning disks
 ``R = r + hip_length / 2 + margin``. Every defect of a file raises `ScenarioError` with one
 line of the form ``FILE: FIELD: what is wrong``.
 """
@@ -20,7 +20,7 @@ import yaml
 
 from archie_sim.errors import ScenarioError
 from archie_sim.scenario.map_ref import MapRef, check_inside, map_from_dict
-from planner.problem import Problem
+from planner.problem import Problem, Query, World
 
 SCHEMA = 1
 SCHEMA_MAP = 2  # schema 2: schema 1 plus an optional `map` block
@@ -63,11 +63,20 @@ class Scenario:
     def n_obstacles(self) -> int:
         return len(self.obstacles)
 
-    def problem(self) -> Problem:
-        """The planning problem: start, goal and the inflated planning disks."""
+    def world(self) -> World:
+        """The planning world: the inflated planning disks (one shared `World` per distinct
+        set of disks in a process, see `planner.problem.World.of`)."""
         disks = np.array(self.obstacles, dtype=float).reshape(-1, 3)
         disks[:, 2] += self.inflation
-        return Problem.from_disks(self.start, self.goal, disks)
+        return World.from_disks(disks)
+
+    def query(self) -> Query:
+        """The planning query: start and goal."""
+        return Query(self.start, self.goal)
+
+    def problem(self) -> Problem:
+        """The planning problem: the query on the world."""
+        return Problem(world=self.world(), query=self.query())
 
     def to_dict(self) -> dict:
         """The file form (schema 1, or 2 with a map), ready for `yaml.safe_dump`."""

@@ -12,25 +12,35 @@ import numpy as np
 
 from planner.bintree_plus.avoidance import Avoidance
 from planner.bintree_plus.disks import DiskSet
-from planner.bintree_plus.polygons import Polygons
+from planner.bintree_plus.polygons import PolygonCache, Polygons
 from planner.bintree_plus.search import TreeSearch
 from planner.bintree_plus.tighten import Tightener
 from planner.check import polyline_clearance
 from planner.clusters import DiskClusters
-from planner.problem import Plan, PlanStatus, Problem, polyline_length
+from planner.problem import Plan, PlanStatus, Problem, World, polyline_length
+
+
+def _clusters(world: World) -> DiskClusters:
+    return DiskClusters(world.centres, world.radii)
 
 
 class PlanningCall:
-    """The per-call state of one `BintreePlusPlanner.plan` (caches and counters)."""
+    """The per-call state of one `BintreePlusPlanner.plan` (counters, the search) over what
+    every call on the same world shares (`DiskArrays`, the grid, clusters, polygon caches)."""
 
     def __init__(self, params, problem: Problem) -> None:
         self.p = params
         self.problem = problem
         self.start = np.asarray(problem.start, dtype=float)
         self.goal = np.asarray(problem.goal, dtype=float)
+        world = problem.world
         self.disks = DiskSet(problem, params.first_entered, params.grid_from)
-        self.clusters = DiskClusters(self.disks.centres, self.disks.radii)
-        self.polygons = Polygons(self.disks, self.clusters, params.polygon_sides, params.clusters)
+        self.clusters = world.derived("bintree_plus.clusters", _clusters)
+        cache = world.derived(
+            ("bintree_plus.polygons", params.polygon_sides, params.clusters),
+            lambda w: PolygonCache(self.disks.radii, params.polygon_sides),
+        )
+        self.polygons = Polygons(self.disks, self.clusters, params.polygon_sides, params.clusters, cache)
         self.search = TreeSearch(params, Avoidance(params, problem, self.disks, self.polygons), self.start, self.goal)
         self.tightener = Tightener(self.disks, params.tight_step)
 
@@ -48,7 +58,7 @@ class PlanningCall:
             "nodes_expanded": self.search.expanded,
             "nodes_pushed": self.search.pushed,
             "segment_checks": self.disks.checks,
-            "clusters_found": self.clusters.found,
+            "clusters_found": len(self.polygons.touched),
             "fallback": 0,
         }
         out.update(extra)

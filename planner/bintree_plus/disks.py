@@ -13,20 +13,19 @@ import math
 import numpy as np
 
 from planner.geometry import segments_points_distance
-from planner.problem import TOL, Problem
+from planner.problem import TOL, Problem, World
 from planner.spatial import DiskGrid
 
 PYTHON_BELOW = 24  # up to this many disks, blocking tests run in plain Python
 
 
-class DiskSet:
-    """Centres, radii and limits of a problem's disks, in numpy arrays and plain lists, with
-    the segment-blocking tests. A per-call helper (counts its segment tests in `checks`)."""
+class DiskArrays:
+    """A world's disks as `bintree-plus` reads them, derived once per world: numpy arrays,
+    plain lists and the blocking limits ``R - TOL``."""
 
-    def __init__(self, problem: Problem, first_entered: bool, grid_from: int) -> None:
-        self.first_entered = first_entered
-        self.centres = np.asarray(problem.centres, dtype=float)
-        self.radii = np.asarray(problem.radii, dtype=float)
+    def __init__(self, world: World) -> None:
+        self.centres = np.asarray(world.centres, dtype=float)
+        self.radii = np.asarray(world.radii, dtype=float)
         self.n = len(self.radii)
         limits = self.radii - TOL
         self.limits = limits
@@ -35,8 +34,32 @@ class DiskSet:
         self.cy = self.centres[:, 1].copy()
         self.cxl, self.cyl, self.liml = self.cx.tolist(), self.cy.tolist(), limits.tolist()
         self.rl = self.radii.tolist()
+
+    @classmethod
+    def of(cls, world: World) -> DiskArrays:
+        return world.derived("bintree_plus.disks", cls)
+
+
+def _grid(world: World) -> DiskGrid:
+    arrays = DiskArrays.of(world)
+    return DiskGrid.build(arrays.centres, arrays.radii)
+
+
+class DiskSet:
+    """Centres, radii and limits of a problem's disks, in numpy arrays and plain lists, with
+    the segment-blocking tests. A per-call helper (counts its segment tests in `checks`) over
+    the world's `DiskArrays` and grid, which every call on the world shares."""
+
+    def __init__(self, problem: Problem, first_entered: bool, grid_from: int) -> None:
+        self.first_entered = first_entered
+        arrays = DiskArrays.of(problem.world)
+        self.arrays = arrays
+        self.centres, self.radii, self.n = arrays.centres, arrays.radii, arrays.n
+        self.limits, self.limit2 = arrays.limits, arrays.limit2
+        self.cx, self.cy = arrays.cx, arrays.cy
+        self.cxl, self.cyl, self.liml, self.rl = arrays.cxl, arrays.cyl, arrays.liml, arrays.rl
         use_grid = first_entered and self.n >= grid_from
-        self.grid = DiskGrid.build(self.centres, self.radii) if use_grid else None
+        self.grid: DiskGrid | None = problem.world.derived("bintree_plus.grid", _grid) if use_grid else None
         self.checks = 0
 
     # ----------------------------------------------------------------- first blocker

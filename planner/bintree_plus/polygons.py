@@ -19,26 +19,52 @@ from planner.clusters import TWO_PI, DiskClusters
 from planner.problem import TOL
 
 
-class Polygons:
-    """Lazy polygon vertices, validity, neighbours and cluster vertex sets of a `DiskSet`."""
+class PolygonCache:
+    """The lazily filled caches of `Polygons`, shared by every call on one world with the
+    same polygon sides and cluster switch (each entry depends on the disks only)."""
 
-    def __init__(self, disks: DiskSet, clusters: DiskClusters, sides: int, use_clusters: bool) -> None:
+    def __init__(self, radii: np.ndarray, sides: int) -> None:
+        angles = TWO_PI * np.arange(sides) / sides
+        self.unit = np.column_stack([np.cos(angles), np.sin(angles)])
+        self.rho = radii / math.cos(math.pi / sides)
+        self.vertices: dict[int, np.ndarray] = {}
+        self.valid: dict[int, np.ndarray] = {}
+        self.near: dict[int, list] = {}
+        self.vlists: dict[int, tuple[list, list]] = {}
+        self.oklists: dict[int, list] = {}
+        self.cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.group: dict[int, np.ndarray] = {}
+        self.label: dict[int, int] = {}
+        self.group_set: dict[int, frozenset] = {}
+
+
+class Polygons:
+    """Lazy polygon vertices, validity, neighbours and cluster vertex sets of a `DiskSet`.
+
+    A per-call view: `touched` collects the cluster labels this call asked for (its
+    ``clusters_found``); with `cache` (a `PolygonCache` of the same world, sides and cluster
+    switch) the vertices and sets computed by earlier calls are reused."""
+
+    def __init__(
+        self, disks: DiskSet, clusters: DiskClusters, sides: int, use_clusters: bool, cache: PolygonCache | None = None
+    ) -> None:
         self.disks = disks
         self.clusters = clusters
         self.use_clusters = use_clusters
         self.m = sides
-        angles = TWO_PI * np.arange(sides) / sides
-        self.unit = np.column_stack([np.cos(angles), np.sin(angles)])
-        self.rho = disks.radii / math.cos(math.pi / sides)
-        self._vertices: dict[int, np.ndarray] = {}
-        self._valid: dict[int, np.ndarray] = {}
-        self._near: dict[int, list] = {}
-        self._vlists: dict[int, tuple[list, list]] = {}
-        self._oklists: dict[int, list] = {}
-        self._cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._group: dict[int, np.ndarray] = {}
-        self._label: dict[int, int] = {}
-        self._group_set: dict[int, frozenset] = {}
+        cache = cache if cache is not None else PolygonCache(disks.radii, sides)
+        self.unit = cache.unit
+        self.rho = cache.rho
+        self._vertices = cache.vertices
+        self._valid = cache.valid
+        self._near = cache.near
+        self._vlists = cache.vlists
+        self._oklists = cache.oklists
+        self._cluster_vertices = cache.cluster_vertices
+        self._group = cache.group
+        self._label = cache.label
+        self._group_set = cache.group_set
+        self.touched: set[int] = set()
 
     def vertices(self, disk: int) -> np.ndarray:
         """``(M, 2)`` vertices of the circumscribed polygon of `disk` (vertex j at angle
@@ -98,6 +124,8 @@ class Polygons:
         if out is None:
             out = self.clusters.cluster_of(disk) if self.use_clusters else np.array([disk])
             self._group[disk] = out
+        if self.use_clusters:
+            self.touched.add(self.group_label(disk))
         return out
 
     def group_set(self, disk: int) -> frozenset:
@@ -106,6 +134,8 @@ class Polygons:
         if out is None:
             out = frozenset(self.group(disk).tolist())
             self._group_set[disk] = out
+        elif self.use_clusters:
+            self.group_label(disk)
         return out
 
     def group_size(self, disk: int) -> int:
@@ -118,6 +148,8 @@ class Polygons:
         if out is None:
             out = self.clusters.label(disk) if self.use_clusters else -1 - disk
             self._label[disk] = out
+        if self.use_clusters:
+            self.touched.add(out)
         return out
 
     def group_vertices(self, disk: int):

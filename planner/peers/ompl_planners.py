@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.problem import TOL, Plan, PlanStatus, Problem
+from planner.problem import TOL, Plan, PlanStatus, Problem, World
 
 
 @dataclass(frozen=True)
@@ -152,13 +152,11 @@ def _bounds(problem: Problem, padding: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _validity_checker(problem: Problem):
-    """A state is valid when no centre is closer than ``R - TOL`` (the contract's "inside")."""
-    cx = problem.centres[:, 0].copy()
-    cy = problem.centres[:, 1].copy()
-    limit = problem.radii - TOL
-    limit_sq = np.where(limit > 0, limit * limit, -1.0)
+    """A state is valid when no centre is closer than ``R - TOL`` (the contract's "inside");
+    the arrays are derived once per world."""
     if problem.n_disks == 0:
         return lambda state: True
+    cx, cy, limit_sq = problem.world.derived("ompl.validity", _validity_arrays)
 
     def valid(state) -> bool:
         dx = cx - state[0]
@@ -166,6 +164,11 @@ def _validity_checker(problem: Problem):
         return bool(np.all(dx * dx + dy * dy >= limit_sq))
 
     return valid
+
+
+def _validity_arrays(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    limit = world.radii - TOL
+    return world.centres[:, 0].copy(), world.centres[:, 1].copy(), np.where(limit > 0, limit * limit, -1.0)
 
 
 def _failure(kind: str, time_limit: float, stats: dict) -> Plan:
