@@ -14,7 +14,7 @@ from archie_sim.results import RunResult, stats_json
 from archie_sim.scenario import Scenario
 from archie_sim.sim.status import SimStatus
 from planner.check import polyline_clearance
-from planner.problem import TOL, Plan, PlanStatus, Problem
+from planner.problem import Plan, PlanStatus, Problem
 from planner.registry import PlannerConfig, parse_config
 
 OPTIMAL = PlannerConfig("optimal")
@@ -106,7 +106,7 @@ def run_one(
         repeats=len(timings),
         n_waypoints=len(plan.waypoints),
         min_clearance_m=min_clearance,
-        collides=bool(min_clearance is not None and min_clearance < -TOL),
+        collides=bool(min_clearance is not None and clearance is not None and clearance.collides),
         error=plan.message if plan.status in (PlanStatus.ERROR, PlanStatus.LIMIT) else "",
         file=scenario.file,
         stats=stats_json(plan.stats),

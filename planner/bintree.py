@@ -35,13 +35,13 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar, Iterator
 
 import numpy as np
 
 from planner.avoidance import Avoider
-from planner.problem import TOL, Plan, PlanStatus, Problem
+from planner.problem import TOL, Plan, PlanStatus, Problem, in_local_frame
 from planner.tree_ids import ROOT_ID, ROOT_LEVEL, child_id, ids_from_root, parent_of
 
 _INT64_MAX = 2**63 - 1
@@ -272,7 +272,26 @@ class BintreePlanner:
             raise ValueError(f"max_depth must be None or an integer >= 1, got {self.max_depth!r}")
 
     def grow(self, problem: Problem) -> Growth:
-        """Grow the seed's tree for `problem` (never raises for a bad problem)."""
+        """Grow the seed's tree for `problem` (never raises for a bad problem), in the world's
+        local frame; the tree's waypoints, goal and centres are given in the user's."""
+        if not problem.world.shifted or problem.endpoint_status() is not None:
+            return self._grow(problem)  # (an invalid end point is reported in the user's frame)
+        growth = self._grow(problem.local())
+        if growth.tree is None:
+            return growth
+        origin = problem.world.origin
+        levels = []
+        for level in growth.tree.levels:
+            waypoints = level.waypoints + origin
+            if level.level == ROOT_LEVEL:
+                waypoints[0] = problem.start
+            waypoints.setflags(write=False)
+            levels.append(replace(level, waypoints=waypoints))
+        tree = Tree(levels=tuple(levels), goal=problem.goal, centres=problem.centres)
+        return replace(growth, tree=tree)
+
+    def _grow(self, problem: Problem) -> Growth:
+        """`grow` in the frame `problem` is given in."""
         stats = dict(nodes=0, leaves_complete=0, leaves_failed=0, depth=0, deleted=0, parallel=0, no_tangent=0, open=0)
         endpoint = problem.endpoint_status()
         if endpoint is not None:
@@ -395,9 +414,15 @@ class BintreePlanner:
         return Growth(status, tree, best, stats, message)
 
     def plan(self, problem: Problem) -> Plan:
-        """Plan with the seed's algorithm; the path is read back through the ids."""
+        """Plan with the seed's algorithm; the path is read back through the ids. Planned in
+        the world's local frame, reported in the user's (`planner.problem.in_local_frame`)."""
+        if problem.endpoint_status() is not None:
+            return self._plan(problem)  # the message names the end point in the user's frame
+        return in_local_frame(problem, self._plan)
+
+    def _plan(self, problem: Problem) -> Plan:
         try:
-            growth = self.grow(problem)
+            growth = self._grow(problem)
             if growth.status is not PlanStatus.SOLVED:
                 return Plan(status=growth.status, message=growth.message, stats=growth.stats)
             path = growth.tree.read_path(*growth.best)

@@ -2,7 +2,10 @@
 
 Analytic, no sampling. Clearance of a path to disk i is ``min over the path of |p - C_i| - R_i``
 (metres); the path's clearance is the minimum over all disks. Negative means the path enters
-a disk; it *collides* only below ``-TOL`` (touching a boundary is allowed).
+a disk; it *collides* only below ``-TOL`` (touching a boundary is allowed), give or take the
+representation of its coordinates (`Clearance.slack`). Distances are computed in the disks'
+local frame (`planner.problem.local_origin`), so the answer does not depend on where the map
+lies.
 """
 
 from __future__ import annotations
@@ -13,21 +16,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.geometry import arc_points_distance, segments_points_distance
-from planner.problem import TOL, Arc, Problem, Segment
+from planner.problem import TOL, Arc, Problem, Segment, local_origin
 
 
 @dataclass(frozen=True)
 class Clearance:
     """Smallest clearance (metres), the disk where it occurs and the path element index
-    (segment of the polyline, or piece). ``disk == -1`` when there are no disks."""
+    (segment of the polyline, or piece). ``disk == -1`` when there are no disks.
+
+    `slack` (metres) is how far the path's own coordinates can be from the path meant, from
+    their floating-point representation alone: one unit in the last place of the largest
+    coordinate (about 2e-9 m at 1e7 m, 4e-15 m at 20 m). The path collides only below
+    ``-(TOL + slack)``, so a path that touches a disk is not called a collision because it
+    was written down far from the origin."""
 
     value: float
     disk: int
     element: int
+    slack: float = 0.0
 
     @property
     def collides(self) -> bool:
-        return self.value < -TOL
+        return self.value < -(TOL + self.slack)
 
 
 NO_DISKS = Clearance(math.inf, -1, -1)
@@ -42,9 +52,27 @@ def polyline_clearance(waypoints, centres, radii) -> Clearance:
         return NO_DISKS
     if len(waypoints) == 1:
         waypoints = np.vstack([waypoints, waypoints])
+    slack = _slack(waypoints)
+    waypoints, centres = _local(waypoints, centres, radii)
     gaps = segments_points_distance(waypoints[:-1], waypoints[1:], centres) - radii[None, :]
     element, disk = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
-    return Clearance(float(gaps[element, disk]), int(disk), int(element))
+    return Clearance(float(gaps[element, disk]), int(disk), int(element), slack)
+
+
+def _local(points: np.ndarray, centres, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points and centres in the disks' local frame (`planner.problem.local_origin`), where
+    distances are computed without the cancellation of large coordinates."""
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    origin = local_origin(centres, radii)
+    if not np.any(origin != 0.0):
+        return points, centres
+    return points - origin, centres - origin
+
+
+def _slack(points: np.ndarray) -> float:
+    """One unit in the last place of the largest finite coordinate of `points` (metres)."""
+    finite = np.abs(points[np.isfinite(points)])
+    return math.ulp(float(finite.max())) if finite.size else 0.0
 
 
 def pieces_clearance(pieces, centres, radii) -> Clearance:
@@ -53,18 +81,24 @@ def pieces_clearance(pieces, centres, radii) -> Clearance:
     if len(radii) == 0 or not pieces:
         return NO_DISKS
     best = NO_DISKS
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    origin = local_origin(centres, radii)
+    local = centres - origin
+    slack = 0.0
     for index, piece in enumerate(pieces):
         if isinstance(piece, Segment):
-            distances = segments_points_distance(piece.a, piece.b, centres)[0]
+            distances = segments_points_distance(piece.a - origin, piece.b - origin, local)[0]
+            slack = max(slack, _slack(np.vstack([piece.a, piece.b])))
         elif isinstance(piece, Arc):
-            distances = arc_points_distance(piece.centre, piece.radius, piece.start_angle, piece.sweep, centres)
+            distances = arc_points_distance(piece.centre - origin, piece.radius, piece.start_angle, piece.sweep, local)
+            slack = max(slack, _slack(np.vstack([piece.centre])) + math.ulp(piece.radius))
         else:
             raise TypeError(f"not a path piece: {piece!r}")
         gaps = distances - radii
         disk = int(np.argmin(gaps))
         if gaps[disk] < best.value:
             best = Clearance(float(gaps[disk]), disk, index)
-    return best
+    return Clearance(best.value, best.disk, best.element, slack)
 
 
 def plan_clearance(plan, problem: Problem) -> Clearance:

@@ -40,7 +40,7 @@ from typing import ClassVar
 import numpy as np
 
 from planner.geometry import segment_points_distance, segments_points_distance
-from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Segment, World
+from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Segment, World, in_local_frame
 from planner.spatial import DiskGrid
 from planner.tangents import directed_tangents
 
@@ -79,6 +79,10 @@ class OptimalPlanner:
             raise ValueError(f"local_reach must be a non-negative number of metres, got {self.local_reach}")
 
     def plan(self, problem: Problem) -> Plan:
+        """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""
+        return in_local_frame(problem, self._plan)
+
+    def _plan(self, problem: Problem) -> Plan:
         status = problem.endpoint_status()
         if status is not None:
             return Plan.failed(status)

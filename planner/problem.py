@@ -76,12 +76,16 @@ class World:
 
     centres: np.ndarray
     radii: np.ndarray
+    origin: np.ndarray | None = None
     _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         centres, radii = _disk_arrays(self.centres, self.radii)
         object.__setattr__(self, "centres", centres)
         object.__setattr__(self, "radii", radii)
+        origin = local_origin(centres, radii) if self.origin is None else _point(self.origin, "origin")
+        origin.setflags(write=False)
+        object.__setattr__(self, "origin", origin)
 
     @classmethod
     def of(cls, centres, radii) -> World:
@@ -108,7 +112,20 @@ class World:
         return cls.of(disks[:, :2], disks[:, 2])
 
     def __reduce__(self):
-        return (World.of, (np.array(self.centres), np.array(self.radii)))
+        return (_world, (np.array(self.centres), np.array(self.radii), np.array(self.origin)))
+
+    @property
+    def shifted(self) -> bool:
+        """The world's local frame differs from the user's (`origin` is not zero)."""
+        return bool(np.any(self.origin != 0.0))
+
+    @property
+    def local(self) -> World:
+        """This world in its local frame: centres minus `origin` (exact subtractions), origin
+        zero; the world itself when `origin` is zero. Made once and kept."""
+        if not self.shifted:
+            return self
+        return self.derived("local", lambda w: World(w.centres - w.origin, w.radii, origin=np.zeros(2)))
 
     @property
     def n_disks(self) -> int:
@@ -139,6 +156,34 @@ class World:
             return False
         distances = np.hypot(*(self.centres - point).T)
         return bool(np.any(distances < self.radii - TOL))
+
+
+def _world(centres, radii, origin) -> World:
+    world = World.of(centres, radii)
+    return world if np.array_equal(world.origin, origin) else World(centres, radii, origin=origin)
+
+
+def local_origin(centres, radii) -> np.ndarray:
+    """The origin of the local frame of disks ``centres (N, 2)``, ``radii (N,)`` (metres): the
+    centre of their bounding box snapped to a multiple of ``2^k``, the smallest power of two at
+    least 16 times the box's larger side (zero without disks).
+
+    Planners plan in that frame (coordinates of the order of the map's size, whatever the
+    user's offset) and report in the user's. The snapping makes every ``centre - origin``
+    exact and keeps the origin at zero for a map that already lies near zero (within 8 times
+    its size), so such maps are planned in the user's own coordinates."""
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    if len(radii) == 0:
+        return np.zeros(2)
+    lo = (centres - radii[:, None]).min(axis=0)
+    hi = (centres + radii[:, None]).max(axis=0)
+    extent = float(np.max(hi - lo))
+    if not extent < 1e300:
+        return np.zeros(2)
+    step = math.ldexp(1.0, math.ceil(math.log2(max(extent, 1e-6))) + 4)
+    centre = 0.5 * lo + 0.5 * hi
+    return np.round(centre / step) * step + 0.0
 
 
 WORLD_CACHE_SIZE = 16
@@ -219,6 +264,19 @@ class Problem:
         """``(N, 3)`` array of ``[x, y, R]`` rows (a copy)."""
         return self.world.disks
 
+    @property
+    def origin(self) -> np.ndarray:
+        """The origin of the world's local frame in the user's (metres)."""
+        return self.world.origin
+
+    def local(self) -> Problem:
+        """The problem in the world's local frame (start, goal and centres minus `origin`);
+        the problem itself when the origin is zero."""
+        if not self.world.shifted:
+            return self
+        origin = self.world.origin
+        return Problem(world=self.world.local, query=Query(self.start - origin, self.goal - origin))
+
     def inside(self, point) -> bool:
         """True when `point` is closer to some centre than that disk's radius minus `TOL`
         (touching a boundary is not inside), or not finite."""
@@ -236,6 +294,17 @@ class Problem:
 
 def _problem(world: World, query: Query) -> Problem:
     return Problem(world=world, query=query)
+
+
+def in_local_frame(problem: Problem, solve) -> Plan:
+    """``solve(problem)`` planned in the world's local frame and reported in the user's:
+    waypoints and pieces moved back by the origin, the end points exactly the user's start and
+    goal, lengths and stats as planned (lengths do not depend on the frame)."""
+    if not problem.world.shifted:
+        return solve(problem)
+    local = problem.local()
+    plan = solve(local)
+    return plan.moved(problem.world.origin, ends=(local.start, local.goal, problem.start, problem.goal))
 
 
 @dataclass(frozen=True, eq=False)
@@ -284,6 +353,12 @@ class Arc:
 
 
 Piece = Union[Segment, Arc]
+
+
+def _moved_piece(piece: Piece, offset: np.ndarray) -> Piece:
+    if isinstance(piece, Segment):
+        return Segment(piece.a + offset, piece.b + offset)
+    return Arc(piece.centre + offset, piece.radius, piece.start_angle, piece.sweep)
 
 
 def polyline_length(points) -> float:
@@ -338,6 +413,21 @@ class Plan:
     @property
     def solved(self) -> bool:
         return self.status is PlanStatus.SOLVED
+
+    def moved(self, offset, ends=None) -> Plan:
+        """The plan translated by `offset` ``(2,)`` (metres): waypoints and pieces moved, length
+        and stats kept. `ends` ``(a, b, a2, b2)``: a first waypoint equal to `a` becomes `a2`
+        exactly, a last one equal to `b` becomes `b2` (the start and goal in both frames)."""
+        offset = np.asarray(offset, dtype=float).reshape(2)
+        waypoints = self.waypoints + offset
+        if ends is not None and len(waypoints):
+            a, b, a2, b2 = ends
+            if np.array_equal(self.waypoints[0], a):
+                waypoints[0] = a2
+            if np.array_equal(self.waypoints[-1], b):
+                waypoints[-1] = b2
+        pieces = tuple(_moved_piece(piece, offset) for piece in self.pieces)
+        return Plan(self.status, waypoints, self.length, pieces, self.stats, self.message)
 
     @classmethod
     def failed(cls, status: PlanStatus, message: str = "", **stats) -> "Plan":

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -123,7 +123,9 @@ def simulate_plan(
     began = time.perf_counter()
     mode = follower or DEFAULT_FOLLOWER
     params = follower_params(mode, **(follower_options or {}))
-    points = clean_waypoints(waypoints)
+    origin = scenario.world().origin  # the scene is built in the world's local frame
+    scenario = local_scenario(scenario, origin)
+    points = clean_waypoints(np.asarray(waypoints, dtype=float).reshape(-1, 2) - origin)
     if timeout_s is None:
         timeout_s = default_timeout(points, params.speed, params.turn_rate)
     if not (timeout_s > 0 and math.isfinite(timeout_s)):
@@ -144,8 +146,10 @@ def simulate_plan(
             from archie_sim.sim.video import render_gif
 
             render_gif(scene, trajectory, points, video, **(video_options or {}))
-    xy = trajectory[:, 1:3]
+    xy = trajectory[:, 1:3].copy()  # local frame
     status, message = run.verdict(points)
+    if np.any(origin != 0.0):
+        trajectory[:, 1:3] += origin  # reported in the user's frame
     return SimOutcome(
         status=status,
         contact_ticks=run.contact_ticks,
@@ -157,6 +161,22 @@ def simulate_plan(
         tracking_error_max_m=tracking_error_max(points, xy),
         trajectory=trajectory,
         message=message,
+    )
+
+
+def local_scenario(scenario: Scenario, origin) -> Scenario:
+    """`scenario` with start, goal and obstacles moved by ``-origin`` (metres): the frame the
+    physics runs in, so that PyBullet's single-precision geometry sees coordinates of the
+    order of the map's size however far from zero the map lies. The scenario itself when the
+    origin is zero."""
+    ox, oy = float(origin[0]), float(origin[1])
+    if ox == 0.0 and oy == 0.0:
+        return scenario
+    return replace(
+        scenario,
+        start=(scenario.start[0] - ox, scenario.start[1] - oy),
+        goal=(scenario.goal[0] - ox, scenario.goal[1] - oy),
+        obstacles=tuple((x - ox, y - oy, r) for x, y, r in scenario.obstacles),
     )
 
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from planner.bintree_plus.call import PlanningCall
-from planner.problem import Plan, PlanStatus, Problem
+from planner.problem import Plan, PlanStatus, Problem, in_local_frame
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,10 @@ class BintreePlusPlanner:
             raise ValueError(f"max_leg_depth must be a non-negative integer, got {self.max_leg_depth!r}")
 
     def plan(self, problem: Problem) -> Plan:
+        """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""
+        return in_local_frame(problem, self._plan)
+
+    def _plan(self, problem: Problem) -> Plan:
         status = problem.endpoint_status()
         if status is not None:
             return Plan.failed(status, "start or goal inside a planning disk or not finite")

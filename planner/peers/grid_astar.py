@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.geometry import segments_points_distance
-from planner.problem import Plan, PlanStatus, Problem, polyline_length
+from planner.problem import Plan, PlanStatus, Problem, in_local_frame, polyline_length
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -96,6 +96,10 @@ class GridAStarPlanner:
             raise ValueError("padding_cells must be >= 1, connect_rings >= 0 and max_cells >= 1")
 
     def plan(self, problem: Problem) -> Plan:
+        """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""
+        return in_local_frame(problem, self._plan)
+
+    def _plan(self, problem: Problem) -> Plan:
         bad = problem.endpoint_status()
         if bad is not None:
             return Plan.failed(bad, f"{bad.value.replace('_', ' ')}: inside a planning disk or not finite")

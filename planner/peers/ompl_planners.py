@@ -2,8 +2,9 @@
 ``pip install -e ".[ompl]"``): `ompl-rrtstar`, `ompl-prmstar`, `ompl-bitstar`,
 `ompl-informedrrtstar`.
 
-`ompl` is imported only inside `plan`, so `planner` imports without it. The planning space is
-the plane, OMPL's ``RealVectorStateSpace(2)``, bounded by the bounding box of start, goal and
+`ompl` is imported only inside `plan`, so `planner` imports without it. Planning runs in the
+world's local frame (`planner.problem.in_local_frame`; ``stats["bounds"]`` are in that frame).
+The planning space is the plane, OMPL's ``RealVectorStateSpace(2)``, bounded by the bounding box of start, goal and
 planning disks plus `padding` metres on every side. A state is valid when it is not inside a
 planning disk (``|p - C| >= R - TOL``, the contract's test). The objective is path length.
 
@@ -39,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planner.problem import TOL, Plan, PlanStatus, Problem, World
+from planner.problem import TOL, Plan, PlanStatus, Problem, World, in_local_frame
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class _OmplPlanner:
         previous_level = ou.getLogLevel()
         ou.setLogLevel(ou.LogLevel.LOG_NONE)
         try:
-            return self._plan(problem)
+            return in_local_frame(problem, self._plan)
         finally:
             ou.setLogLevel(previous_level)
 
