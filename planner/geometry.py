@@ -60,6 +60,59 @@ def segments_points_distance(a, b, points) -> np.ndarray:
     return np.hypot(diff[..., 0], diff[..., 1])
 
 
+def segment_enters_disk(ax: float, ay: float, dx: float, dy: float, dd: float, cx: float, cy: float, limit: float) -> bool:
+    """The segment-enters-disk kernel, scalar form (plain Python floats, for the hot loops
+    that test a few disks): True when the segment from ``(ax, ay)`` to ``(ax + dx, ay + dy)``
+    (``dd = dx^2 + dy^2``) comes closer to ``(cx, cy)`` than `limit` (metres; a disk's
+    ``R - TOL``; a limit <= 0 is never entered). The foot of the perpendicular is clamped to the
+    segment (``0 <= t <= 1``). `segments_enter_disks` is the vector form, with the same
+    arithmetic operation by operation."""
+    if limit <= 0.0:
+        return False
+    px, py = cx - ax, cy - ay
+    t = (px * dx + py * dy) / dd if dd > 0.0 else 0.0
+    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+    ex, ey = px - t * dx, py - t * dy
+    return ex * ex + ey * ey < limit * limit
+
+
+def segments_enter_disks(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """The segment-enters-disk kernel, vector form: ``(K, N)`` booleans, True where segment
+    ``a[k] -> b[k]`` (``(K, 2)`` each) comes closer to ``centres[n]`` than ``limits[n]``
+    (``(N, 2)``, ``(N,)``, metres). Same arithmetic as `segment_enters_disk`."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    limits = np.asarray(limits, dtype=float).reshape(-1)
+    if len(a) == 0 or len(centres) == 0:
+        return np.zeros((len(a), len(centres)), dtype=bool)
+    dx = (b[:, 0] - a[:, 0])[:, None]
+    dy = (b[:, 1] - a[:, 1])[:, None]
+    px = centres[None, :, 0] - a[:, 0, None]
+    py = centres[None, :, 1] - a[:, 1, None]
+    dd = dx * dx + dy * dy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(dd > 0.0, (px * dx + py * dy) / dd, 0.0)
+    np.clip(t, 0.0, 1.0, out=t)
+    ex = px - t * dx
+    ey = py - t * dy
+    lim = np.maximum(limits, 0.0)
+    return ex * ex + ey * ey < (lim * lim)[None, :]
+
+
+def dedupe_points(points, min_step: float = 1e-12) -> np.ndarray:
+    """``(K, 2)`` points without consecutive repeats: a point is kept when it is more than
+    `min_step` metres from the last point kept (the first point is always kept)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(points) == 0:
+        return points
+    keep = [0]
+    for k in range(1, len(points)):
+        if np.hypot(*(points[k] - points[keep[-1]])) > min_step:
+            keep.append(k)
+    return points[keep]
+
+
 def blocking_mask(a, b, centres, radii, tol: float = TOL) -> np.ndarray:
     """``(N,)`` booleans: True where segment ``a -> b`` enters disk i (comes closer to the
     centre than ``R_i - tol``). Touching is not blocking."""

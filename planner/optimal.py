@@ -39,8 +39,22 @@ from typing import ClassVar
 
 import numpy as np
 
-from planner.geometry import segment_points_distance, segments_points_distance
-from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Segment, World, in_local_frame
+from planner.geometry import (
+    dedupe_points,
+    segment_points_distance,
+    segments_enter_disks,
+    segments_points_distance,
+)
+from planner.problem import (
+    TOL,
+    Arc,
+    Plan,
+    PlanStatus,
+    Problem,
+    Segment,
+    World,
+    in_local_frame,
+)
 from planner.spatial import DiskGrid
 from planner.tangents import directed_tangents
 
@@ -554,18 +568,7 @@ def _segments_free(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np
     limit (``R - TOL``)."""
     if len(a) == 0 or len(centres) == 0:
         return np.ones(len(a), dtype=bool)
-    dx = (b[:, 0] - a[:, 0])[:, None]
-    dy = (b[:, 1] - a[:, 1])[:, None]
-    px = centres[None, :, 0] - a[:, 0, None]
-    py = centres[None, :, 1] - a[:, 1, None]
-    dd = dx * dx + dy * dy
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(dd > 0.0, (px * dx + py * dy) / dd, 0.0)
-    np.clip(t, 0.0, 1.0, out=t)
-    ex = px - t * dx
-    ey = py - t * dy
-    lim = np.maximum(limits, 0.0)
-    return ~(ex * ex + ey * ey < (lim * lim)[None, :]).any(axis=1)
+    return ~segments_enter_disks(a, b, centres, limits).any(axis=1)
 
 
 def _tangent_polygon(centre, radius: float, psi: list) -> list:
@@ -582,10 +585,7 @@ def _tangent_polygon(centre, radius: float, psi: list) -> list:
 
 
 def _dedupe(points: np.ndarray) -> np.ndarray:
-    keep = [0]
-    for k in range(1, len(points)):
-        if np.hypot(*(points[k] - points[keep[-1]])) > 1e-12:
-            keep.append(k)
-    if len(keep) == 1:
-        keep.append(len(points) - 1)
-    return points[keep]
+    """`dedupe_points`, keeping the last point too when every point coincides (a solved
+    plan has two waypoints)."""
+    out = dedupe_points(points)
+    return out if len(out) > 1 else points[[0, len(points) - 1]]

@@ -362,11 +362,25 @@ def _moved_piece(piece: Piece, offset: np.ndarray) -> Piece:
 
 
 def polyline_length(points) -> float:
-    """Total length of a polyline given as a ``(K, 2)`` array (metres)."""
+    """Total length of a polyline given as a ``(K, 2)`` array (metres). `leg_length` is its
+    plain-Python form."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(points) < 2:
         return 0.0
     return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+
+
+def leg_length(x, points) -> float:
+    """`polyline_length` of the polyline from `x` ``(2,)`` through `points` ``(K, 2)``
+    (metres), in plain Python for the few points of a search step, where numpy's per-call
+    overhead dominates. Summed leg after leg, so it may differ from `polyline_length` (which
+    sums pairwise) in the last bits."""
+    px, py = float(x[0]), float(x[1])
+    total = 0.0
+    for qx, qy in np.asarray(points, dtype=float).tolist():
+        total += math.hypot(qx - px, qy - py)
+        px, py = qx, qy
+    return total
 
 
 EMPTY_WAYPOINTS = np.zeros((0, 2))

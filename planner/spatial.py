@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.geometry import segment_enters_disk
 from planner.problem import TOL
 
 
@@ -102,13 +103,6 @@ class DiskGrid:
                     continue
                 seen.add(k)
                 tests += 1
-                limit = rs[k] - TOL
-                if limit <= 0.0:
-                    continue
-                px, py = xs[k] - ax, ys[k] - ay
-                t = (px * dx + py * dy) / dd if dd > 0.0 else 0.0
-                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-                ex, ey = px - t * dx, py - t * dy
-                if ex * ex + ey * ey < limit * limit:
+                if segment_enters_disk(ax, ay, dx, dy, dd, xs[k], ys[k], rs[k] - TOL):
                     return k, tests
         return -1, tests

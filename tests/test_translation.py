@@ -74,8 +74,7 @@ def test_local_origin_is_exact_and_zero_near_the_origin():
 
 
 def cases() -> list[Scenario]:
-    from archie_sim.scenario import load_scenarios
-    from archie_sim.scenario import SEED_DIR
+    from archie_sim.scenario import SEED_DIR, load_scenarios
 
     generated = generate_scenarios(6, (10, 70), seed=14) + generate_scenarios(2, 60, clusters=4, seed=15)
     return load_scenarios([SEED_DIR]) + generated

@@ -19,7 +19,7 @@ from planner.bintree_plus.circles import tangent_angle
 from planner.bintree_plus.disks import DiskSet
 from planner.bintree_plus.polygons import Polygons
 from planner.clusters import TWO_PI, angular_extent
-from planner.geometry import segments_points_distance
+from planner.geometry import segment_enters_disk, segments_points_distance
 from planner.problem import TOL, Problem
 
 LEFT = 0
@@ -241,12 +241,7 @@ class Avoidance:
             px, py = vx[j], vy[j]
             # does the disk still stand between this vertex and the target?
             dx, dy = tx - px, ty - py
-            dd = dx * dx + dy * dy
-            qx, qy = cx - px, cy - py
-            t = (qx * dx + qy * dy) / dd if dd > 0.0 else 0.0
-            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-            ex, ey = qx - t * dx, qy - t * dy
-            if ex * ex + ey * ey >= lim * lim:
+            if not segment_enters_disk(px, py, dx, dy, dx * dx + dy * dy, cx, cy, lim):
                 break
             nxt = (j + s) % m
             if not ok[nxt]:

@@ -13,7 +13,7 @@ import numpy as np
 from planner.bintree_plus.avoidance import Avoidance
 from planner.bintree_plus.disks import DiskSet
 from planner.bintree_plus.polygons import PolygonCache, Polygons
-from planner.bintree_plus.search import TreeSearch
+from planner.bintree_plus.search import SearchFailure, TreeSearch
 from planner.bintree_plus.tighten import Tightener
 from planner.check import polyline_clearance
 from planner.clusters import DiskClusters
@@ -48,7 +48,7 @@ class PlanningCall:
         if self.disks.first_blocker(self.start, self.goal) < 0:
             return self.finish([self.start, self.goal], [-1, -1], coarse=None)
         found = self.search.best_first() if self.p.bound else self.search.levels()
-        if isinstance(found, str):
+        if isinstance(found, SearchFailure):
             return self.give_up(found)
         points, labels = found
         return self.finish(points, labels, coarse=polyline_length(np.array(points)))
@@ -75,7 +75,8 @@ class PlanningCall:
         waypoints[0], waypoints[-1] = self.start, self.goal
         if self.p.check_legs and not self.disks.path_free(waypoints):
             clearance = polyline_clearance(waypoints, self.disks.centres, self.disks.radii)
-            return self.give_up(f"internal: path entered disk {clearance.disk} by {-clearance.value:.3g} m")
+            detail = f"internal: path entered disk {clearance.disk} by {-clearance.value:.3g} m"
+            return self.give_up(SearchFailure.UNSAFE_PATH, detail)
         extra = {"coarse_length": coarse} if coarse is not None else {}
         return Plan(
             status=PlanStatus.SOLVED,
@@ -84,10 +85,12 @@ class PlanningCall:
             stats=self.stats(**extra),
         )
 
-    def give_up(self, reason: str) -> Plan:
+    def give_up(self, failure: SearchFailure, detail: str = "") -> Plan:
+        """The answer when the search failed or its path was refused: `optimal`'s (fix 6), or
+        with `fallback` off the failure's own status. `detail` replaces the failure's reason."""
+        reason = detail or failure.value
         if not self.p.fallback:
-            status = PlanStatus.LIMIT if "cap" in reason else PlanStatus.ABORTED
-            return Plan.failed(status, reason, **self.stats())
+            return Plan.failed(failure.status, reason, **self.stats())
         from planner.optimal import OptimalPlanner
 
         exact = OptimalPlanner().plan(self.problem)

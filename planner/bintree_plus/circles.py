@@ -1,4 +1,5 @@
-"""Small closed-form helpers on circles and polylines used by `bintree-plus`.
+"""Small closed-form helpers on circles used by `bintree-plus` (`leg_length` is
+`planner.problem.leg_length`).
 
 Metres and radians; angles counter-clockwise from +x.
 """
@@ -7,7 +8,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
+from planner.problem import leg_length
+
+__all__ = ["leg_length", "tangent_angle"]
 
 
 def tangent_angle(point, centre, radius: float) -> tuple[float, float]:
@@ -18,13 +21,3 @@ def tangent_angle(point, centre, radius: float) -> tuple[float, float]:
     theta = math.atan2(dy, dx)
     alpha = math.acos(min(1.0, radius / d)) if d > 0 else 0.0
     return theta, alpha
-
-
-def leg_length(x: np.ndarray, pts: np.ndarray) -> float:
-    """Length of the polyline from x through `pts` ``(K, 2)`` (metres)."""
-    px, py = float(x[0]), float(x[1])
-    total = 0.0
-    for qx, qy in pts.tolist():
-        total += math.hypot(qx - px, qy - py)
-        px, py = qx, qy
-    return total

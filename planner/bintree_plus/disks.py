@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from planner.geometry import segments_points_distance
+from planner.geometry import segment_enters_disk, segments_points_distance
 from planner.problem import TOL, Problem, World
 from planner.spatial import DiskGrid
 
@@ -173,13 +173,7 @@ class DiskSet:
         dd = dx * dx + dy * dy
         cx, cy, lim = self.cxl, self.cyl, self.liml
         for k in disks:
-            if lim[k] <= 0.0:
-                continue
-            px, py = cx[k] - ax, cy[k] - ay
-            t = (px * dx + py * dy) / dd if dd > 0.0 else 0.0
-            t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-            ex, ey = px - t * dx, py - t * dy
-            if ex * ex + ey * ey < lim[k] * lim[k]:
+            if segment_enters_disk(ax, ay, dx, dy, dd, cx[k], cy[k], lim[k]):
                 return False
         return True
 

@@ -10,6 +10,7 @@ With `bound` off, the seed's level-by-level expansion of every leaf is used.
 
 from __future__ import annotations
 
+import enum
 import heapq
 import math
 from collections import deque
@@ -18,12 +19,27 @@ import numpy as np
 
 from planner.bintree_plus.avoidance import Avoidance
 from planner.bintree_plus.circles import leg_length
+from planner.problem import PlanStatus
+
+
+class SearchFailure(enum.Enum):
+    """Why a search gave up, or why its answer was refused; none of them proves that no path
+    exists. The value is the reason reported in ``stats["fallback_reason"]``."""
+
+    NODE_CAP = "node cap reached"
+    NO_BRANCHES = "search ran out of branches"
+    UNSAFE_PATH = "internal: the final path entered a disk"
+
+    @property
+    def status(self) -> PlanStatus:
+        """The status reported when nothing falls back: `limit` for a cap, else `aborted`."""
+        return PlanStatus.LIMIT if self is SearchFailure.NODE_CAP else PlanStatus.ABORTED
 
 
 class TreeSearch:
     """One tree search from `start` to `goal`; counts `expanded` and `pushed` nodes. A search
     returns ``(points, labels)`` (the waypoints and the disk each wraps, -1 for the ends) or
-    a string saying why it gave up."""
+    the `SearchFailure` saying why it gave up."""
 
     def __init__(self, params, avoidance: Avoidance, start: np.ndarray, goal: np.ndarray) -> None:
         self.p = params
@@ -94,7 +110,7 @@ class TreeSearch:
             if done:
                 return self.path(nodes, k)
             if self.expanded >= self.p.max_nodes:
-                return "node cap reached"
+                return SearchFailure.NODE_CAP
             self.expanded += 1
             x = nodes[k][0][-1]
             kids = self.children(x, came.get(k))
@@ -122,7 +138,7 @@ class TreeSearch:
                     came[len(nodes) - 1] = arrival
                 self.pushed += 1
                 heapq.heappush(heap, (f2, g2, len(nodes) - 1, False))
-        return "search ran out of branches"
+        return SearchFailure.NO_BRANCHES
 
     def skip_corner(self, nodes, k, pts, labels, parent, g2, bend: float = 0.35):
         """Any-angle repair (as in Theta*): a child of node k whose first leg turns back
@@ -155,7 +171,7 @@ class TreeSearch:
         best, best_total = None, math.inf
         while frontier:
             if self.expanded >= self.p.max_nodes:
-                return "node cap reached"
+                return SearchFailure.NODE_CAP
             k = frontier.popleft()
             self.expanded += 1
             x = nodes[k][0][-1]
@@ -172,5 +188,5 @@ class TreeSearch:
                 self.pushed += 1
                 frontier.append(len(nodes) - 1)
         if best is None:
-            return "search ran out of branches"
+            return SearchFailure.NO_BRANCHES
         return self.path(nodes, best)
