@@ -93,3 +93,5 @@ def test_dedupe_worked_example():
     points = [[0, 0], [0, 0], [1, 0], [1, 5e-13], [1, 1], [0, 0]]
     assert dedupe_points(points).tolist() == [[0, 0], [1, 0], [1, 1], [0, 0]]
     assert dedupe_points(np.zeros((0, 2))).shape == (0, 2)
+    # measured from the last point kept: a creeping run of tiny steps is not lost
+    assert dedupe_points([[0, 0], [6e-13, 0], [1.2e-12, 0]]).tolist() == [[0, 0], [1.2e-12, 0]]
