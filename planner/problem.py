@@ -72,6 +72,10 @@ class World:
     returns one shared instance per distinct disk content in a process, so that two problems
     read from two files with the same obstacles share those structures. A world pickles as
     its disks (the derived structures are rebuilt where needed).
+
+    `origin` (metres, default `local_origin` of the disks) is the origin of the world's local
+    frame, where planners plan (`local` is the world in that frame, `in_local_frame` the way
+    back to the user's).
     """
 
     centres: np.ndarray
