@@ -204,9 +204,9 @@ class _Search:
     # ----------------------------------------------------------------- geometry helpers
 
     def neighbours(self, i: int):
-        """Disks that circle i enters by more than TOL: (indices, centre x, centre y, radius)
-        and the sorted middles of the angular intervals of circle i they cover (doubled over
-        two turns, for wrap-around lookups)."""
+        """Disks that circle i enters by more than TOL (indices) and the sorted middles of the
+        angular intervals of circle i they cover (doubled over two turns, for wrap-around
+        lookups). Kept for the world (`_Prepared.neighbours`): a few numbers per circle."""
         cached = self._neighbours.get(i)
         if cached is not None:
             return cached
@@ -216,7 +216,7 @@ class _Search:
         mask[i] = False
         nb = np.flatnonzero(mask)
         mids = np.sort(np.mod(np.arctan2(rel[nb, 1], rel[nb, 0]), TWO_PI)).tolist()
-        result = (nb, mids + [m + TWO_PI for m in mids], d)
+        result = (nb, mids + [m + TWO_PI for m in mids])
         self._neighbours[i] = result
         return result
 
@@ -264,7 +264,9 @@ class _Search:
         # itself gives no tangent: coincident centre), then the goal (a point) once per s1
         tc, tr, target, s1, s2 = self._targets()
         valid, phi1, phi2, p1, p2 = directed_tangents(ci, ri, s1, tc, tr, s2)
-        nb, _, dist = self.neighbours(i)
+        nb = self.neighbours(i)[0]
+        rel = self.c - ci
+        dist = np.hypot(rel[:, 0], rel[:, 1])  # centre distances (the world keeps only `nb`)
         if len(nb):
             # departures inside a disk that circle i enters are dropped
             dx = p1[:, 0, None] - self.c[nb, 0][None, :]
