@@ -570,7 +570,7 @@ def _segments_free(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np
     limit (``R - TOL``)."""
     if len(a) == 0 or len(centres) == 0:
         return np.ones(len(a), dtype=bool)
-    return ~segments_enter_disks(a, b, centres, limits).any(axis=1)
+    return np.logical_not(segments_enter_disks(a, b, centres, limits).any(axis=1))
 
 
 def _tangent_polygon(centre, radius: float, psi: list) -> list:

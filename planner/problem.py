@@ -80,7 +80,7 @@ class World:
 
     centres: np.ndarray
     radii: np.ndarray
-    origin: np.ndarray | None = None
+    origin: np.ndarray = None  # type: ignore[assignment]  # None: `local_origin` of the disks
     _derived: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
