@@ -9,6 +9,7 @@ frame).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -17,8 +18,8 @@ from archie_sim.runner import run_one
 from archie_sim.scenario import Scenario
 from archie_sim.scenario.generate import generate_scenarios
 from planner import registry
-from planner.check import polyline_clearance
-from planner.problem import Problem, local_origin
+from planner.check import pieces_clearance, polyline_clearance
+from planner.problem import Arc, Problem, Segment, local_origin
 
 DETERMINISTIC = ["bintree", "bintree-plus", "optimal", "grid-astar"]
 OFFSETS = [1e6, 1e7]
@@ -161,3 +162,22 @@ def test_the_simulation_runs_in_the_local_frame():
     assert far.result.sim_path_length_m == pytest.approx(near.result.sim_path_length_m, rel=1e-6)
     assert far.sim.trajectory.shape == near.sim.trajectory.shape
     assert np.allclose(far.sim.trajectory[:, 1:3] - 1e6, near.sim.trajectory[:, 1:3], rtol=0, atol=1e-6)
+
+
+def test_the_checker_computes_in_the_local_frame():
+    """Coordinates on a 2^-10 m grid moved by 2^30 m are exact, so the clearance must be the
+    one computed near zero; in the user's frame the foot of the perpendicular alone would be
+    rounded to 1.2e-7 m."""
+    waypoints = np.array([[0.0, 0.0], [4.0, 0.5], [6.25, -1.0]])
+    centres = np.array([[2.125, 1.75], [5.0, -2.5]])
+    radii = np.array([1.0, 0.75])
+    near = polyline_clearance(waypoints, centres, radii)
+    offset = 2.0**30
+    far = polyline_clearance(waypoints + offset, centres + offset, radii)
+    assert (far.disk, far.element) == (near.disk, near.element)
+    assert abs(far.value - near.value) < 1e-12
+    pieces = [Segment(waypoints[0], waypoints[1]), Arc(np.array([5.0, 0.5]), 1.0, math.pi, math.pi / 2)]
+    moved_pieces = [Segment(waypoints[0] + offset, waypoints[1] + offset), Arc(np.array([5.0, 0.5]) + offset, 1.0, math.pi, math.pi / 2)]
+    near, far = pieces_clearance(pieces, centres, radii), pieces_clearance(moved_pieces, centres + offset, radii)
+    assert (far.disk, far.element) == (near.disk, near.element)
+    assert abs(far.value - near.value) < 1e-12
