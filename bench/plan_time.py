@@ -1,11 +1,12 @@
 """Planning time of every registered planner on the seed maps and on seeded random maps.
 
     python bench/plan_time.py [--repeats 5] [--cases 8] [--sizes 10,30,60,120,250,1000]
-                              [--planners optimal,bintree] [--seed 0] [--budget 15]
+                              [--planners optimal,bintree] [--seed 0] [--budget 15] [--warm]
 
 For each planner and map set it prints the number of cases, how many were solved, the median
 planning time (milliseconds; per case the median of `--repeats` calls timed with
-``time.perf_counter``, then the median over cases), how many solved paths enter a disk (exact checker), the slowest case, and the median ratio of
+``time.perf_counter``, each call on a fresh world unless `--warm`, then the median over
+cases), how many solved paths enter a disk (exact checker), the slowest case, and the median ratio of
 the path length to the optimum (`optimal`'s exact length) over the cases both solved.
 Random maps come from `archie_sim.scenario.generate` (square field growing with sqrt(N) so the density
 stays passable, radii 0.2-0.6 m, start and goal at opposite corners outside every disk).
@@ -24,7 +25,7 @@ from pathlib import Path
 
 from planner import registry
 from planner.check import polyline_clearance
-from planner.problem import Problem
+from planner.problem import Problem, World
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_DIR = REPO / "scenarios" / "seed"
@@ -42,14 +43,17 @@ def random_problems(n_disks: int, cases: int, seed: int) -> list[Problem]:
     return [scenario.problem() for scenario in generate_scenarios(cases, n_disks, seed=seed + n_disks)]
 
 
-def time_plan(planner, problem: Problem, repeats: int, budget_left: float):
+def time_plan(planner, problem: Problem, repeats: int, budget_left: float, warm: bool = False):
     """(median seconds, last plan). Stops repeating once one call takes over a quarter of
-    the remaining budget."""
+    the remaining budget. Each call is given a fresh world (everything a planner derives from
+    the disks is built inside the timed call), unless `warm`: then the calls share one world
+    and all but the first reuse what the first built."""
     times = []
     plan = None
     for _ in range(repeats):
+        given = problem if warm else Problem(world=World(problem.centres, problem.radii), query=problem.query)
         t0 = time.perf_counter()
-        plan = planner.plan(problem)
+        plan = planner.plan(given)
         times.append(time.perf_counter() - t0)
         if times[-1] > budget_left / 4:
             break
@@ -75,6 +79,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the random maps")
     parser.add_argument("--budget", type=float, default=15.0, help="seconds per planner and map size")
     parser.add_argument("--no-seed-maps", action="store_true", help="leave out the seed maps")
+    parser.add_argument("--warm", action="store_true",
+                        help="repeated calls share one world (per-query time once the world's structures exist)")
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
     names = args.planners.split(",") if args.planners else registry.available()
@@ -116,7 +122,7 @@ def main(argv=None) -> int:
                 left = args.budget - (time.perf_counter() - started)
                 if ran and left <= 0:
                     break
-                seconds, plan = time_plan(planner, problem, args.repeats, max(left, 1e-3))
+                seconds, plan = time_plan(planner, problem, args.repeats, max(left, 1e-3), args.warm)
                 ran += 1
                 medians.append(seconds)
                 key = (label, index)
