@@ -1,10 +1,17 @@
 """archie_sim's exceptions, below `planner.errors.ArchieError`."""
 
-from planner.errors import ArchieError, PlannerError, ProblemError
+from planner.errors import ArchieError, PlannerError, ProblemError, suggest
 
 
 class ScenarioError(ArchieError):
-    """A scenario file that cannot be read or validated; the message names file and field."""
+    """A scenario file that cannot be read or validated; the message names file and field.
+
+    `problems` holds every problem found, one line ``FILE: FIELD: what`` each, in file order;
+    the message is the first of them."""
+
+    def __init__(self, message: str, problems=()):
+        super().__init__(message)
+        self.problems: tuple[str, ...] = tuple(problems) or (message,)
 
 
 class SimError(ArchieError):
@@ -15,4 +22,4 @@ class ResultsError(ArchieError):
     """A results file or baseline that cannot be read."""
 
 
-__all__ = ["ArchieError", "PlannerError", "ProblemError", "ScenarioError", "SimError", "ResultsError"]
+__all__ = ["ArchieError", "PlannerError", "ProblemError", "ScenarioError", "SimError", "ResultsError", "suggest"]

@@ -17,3 +17,13 @@ class PlannerError(ArchieError):
 
 class ProblemError(ArchieError):
     """A planning problem whose arrays have the wrong shape or non-finite values."""
+
+
+def suggest(name: object, known, otherwise: str = "") -> str:
+    """The "did you mean" hint for an unknown `name`: ``"; did you mean 'X'?"`` with the closest
+    of `known`, or `otherwise` when none is close (names over 100 characters are not compared)."""
+    import difflib
+
+    text = str(name)
+    close = difflib.get_close_matches(text, [str(k) for k in known], n=1) if len(text) <= 100 else []
+    return f"; did you mean '{close[0]}'?" if close else otherwise

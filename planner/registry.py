@@ -14,13 +14,12 @@ the contract test (`tests/test_planner_contract.py`) then runs over it automatic
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import importlib
 import importlib.util
 from dataclasses import dataclass
 from typing import Protocol
 
-from planner.errors import PlannerError
+from planner.errors import PlannerError, suggest
 from planner.problem import Plan, Problem
 
 
@@ -115,9 +114,7 @@ def get_spec(name: str) -> PlannerSpec:
     try:
         return SPECS[name]
     except KeyError:
-        close = difflib.get_close_matches(name, SPECS, n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else ""
-        raise PlannerError(f"unknown planner '{name}'{hint} (known: {', '.join(SPECS)})") from None
+        raise PlannerError(f"unknown planner '{name}'{suggest(name, SPECS)} (known: {', '.join(SPECS)})") from None
 
 
 def parameters(name: str) -> dict[str, object]:
@@ -129,8 +126,7 @@ def parameters(name: str) -> dict[str, object]:
 def _check_parameters(name: str, given, known) -> None:
     for key in given:
         if key not in known:
-            close = difflib.get_close_matches(key, list(known), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
+            hint = suggest(key, known)
             raise PlannerError(
                 f"planner '{name}' has no parameter '{key}'{hint} (known: {', '.join(sorted(known)) or 'none'})"
             )

@@ -4,23 +4,25 @@ from __future__ import annotations
 
 import sys
 
-from archie_sim.errors import ScenarioError
+from archie_sim.errors import ArchieError, ScenarioError
 from archie_sim.scenario import load_scenario, scenario_paths
+from archie_sim.scenario.schema import ScenarioNames
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "validate",
         help="check scenario files without planning",
-        description="Validate scenario files; every problem is one line naming the file and the field.",
+        description="Validate scenario files; every problem of every file is one line naming the file and the field.",
     )
     parser.add_argument("files", nargs="+", metavar="FILE", help="scenario files or folders")
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
+    """Every problem of every file, one line each on stderr; exit 2 if there was any."""
     bad = 0
-    names: dict[str, str] = {}
+    names = ScenarioNames()
     paths = []
     for raw in args.files:
         try:
@@ -31,19 +33,16 @@ def run(args) -> int:
     for path in paths:
         try:
             scenario = load_scenario(path)
+            names.add(scenario.name, str(path))
+            status = scenario.problem().endpoint_status()
         except ScenarioError as exc:
-            print(exc, file=sys.stderr)
+            print("\n".join(exc.problems), file=sys.stderr)
             bad += 1
             continue
-        if scenario.name in names:
-            print(f"{path}: name: '{scenario.name}' is also the name of {names[scenario.name]}", file=sys.stderr)
+        except ArchieError as exc:  # the planning problem refused what the schema let through
+            print(f"{path}: (problem): {exc}", file=sys.stderr)
             bad += 1
             continue
-        names[scenario.name] = str(path)
-        problem = scenario.problem()
-        note = ""
-        status = problem.endpoint_status()
-        if status is not None:
-            note = f" (will plan as {status.value})"
+        note = f" (will plan as {status.value})" if status is not None else ""
         print(f"{path}: ok: {scenario.name}, {scenario.n_obstacles} obstacles{note}")
     return 2 if bad else 0

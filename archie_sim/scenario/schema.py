@@ -4,12 +4,13 @@ validated here, and nowhere else (the map block: `archie_sim.scenario.map_ref`).
 A scenario holds *physical* obstacles (cylinders ``[x, y, r]``, metres) and the robot's
 size; `Scenario.world()` inflates them into planning disks
 ``R = r + hip_length / 2 + margin``. Every defect of a file raises `ScenarioError` with one
-line of the form ``FILE: FIELD: what is wrong``.
+line of the form ``FILE: FIELD: what is wrong`` per problem (`ScenarioError.problems`: every
+problem of a document, at most `MAX_PROBLEMS` and a count of the rest). Reading and YAML
+parsing (bounded, no aliases) live in `archie_sim.scenario.reader`.
 """
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 from dataclasses import dataclass, field
@@ -18,8 +19,20 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from archie_sim.errors import ScenarioError
+from archie_sim.errors import ScenarioError, suggest
+from archie_sim.names import safe_name
 from archie_sim.scenario.map_ref import MapRef, check_inside, map_from_dict
+from archie_sim.scenario.reader import (  # noqa: F401 - MAX_FILE_BYTES, loaders: part of this module's surface
+    MAX_FILE_BYTES,
+    FastLoader,
+    WordyLoader,
+    clip,
+    folder_files,
+    line,
+    load_yaml,
+    read_scenario_file,
+    show,
+)
 from planner.problem import Problem, Query, World
 
 SCHEMA = 1
@@ -27,11 +40,12 @@ SCHEMA_MAP = 2  # schema 2: schema 1 plus an optional `map` block
 SCHEMAS = (SCHEMA, SCHEMA_MAP)
 DEFAULT_HIP_LENGTH = 0.3
 DEFAULT_MARGIN = 0.05
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]+")  # the whole name: NAME_PATTERN.fullmatch
+NAME_MAX = 100
+MAX_PROBLEMS = 20
 TOP_KEYS = ("schema", "name", "description", "start", "goal", "robot", "obstacles", "map")
 REQUIRED_KEYS = ("name", "start", "goal", "obstacles")
 ROBOT_KEYS = ("hip_length", "margin")
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when available: ~10x faster
 
 
 @dataclass(frozen=True)
@@ -117,88 +131,171 @@ def save_scenario(scenario: Scenario, path) -> Path:
 
 
 def _fail(source: str, where: str, what: str):
-    raise ScenarioError(f"{source}: {where}: {what}")
+    raise ScenarioError(line(source, where, what))
 
 
-def _unknown_keys(source: str, where: str, keys, allowed) -> None:
+class _Problems:
+    """The problems of one document, in the order found: `check` runs one check that raises
+    `ScenarioError` and keeps its lines (the first `MAX_PROBLEMS`, and a count of the rest)."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.lines: list[str] = []
+        self.more = 0
+
+    def add(self, text: str) -> None:
+        if len(self.lines) < MAX_PROBLEMS:
+            self.lines.append(text)
+        else:
+            self.more += 1
+
+    def fail(self, where: str, what: str) -> None:
+        self.add(line(self.source, where, what))
+
+    def check(self, test, *args):
+        """``test(*args)``, or None when it raised (its problems kept)."""
+        try:
+            return test(*args)
+        except ScenarioError as exc:
+            for text in exc.problems:
+                self.add(text)
+            return None
+
+    def raise_any(self) -> None:
+        if self.lines:
+            lines = list(self.lines)
+            if self.more:
+                lines.append(line(self.source, "(file)", f"{self.more} more problems not shown"))
+            raise ScenarioError(lines[0], lines)
+
+
+def _unknown_keys(found: _Problems, where: str, keys, allowed) -> None:
     for key in keys:
         if key not in allowed:
-            close = difflib.get_close_matches(str(key), allowed, n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f" (allowed: {', '.join(allowed)})"
-            _fail(source, f"{where}{key}", f"unknown key{hint}")
+            hint = suggest(key, allowed, f" (allowed: {', '.join(allowed)})")
+            found.fail(f"{where}{clip(str(key))}", f"unknown key{hint}")
 
 
 def _number(source: str, where: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(source, where, f"expected a number, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value):
+        _fail(source, where, f"expected a number, got {type(value).__name__} {show(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        _fail(source, where, f"too large for a number (beyond 1.8e308), got {show(value)}")
+    if not math.isfinite(number):
         _fail(source, where, f"must be finite, got {value!r}")
-    return float(value)
+    return number
 
 
 def _vector(source: str, where: str, value, length: int) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or len(value) != length:
         shape = "[x, y]" if length == 2 else "[x, y, r]"
-        _fail(source, where, f"expected a list {shape} of {length} numbers, got {value!r}")
-    return tuple(_number(source, f"{where}[{i}]", v) for i, v in enumerate(value))
+        _fail(source, where, f"expected a list {shape} of {length} numbers, got {show(value)}")
+    found = _Problems(source)
+    numbers = tuple(found.check(_number, source, f"{where}[{i}]", v) for i, v in enumerate(value))
+    found.raise_any()
+    return numbers  # type: ignore[return-value]
+
+
+def _name(source: str, name) -> str:
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        _fail(source, "name", f"expected letters, digits, '-' or '_', got {show(name)}")
+    if len(name) > NAME_MAX:
+        _fail(source, "name", f"longer than {NAME_MAX} characters ({len(name)})")
+    return name
+
+
+def _description(source: str, description) -> str:
+    if description is None:
+        return ""
+    if not isinstance(description, str):
+        _fail(source, "description", f"expected text, got {type(description).__name__}")
+    return description
+
+
+def _robot(found: _Problems, robot) -> tuple[float | None, float | None]:
+    """(hip_length, margin), None for each that is wrong."""
+    source = found.source
+    robot = robot or {}
+    if not isinstance(robot, dict):
+        found.fail("robot", f"expected a mapping with {', '.join(ROBOT_KEYS)}, got {show(robot)}")
+        return None, None
+    _unknown_keys(found, "robot.", robot, ROBOT_KEYS)
+    values = []
+    for key, default in (("hip_length", DEFAULT_HIP_LENGTH), ("margin", DEFAULT_MARGIN)):
+        value = found.check(_number, source, f"robot.{key}", robot.get(key, default))
+        if value is not None and value < 0:
+            found.fail(f"robot.{key}", f"must not be negative, got {value!r}")
+            value = None
+        values.append(value)
+    return values[0], values[1]
+
+
+def _obstacle(source: str, i: int, raw) -> tuple[float, float, float]:
+    x, y, r = _vector(source, f"obstacles[{i}]", raw, 3)
+    if r < 0:
+        _fail(source, f"obstacles[{i}][2]", f"radius must not be negative, got {r!r}")
+    return x, y, r
+
+
+def _obstacles(found: _Problems, raw_obstacles) -> list | None:
+    """The obstacles, None for each that is wrong; None if the list itself is."""
+    if raw_obstacles is None:
+        return []
+    if not isinstance(raw_obstacles, list):
+        found.fail("obstacles", f"expected a list of [x, y, r], got {show(raw_obstacles)}")
+        return None
+    return [found.check(_obstacle, found.source, i, raw) for i, raw in enumerate(raw_obstacles)]
+
+
+def _check_inflation(found: _Problems, hip_length: float, margin: float, obstacles) -> None:
+    """Planning radii ``r + hip_length / 2 + margin`` must stay finite."""
+    inflation = hip_length / 2.0 + margin
+    if not math.isfinite(inflation):
+        found.fail("robot", "hip_length / 2 + margin overflows")
+    for i, obstacle in enumerate(obstacles):
+        if obstacle is not None and not math.isfinite(obstacle[2] + inflation):
+            found.fail(f"obstacles[{i}][2]", f"planning radius r + hip_length / 2 + margin overflows, got {obstacle[2]!r}")
 
 
 def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
-    """Validate a parsed YAML document; `source` names it in error messages."""
+    """Validate a parsed YAML document; `source` names it in error messages. The
+    `ScenarioError` raised holds every problem found (`problems`); its message is the first."""
     if not isinstance(data, dict):
         _fail(source, "(top level)", f"expected a mapping of keys, got {type(data).__name__}")
-    _unknown_keys(source, "", data, TOP_KEYS)
+    found = _Problems(source)
+    _unknown_keys(found, "", data, TOP_KEYS)
     for key in REQUIRED_KEYS:
         if key not in data:
-            _fail(source, key, "missing required key")
+            found.fail(key, "missing required key")
     schema = data.get("schema", SCHEMA)
     if schema not in SCHEMAS or isinstance(schema, bool):
-        _fail(source, "schema", f"unsupported schema {schema!r} (this archie-sim reads schemas 1 and 2)")
-    if "map" in data and schema != SCHEMA_MAP:
-        _fail(source, "map", "a map needs 'schema: 2'")
-    name = data["name"]
-    if not isinstance(name, str) or not NAME_PATTERN.match(name):
-        _fail(source, "name", f"expected letters, digits, '-' or '_', got {name!r}")
-    description = data.get("description", "")
-    if description is None:
-        description = ""
-    if not isinstance(description, str):
-        _fail(source, "description", f"expected text, got {type(description).__name__}")
-    start = _vector(source, "start", data["start"], 2)
-    goal = _vector(source, "goal", data["goal"], 2)
-    robot = data.get("robot") or {}
-    if not isinstance(robot, dict):
-        _fail(source, "robot", f"expected a mapping with {', '.join(ROBOT_KEYS)}, got {robot!r}")
-    _unknown_keys(source, "robot.", robot, ROBOT_KEYS)
-    hip_length = _number(source, "robot.hip_length", robot.get("hip_length", DEFAULT_HIP_LENGTH))
-    margin = _number(source, "robot.margin", robot.get("margin", DEFAULT_MARGIN))
-    if hip_length < 0:
-        _fail(source, "robot.hip_length", f"must not be negative, got {hip_length!r}")
-    if margin < 0:
-        _fail(source, "robot.margin", f"must not be negative, got {margin!r}")
-    raw_obstacles = data["obstacles"]
-    if raw_obstacles is None:
-        raw_obstacles = []
-    if not isinstance(raw_obstacles, list):
-        _fail(source, "obstacles", f"expected a list of [x, y, r], got {raw_obstacles!r}")
-    obstacles = []
-    for i, raw in enumerate(raw_obstacles):
-        x, y, r = _vector(source, f"obstacles[{i}]", raw, 3)
-        if r < 0:
-            _fail(source, f"obstacles[{i}][2]", f"radius must not be negative, got {r!r}")
-        obstacles.append((x, y, r))
+        found.fail("schema", f"unsupported schema {show(schema)} (this archie-sim reads schemas 1 and 2)")
+    elif "map" in data and schema != SCHEMA_MAP:
+        found.fail("map", "a map needs 'schema: 2'")
+    name = found.check(_name, source, data["name"]) if "name" in data else None
+    description = found.check(_description, source, data.get("description", ""))
+    start = found.check(_vector, source, "start", data["start"], 2) if "start" in data else None
+    goal = found.check(_vector, source, "goal", data["goal"], 2) if "goal" in data else None
+    hip_length, margin = _robot(found, data.get("robot"))
+    obstacles = _obstacles(found, data["obstacles"]) if "obstacles" in data else None
+    if hip_length is not None and margin is not None and obstacles is not None:
+        _check_inflation(found, hip_length, margin, obstacles)
     map_ref = None
-    if "map" in data:
-        map_ref = map_from_dict(source, data["map"])
-        check_inside(source, map_ref, {"start": start, "goal": goal})
+    if "map" in data and schema == SCHEMA_MAP:
+        map_ref = found.check(map_from_dict, source, data["map"])
+        if map_ref is not None and start is not None and goal is not None:
+            found.check(check_inside, source, map_ref, {"start": start, "goal": goal})
+    found.raise_any()
     return Scenario(
-        name=name,
-        start=start,
-        goal=goal,
-        obstacles=tuple(obstacles),
-        description=description,
-        hip_length=hip_length,
-        margin=margin,
+        name=name,  # type: ignore[arg-type]
+        start=start,  # type: ignore[arg-type]
+        goal=goal,  # type: ignore[arg-type]
+        obstacles=tuple(obstacles),  # type: ignore[arg-type]
+        description=description,  # type: ignore[arg-type]
+        hip_length=hip_length,  # type: ignore[arg-type]
+        margin=margin,  # type: ignore[arg-type]
         file=source,
         map=map_ref,
     )
@@ -206,54 +303,53 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
 
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     """Parse and validate YAML text (e.g. a file's content carried to another machine)."""
-    try:
-        try:
-            data = yaml.load(text, Loader=_LOADER)
-        except yaml.YAMLError:
-            data = yaml.safe_load(text)  # the pure-Python parser words errors best
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "(file)"
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        _fail(source, where, f"not valid YAML: {problem}")
-    return scenario_from_dict(data, source)
+    return scenario_from_dict(load_yaml(text, source), source)
 
 
 def load_scenario(path) -> Scenario:
-    """Read and validate one scenario file."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        _fail(str(path), "(file)", "no such file")
-    except IsADirectoryError:
-        _fail(str(path), "(file)", "is a folder, not a scenario file")
-    except (OSError, UnicodeDecodeError) as exc:
-        _fail(str(path), "(file)", f"cannot be read: {exc}")
-    return parse_scenario(text, str(path))
+    """Read and validate one scenario file (a regular file of at most 64 MB)."""
+    return parse_scenario(read_scenario_file(path), str(path))
 
 
 def scenario_paths(paths) -> list[Path]:
     """Expand files and folders (``*.yaml`` / ``*.yml`` inside, sorted, recursively) into a
-    list of files; a path that does not exist is an error."""
+    list of files; a path that does not exist, or a folder that cannot be read or holds no
+    scenario file, is an error."""
     found: list[Path] = []
     for raw in paths:
         path = Path(raw)
         if path.is_dir():
-            found.extend(sorted(p for p in path.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file()))
-        elif path.exists():
+            found.extend(folder_files(path))
+        elif path.exists() or path.is_symlink():
             found.append(path)
         else:
             _fail(str(path), "(file)", "no such file or folder")
     return found
 
 
+class ScenarioNames:
+    """The scenario names met so far, keyed by the file names they write in a sweep folder
+    (`safe_name`): ``dup`` and ``_dup_`` write the same plot, so they clash. The one
+    duplicate-name check of `load_scenarios`, the sweep's catalogue and ``validate``."""
+
+    def __init__(self) -> None:
+        self._by_key: dict[str, tuple[str, str]] = {}
+
+    def add(self, name: str, file: str) -> None:
+        """Record `name` of `file`; `ScenarioError` (naming both files) if it clashes."""
+        key = safe_name(name)
+        if key in self._by_key:
+            other, other_file = self._by_key[key]
+            if other == name:
+                _fail(file, "name", f"'{name}' is also the name of {other_file}")
+            _fail(file, "name", f"'{name}' writes the same files as '{other}' of {other_file}")
+        self._by_key[key] = (name, file)
+
+
 def load_scenarios(paths) -> list[Scenario]:
-    """Load every scenario under `paths`; names must be unique."""
+    """Load every scenario under `paths`; names must be unique (`ScenarioNames`)."""
     scenarios = [load_scenario(p) for p in scenario_paths(paths)]
-    seen: dict[str, str] = {}
+    names = ScenarioNames()
     for scenario in scenarios:
-        if scenario.name in seen:
-            _fail(scenario.file, "name", f"'{scenario.name}' is also the name of {seen[scenario.name]}")
-        seen[scenario.name] = scenario.file
+        names.add(scenario.name, scenario.file)
     return scenarios

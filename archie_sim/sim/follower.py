@@ -17,14 +17,13 @@ Units: metres, seconds, radians (counter-clockwise); speeds in m/s and rad/s.
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import numpy as np
 
-from archie_sim.errors import SimError
+from archie_sim.errors import SimError, suggest
 
 DEFAULT_SPEED = 0.2
 TWO_PI = 2.0 * math.pi
@@ -282,15 +281,13 @@ def follower_params(mode: str, **overrides):
     """The parameter value of `mode` with `overrides` applied; SimError on an unknown mode or
     parameter."""
     if mode not in FOLLOWERS:
-        close = difflib.get_close_matches(str(mode), FOLLOWERS, n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else f" (known: {', '.join(FOLLOWERS)})"
+        hint = suggest(mode, FOLLOWERS, f" (known: {', '.join(FOLLOWERS)})")
         raise SimError(f"unknown follower mode {mode!r}{hint}")
     params_type = FOLLOWERS[mode][1]
     known = {f.name for f in fields(params_type)}
     for key in overrides:
         if key not in known:
-            close = difflib.get_close_matches(key, known, n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f" (known: {', '.join(sorted(known))})"
+            hint = suggest(key, known, f" (known: {', '.join(sorted(known))})")
             raise SimError(f"follower {mode}: unknown parameter {key!r}{hint}")
     return params_type(**overrides)
 

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
-from archie_sim.errors import ArchieError, ScenarioError
 from archie_sim.scenario import load_scenario, scenario_paths
+from archie_sim.scenario.schema import ScenarioNames, read_scenario_file
 
 __all__ = ["Catalogue", "catalogue", "read_text"]
 
@@ -30,18 +29,16 @@ def catalogue(paths: Sequence[str]) -> Catalogue:
     before it starts), keeping only its path and name."""
     files: list[str] = []
     rank: dict[str, int] = {}
+    names = ScenarioNames()
     for path in scenario_paths(paths):
         scenario = load_scenario(path)
-        if scenario.name in rank:
-            raise ScenarioError(f"{scenario.file}: name: '{scenario.name}' is also the name of {files[rank[scenario.name]]}")
+        names.add(scenario.name, scenario.file)
         rank[scenario.name] = len(files)
         files.append(scenario.file)
     return Catalogue(tuple(files), rank)
 
 
 def read_text(file: str) -> str:
-    """A scenario file's content (what a task carries), read when its task is built."""
-    try:
-        return Path(file).read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ArchieError(f"{file}: (file): cannot be read: {exc}") from None
+    """A scenario file's content (what a task carries), read when its task is built (bounded
+    as every scenario read: `ScenarioError` naming the file)."""
+    return read_scenario_file(file)

@@ -19,21 +19,14 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator
 
 import numpy as np
 
+from archie_sim.names import safe_name
 from archie_sim.scenario import Scenario, scenario_from_dict
-
-_UNSAFE = re.compile(r"[^A-Za-z0-9_.-]+")
-
-
-def safe_name(text: str) -> str:
-    """A file-name-safe form of a scenario or planner label (``a:b=1`` -> ``a_b_1``)."""
-    return _UNSAFE.sub("_", text).strip("_") or "_"
 
 
 @dataclass(frozen=True)
