@@ -166,6 +166,12 @@ def test_exponent_without_dot_is_a_number(text, value, loader):
     assert parse_scenario(f"name: a\nstart: [{text}, 0]\ngoal: [1, 0]\nobstacles: []\n").start == (value, 0.0)
 
 
+def test_an_empty_file_says_so(tmp_path, capsys):
+    empty = write(tmp_path / "empty.yaml", "# nothing yet\n")
+    code, _, err = validate(capsys, empty)
+    assert (code, err) == (2, [f"{empty}: (top level): expected a mapping of keys, got nothing (an empty document)"])
+
+
 def test_name_with_a_trailing_newline_is_refused():
     assert one_problem('name: "abc\\n"\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n') == (
         "bad.yaml: name: expected letters, digits, '-' or '_', got 'abc\\n'"

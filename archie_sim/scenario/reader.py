@@ -215,7 +215,8 @@ if hasattr(yaml, "CSafeLoader"):
 else:  # pragma: no cover - PyYAML without libyaml
     FastLoader = WordyLoader  # type: ignore[misc]
 
-for _loader in {FastLoader, WordyLoader}:
+_loaders: list = [FastLoader, WordyLoader] if FastLoader is not WordyLoader else [WordyLoader]
+for _loader in _loaders:
     _loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_WITH_EXPONENT, list("-+0123456789."))
     _loader.add_constructor("tag:yaml.org,2002:int", _Constructing.construct_yaml_int)
     _loader.add_constructor("tag:yaml.org,2002:timestamp", _Constructing.construct_yaml_timestamp)

@@ -263,7 +263,8 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
     """Validate a parsed YAML document; `source` names it in error messages. The
     `ScenarioError` raised holds every problem found (`problems`); its message is the first."""
     if not isinstance(data, dict):
-        _fail(source, "(top level)", f"expected a mapping of keys, got {type(data).__name__}")
+        got = "nothing (an empty document)" if data is None else type(data).__name__
+        _fail(source, "(top level)", f"expected a mapping of keys, got {got}")
     found = _Problems(source)
     _unknown_keys(found, "", data, TOP_KEYS)
     for key in REQUIRED_KEYS:
