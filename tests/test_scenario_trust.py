@@ -85,6 +85,21 @@ def test_a_long_name_and_a_long_key_are_bounded():
     assert message.startswith("bad.yaml: " + "k" * 80 + "...: unknown key (allowed: ") and len(message) < 300
 
 
+def test_an_impossible_date_is_one_line():
+    assert one_problem("name: a\nstart: [2020-13-45, 0]\ngoal: [1, 0]\nobstacles: []\n") == (
+        "bad.yaml: line 2: not a scenario: not a valid date or time: '2020-13-45'"
+    )
+
+
+def test_a_long_tag_and_a_key_with_a_newline_stay_one_short_line():
+    message = one_problem("name: !" + "t" * 1000 + " a\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n")
+    assert message.startswith("bad.yaml: line 1: not valid YAML: could not determine a constructor for the tag")
+    assert message.endswith("...") and len(message) <= 300
+    assert one_problem('name: a\n"x\\ny": 1\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n') == (
+        "bad.yaml: x\\ny: unknown key (allowed: schema, name, description, start, goal, robot, obstacles)"
+    )
+
+
 @pytest.mark.timeout(20)
 def test_symlink_to_dev_zero_is_not_read(tmp_path, capsys):
     link = tmp_path / "zero.yaml"
@@ -103,6 +118,23 @@ def test_fifo_is_never_opened(tmp_path, capsys):
     assert (code, err) == (2, [f"{fifo}: (file): not a regular file (a FIFO)"])
     with pytest.raises(ScenarioError, match="not a regular file"):
         read_text(str(fifo))
+
+
+def test_fifo_and_device_are_not_even_opened(tmp_path, capsys, monkeypatch):
+    fifo, zero = tmp_path / "pipe.yaml", tmp_path / "zero.yaml"
+    os.mkfifo(fifo)
+    zero.symlink_to("/dev/zero")
+    opened = []
+    real = os.open
+
+    def spy(path, *args, **kwargs):
+        opened.append(os.fspath(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", spy)
+    code, _, err = validate(capsys, fifo, zero)
+    assert code == 2 and len(err) == 2
+    assert str(fifo) not in opened and str(zero) not in opened
 
 
 def test_file_larger_than_the_limit_is_not_read(tmp_path, capsys):
@@ -127,6 +159,24 @@ def test_radii_that_overflow_once_inflated_name_the_file_and_validate_goes_on(tm
     code, out, err = validate(capsys, wide)
     assert err == [f"{wide}: robot: hip_length / 2 + margin overflows",
                    f"{wide}: obstacles[0][2]: planning radius r + hip_length / 2 + margin overflows, got 0.5"]
+
+
+def test_validate_goes_on_when_the_planning_problem_refuses_a_file(tmp_path, capsys, monkeypatch):
+    from archie_sim.scenario import Scenario
+    from planner.errors import ProblemError
+
+    a = write(tmp_path / "a.yaml", GOOD.format(name="a"))
+    b = write(tmp_path / "b.yaml", GOOD.format(name="b"))
+    real = Scenario.problem
+
+    def problem(self):
+        if self.name == "a":
+            raise ProblemError("disks: not finite")
+        return real(self)
+
+    monkeypatch.setattr(Scenario, "problem", problem)
+    code, out, err = validate(capsys, a, b)
+    assert (code, err, out) == (2, [f"{a}: (problem): disks: not finite"], f"{b}: ok: b, 1 obstacles\n")
 
 
 def test_folders_passed_explicitly_that_hold_nothing(tmp_path, capsys):
