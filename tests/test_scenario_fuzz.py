@@ -89,9 +89,15 @@ _document = st.fixed_dictionaries(
 )
 
 
+_extra_keys = st.dictionaries(st.one_of(st.text(max_size=100), _leaf), _value, max_size=2)
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(_document)
-def test_any_document_is_a_scenario_or_one_line_per_problem(document):
+@given(_document, _extra_keys, _extra_keys)
+def test_any_document_is_a_scenario_or_one_line_per_problem(document, extra, extra_robot):
+    document = {**extra, **document}
+    if isinstance(document.get("robot"), dict):
+        document["robot"] = {**extra_robot, **document["robot"]}
     text = yaml.safe_dump(document, allow_unicode=True)
     try:
         scenario = parse_scenario(text, "doc.yaml")
