@@ -186,6 +186,9 @@ def test_folders_passed_explicitly_that_hold_nothing(tmp_path, capsys):
     assert (code, err) == (2, [f"{empty}: (folder): no scenario files (*.yaml, *.yml) found"])
     assert main(["plan", str(empty)]) == 2
     assert capsys.readouterr().err == f"archie-sim plan: {empty}: (folder): no scenario files (*.yaml, *.yml) found\n"
+    assert main(["sweep", str(empty), "--no-sim", "--planners", "optimal", "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == f"archie-sim sweep: {empty}: (folder): no scenario files (*.yaml, *.yml) found\n"
+    assert not (tmp_path / "out").exists()
 
 
 def test_unreadable_folder(tmp_path, capsys, monkeypatch):
