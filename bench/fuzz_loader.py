@@ -250,6 +250,8 @@ def main(argv=None) -> int:
 
     def judge(kind, batch, code, stderr, command):
         counts["calls"] += 1
+        if counts["calls"] % 25 == 0:
+            print(f"  ... {counts['calls']} calls, {time.perf_counter() - began:.0f} s", file=sys.stderr, flush=True)
         if code is None:
             counts["hangs"] += 1
             examples["hangs"].append(f"{kind} {batch[0]}..{batch[-1]}")
