@@ -214,7 +214,7 @@ def check_lines(stderr: str, files, command: str = "") -> list[str]:
     for text in stderr.splitlines():
         body = text[len(prefix):] if prefix and text.startswith(prefix) else text
         ok = len(text) <= MAX_LINE and any(
-            body.startswith(name + ": ") and re.match(r"[^:]+: \S", body[len(name) + 2:]) for name in names
+            body.startswith(name + ": ") and re.match(r"\S.*?: \S", body[len(name) + 2:]) for name in names
         )
         if not ok:
             bad.append(text)

@@ -83,6 +83,8 @@ def test_a_long_name_and_a_long_key_are_bounded():
     assert message == "bad.yaml: name: expected letters, digits, '-' or '_', got '" + "x" * 79 + "..."
     message = one_problem("name: a\n" + "k" * 1000 + ": 1\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n")
     assert message.startswith("bad.yaml: " + "k" * 80 + "...: unknown key (allowed: ") and len(message) < 300
+    assert one_problem("n:ame: a\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n").startswith(
+        "bad.yaml: 'n:ame': unknown key; did you mean 'name'?")
 
 
 def test_an_impossible_date_is_one_line():
@@ -96,8 +98,14 @@ def test_a_long_tag_and_a_key_with_a_newline_stay_one_short_line():
     assert message.startswith("bad.yaml: line 1: not valid YAML: could not determine a constructor for the tag")
     assert message.endswith("...") and len(message) <= 300
     assert one_problem('name: a\n"x\\ny": 1\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n') == (
-        "bad.yaml: x\\ny: unknown key (allowed: schema, name, description, start, goal, robot, obstacles)"
+        "bad.yaml: 'x\\ny': unknown key (allowed: schema, name, description, start, goal, robot, obstacles)"
     )
+
+
+def test_a_file_name_with_a_newline_stays_one_line(tmp_path, capsys):
+    odd = write(tmp_path / "we\nird.yaml", "name: [\n")
+    code, _, err = validate(capsys, odd)
+    assert (code, err) == (2, [f"{tmp_path}/we\\nird.yaml: line 2: not valid YAML: expected the node content, but found '<stream end>'"])
 
 
 @pytest.mark.timeout(20)

@@ -173,7 +173,8 @@ def _unknown_keys(found: _Problems, where: str, keys, allowed) -> None:
     for key in keys:
         if key not in allowed:
             hint = suggest(key, allowed, f" (allowed: {', '.join(allowed)})")
-            found.fail(f"{where}{clip(str(key))}", f"unknown key{hint}")
+            label = key if isinstance(key, str) and NAME_PATTERN.fullmatch(key) else show(key)
+            found.fail(f"{where}{clip(label)}", f"unknown key{hint}")
 
 
 def _number(source: str, where: str, value) -> float:
