@@ -98,7 +98,7 @@ def test_a_long_tag_and_a_key_with_a_newline_stay_one_short_line():
     assert message.startswith("bad.yaml: line 1: not valid YAML: could not determine a constructor for the tag")
     assert message.endswith("...") and len(message) <= 300
     assert one_problem('name: a\n"x\\ny": 1\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n') == (
-        "bad.yaml: 'x\\ny': unknown key (allowed: schema, name, description, start, goal, robot, obstacles)"
+        "bad.yaml: 'x\\ny': unknown key (allowed: schema, name, description, start, goal, robot, obstacles, map)"
     )
 
 
@@ -315,3 +315,22 @@ def test_suggest():
     assert suggest("zzz", ["goal", "start"]) == ""
     assert suggest("zzz", ["goal"], " (known: goal)") == " (known: goal)"
     assert suggest("g" * 10_000, ["goal"]) == ""
+
+
+# a schema-2 scenario's map YAML is read as boundedly as a scenario file
+
+
+@pytest.mark.timeout(20)
+def test_a_map_yaml_bomb_or_fifo_is_one_line(tmp_path, capsys):
+    bomb = write(tmp_path / "bomb-map.yaml", 'a: &a ["x","x","x"]\nb: &b [*a,*a,*a]\nimage: *b\n')
+    os.mkfifo(tmp_path / "pipe-map.yaml")
+    lines = []
+    for i, (map_file, expected) in enumerate([
+        ("bomb-map.yaml", f"map.file: {bomb}: line 2: not a scenario: YAML aliases (*a) are not allowed"),
+        ("pipe-map.yaml", "map.file: pipe-map.yaml: no such map file"),
+    ]):
+        scenario = write(tmp_path / f"s{i}.yaml", "schema: 2\n" + GOOD.format(name=f"s{i}") + f"map: {{file: {map_file}}}\n")
+        code, _, err = validate(capsys, scenario)
+        assert code == 2 and len(err) == 1 and err[0].startswith(f"{scenario}: {expected}"), err
+        lines += err
+    assert all(len(text) < 300 for text in lines)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from archie_sim.errors import ScenarioError
+from archie_sim.scenario.reader import line
 from archie_sim.scenario.ros_map import UNKNOWN_AS, RosMap, load_ros_map
 
 MAP_KEYS = ("file", "unknown")
@@ -54,7 +55,7 @@ def _cached(key, path: str) -> RosMap:
 
 
 def _fail(source: str, where: str, what: str):
-    raise ScenarioError(f"{source}: {where}: {what}")
+    raise ScenarioError(line(source, where, what))
 
 
 def map_from_dict(source: str, raw) -> MapRef:

@@ -95,9 +95,9 @@ _KINDS = ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device")
           (stat.S_ISSOCK, "a socket"))
 
 
-def _check_regular(name: str, info: os.stat_result) -> None:
+def _check_regular(name: str, info: os.stat_result, kind: str = "scenario file") -> None:
     if stat.S_ISDIR(info.st_mode):
-        fail(name, "(file)", "is a folder, not a scenario file")
+        fail(name, "(file)", f"is a folder, not a {kind}")
     if not stat.S_ISREG(info.st_mode):
         kind = next((text for test, text in _KINDS if test(info.st_mode)), "not a file")
         fail(name, "(file)", f"not a regular file ({kind})")
@@ -105,15 +105,16 @@ def _check_regular(name: str, info: os.stat_result) -> None:
         fail(name, "(file)", f"larger than the {MAX_FILE_BYTES >> 20} MB limit ({info.st_size} bytes)")
 
 
-def read_scenario_file(path) -> str:
-    """The text (UTF-8) of the scenario file `path`: a regular file of at most `MAX_FILE_BYTES`,
-    checked before it is opened (a FIFO is never opened) and again once open."""
+def read_scenario_file(path, kind: str = "scenario file") -> str:
+    """The text (UTF-8) of the scenario file (or other `kind` of YAML file) `path`: a regular
+    file of at most `MAX_FILE_BYTES`, checked before it is opened (a FIFO is never opened) and
+    again once open."""
     name = str(path)
     try:
-        _check_regular(name, os.stat(path))
+        _check_regular(name, os.stat(path), kind)
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
         with os.fdopen(fd, "rb") as handle:
-            _check_regular(name, os.fstat(handle.fileno()))  # replaced between the checks
+            _check_regular(name, os.fstat(handle.fileno()), kind)  # replaced between the checks
             data = handle.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         fail(name, "(file)", "no such file")

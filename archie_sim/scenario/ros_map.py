@@ -27,9 +27,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from archie_sim.errors import ScenarioError
+from archie_sim.scenario.reader import line, load_yaml, read_scenario_file, show
 
 MAX_PIXELS = 100_000_000
 MODES = ("trinary", "scale", "raw")
@@ -118,34 +118,24 @@ class RosMap:
 
 
 def _fail(source: str, where: str, what: str):
-    raise ScenarioError(f"{source}: {where}: {what}")
+    raise ScenarioError(line(source, where, what))
 
 
 def _number(source: str, where: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(source, where, f"expected a number, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value):
+        _fail(source, where, f"expected a number, got {type(value).__name__} {show(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        _fail(source, where, f"too large for a number (beyond 1.8e308), got {show(value)}")
+    if not math.isfinite(number):
         _fail(source, where, f"must be finite, got {value!r}")
-    return float(value)
+    return number
 
 
 def _read_yaml(path: Path) -> dict:
     source = str(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        _fail(source, "(file)", "no such file")
-    except IsADirectoryError:
-        _fail(source, "(file)", "is a folder, not a map YAML file")
-    except (OSError, UnicodeDecodeError) as exc:
-        _fail(source, "(file)", f"cannot be read: {exc}")
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "(file)"
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        _fail(source, where, f"not valid YAML: {problem}")
+    data = load_yaml(read_scenario_file(path, "map YAML file"), source)  # bounded, as a scenario file
     if not isinstance(data, dict):
         _fail(source, "(top level)", f"expected a mapping of map_server keys, got {type(data).__name__}")
     return data
