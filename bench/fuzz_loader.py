@@ -224,7 +224,7 @@ def check_lines(stderr: str, files, command: str = "") -> list[str]:
 def _run(argv, timeout):
     began = time.perf_counter()
     try:
-        out = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, errors="replace")
+        out = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, errors="replace", check=False)
     except subprocess.TimeoutExpired:
         return None, "", "", time.perf_counter() - began
     return out.returncode, out.stdout, out.stderr, time.perf_counter() - began
@@ -245,7 +245,8 @@ def main(argv=None) -> int:
     folder = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="fuzz-"))
     began = time.perf_counter()
     paths = write_corpus(folder, args.files, args.seed)
-    counts = dict(files=len(paths), calls=0, crashes=0, hangs=0, unclear=0, accepted=0, refused=0, problems=0)
+    counts = {key: 0 for key in ("calls", "crashes", "hangs", "unclear", "accepted", "refused", "problems")}
+    counts["files"] = len(paths)
     examples: dict[str, list[str]] = {"crashes": [], "hangs": [], "unclear": []}
 
     def judge(kind, batch, code, stderr, command):

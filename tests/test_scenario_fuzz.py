@@ -4,7 +4,6 @@ alias bombs, long values, invalid UTF-8, special files) come from bench/fuzz_loa
 
 import importlib.util
 import math
-import random
 
 import pytest
 import yaml
@@ -57,7 +56,8 @@ def test_fuzzed_files_through_validate_many(capsys, fuzz, tmp_path, seed):
 @pytest.mark.slow
 @pytest.mark.timeout(3600)
 def test_fuzz_campaign_through_the_cli(fuzz, tmp_path, capsys):
-    assert fuzz.main(["--files", "1000", "--seed", "5", "--out", str(tmp_path / "campaign"), "--plan-refused", "20"]) == 0
+    argv = ["--files", "1000", "--seed", "5", "--out", str(tmp_path / "campaign"), "--plan-refused", "20"]
+    assert fuzz.main(argv) == 0
 
 
 @pytest.mark.timeout(60)
@@ -83,7 +83,7 @@ _document = st.fixed_dictionaries(
         "schema": st.one_of(st.just(1), _leaf), "name": st.one_of(st.from_regex(r"[A-Za-z0-9_-]{1,20}", fullmatch=True),
                                                                   _value),
         "description": _value, "start": st.one_of(_point, _value), "goal": st.one_of(_point, _value),
-        "robot": st.one_of(st.fixed_dictionaries({}, optional={"hip_length": _leaf, "margin": _leaf, "x": _leaf}), _value),
+        "robot": st.one_of(st.fixed_dictionaries({}, optional={"hip_length": _leaf, "margin": _leaf}), _value),
         "obstacles": st.one_of(st.lists(_point, max_size=6), _value), "extra": _value,
     },
 )

@@ -53,7 +53,7 @@ def test_deep_nesting_is_one_line(depth):
 
 
 def test_yaml_bomb_is_refused_at_its_first_alias():
-    lines = ["name: a", "start: [0, 0]", "goal: [1, 0]", 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    lines = ["name: a", "start: [0, 0]", "goal: [1, 0]", "a: &a [" + ",".join(['"lol"'] * 9) + "]"]
     for k in range(1, 9):
         prev, this = chr(ord("a") + k - 1), chr(ord("a") + k)
         lines.append(f"{this}: &{this} [" + ",".join([f"*{prev}"] * 9) + "]")
@@ -105,7 +105,8 @@ def test_a_long_tag_and_a_key_with_a_newline_stay_one_short_line():
 def test_a_file_name_with_a_newline_stays_one_line(tmp_path, capsys):
     odd = write(tmp_path / "we\nird.yaml", "name: [\n")
     code, _, err = validate(capsys, odd)
-    assert (code, err) == (2, [f"{tmp_path}/we\\nird.yaml: line 2: not valid YAML: expected the node content, but found '<stream end>'"])
+    what = "line 2: not valid YAML: expected the node content, but found '<stream end>'"
+    assert (code, err) == (2, [f"{tmp_path}/we\\nird.yaml: {what}"])
 
 
 @pytest.mark.timeout(20)
@@ -302,7 +303,8 @@ def test_problems_beyond_the_cap_are_counted_on_one_line(tmp_path, capsys):
 def test_the_first_problem_is_what_plan_says(tmp_path, capsys):
     bad = write(tmp_path / "six.yaml", SIX_MISTAKES)
     assert main(["plan", str(bad)]) == 2
-    assert capsys.readouterr().err == f"archie-sim plan: {bad}: name: expected letters, digits, '-' or '_', got 'fig 87'\n"
+    expected = f"archie-sim plan: {bad}: name: expected letters, digits, '-' or '_', got 'fig 87'\n"
+    assert capsys.readouterr().err == expected
 
 
 # the shared "did you mean"
@@ -329,7 +331,8 @@ def test_a_map_yaml_bomb_or_fifo_is_one_line(tmp_path, capsys):
         ("bomb-map.yaml", f"map.file: {bomb}: line 2: not a scenario: YAML aliases (*a) are not allowed"),
         ("pipe-map.yaml", "map.file: pipe-map.yaml: no such map file"),
     ]):
-        scenario = write(tmp_path / f"s{i}.yaml", "schema: 2\n" + GOOD.format(name=f"s{i}") + f"map: {{file: {map_file}}}\n")
+        text = "schema: 2\n" + GOOD.format(name=f"s{i}") + f"map: {{file: {map_file}}}\n"
+        scenario = write(tmp_path / f"s{i}.yaml", text)
         code, _, err = validate(capsys, scenario)
         assert code == 2 and len(err) == 1 and err[0].startswith(f"{scenario}: {expected}"), err
         lines += err

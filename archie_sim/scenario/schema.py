@@ -257,7 +257,8 @@ def _check_inflation(found: _Problems, hip_length: float, margin: float, obstacl
         found.fail("robot", "hip_length / 2 + margin overflows")
     for i, obstacle in enumerate(obstacles):
         if obstacle is not None and not math.isfinite(obstacle[2] + inflation):
-            found.fail(f"obstacles[{i}][2]", f"planning radius r + hip_length / 2 + margin overflows, got {obstacle[2]!r}")
+            what = f"planning radius r + hip_length / 2 + margin overflows, got {obstacle[2]!r}"
+            found.fail(f"obstacles[{i}][2]", what)
 
 
 def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
