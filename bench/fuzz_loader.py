@@ -10,7 +10,9 @@ deep nesting, alias bombs, long values, binary junk, special files: a FIFO, a li
 files validate accepted (in batches) and on a sample of the refused ones (one per call), each
 call under a timeout. It prints the counts: files, calls, crashes (a traceback or an exit code
 other than 0 and 2), hangs (a call over the timeout), unclear lines (a stderr line that does not
-start with one of the call's files and name a field, or longer than 300 characters).
+start with one of the call's files and name a field, or longer than 300 characters) and
+warnings (a Python warning on stderr, e.g. numpy's overflow in a planner; its indented source
+line is not counted again).
 
 `mutated_text(rng, base, index)` and `check_lines` are also used by tests/test_scenario_fuzz.py.
 """
@@ -245,9 +247,9 @@ def main(argv=None) -> int:
     folder = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="fuzz-"))
     began = time.perf_counter()
     paths = write_corpus(folder, args.files, args.seed)
-    counts = {key: 0 for key in ("calls", "crashes", "hangs", "unclear", "accepted", "refused", "problems")}
+    counts = {key: 0 for key in ("calls", "crashes", "hangs", "unclear", "warnings", "accepted", "refused", "problems")}
     counts["files"] = len(paths)
-    examples: dict[str, list[str]] = {"crashes": [], "hangs": [], "unclear": []}
+    examples: dict[str, list[str]] = {"crashes": [], "hangs": [], "unclear": [], "warnings": []}
 
     def judge(kind, batch, code, stderr, command):
         counts["calls"] += 1
@@ -261,6 +263,11 @@ def main(argv=None) -> int:
             counts["crashes"] += 1
             examples["crashes"].append(f"{kind} exit {code}: {stderr.strip().splitlines()[-1:] }")
         bad = check_lines(stderr, batch, command)
+        warned = [text for text in bad if "Warning: " in text]  # a Python warning (its source line follows)
+        if warned:
+            counts["warnings"] += len(warned)
+            examples["warnings"].extend(warned[:2])
+            bad = [text for text in bad if "Warning: " not in text and not text.startswith("  ")]
         counts["unclear"] += len(bad)
         examples["unclear"].extend(bad[:3])
 
@@ -292,11 +299,11 @@ def main(argv=None) -> int:
           f"({counts['problems']} problem lines)")
     print(f"  CLI calls {counts['calls']} (validate in batches of {args.batch}, plan --planner optimal on the "
           f"accepted in batches of {args.plan_batch} and on {len(sample)} refused files one by one)")
-    for key in ("crashes", "hangs", "unclear"):
+    for key in ("crashes", "hangs", "unclear", "warnings"):
         print(f"  {key}: {counts[key]}")
         for example in examples[key][:5]:
             print(f"    e.g. {example[:300]}")
-    return 1 if counts["crashes"] or counts["hangs"] or counts["unclear"] else 0
+    return 1 if counts["crashes"] or counts["hangs"] or counts["unclear"] or counts["warnings"] else 0
 
 
 if __name__ == "__main__":
