@@ -7,8 +7,13 @@ disks): what a planner derives from the disks alone it keeps with
 ``problem.world.derived(key, builder)``, so that every query on the same world reuses it. Modules are imported only when a planner is made, so an
 optional dependency (ompl) costs nothing until it is asked for.
 
-To add a planner: write the class in its own module and add one `PlannerSpec` line below;
-the contract test (`tests/test_planner_contract.py`) then runs over it automatically.
+To add a planner: write the class in its own module and add one `PlannerSpec` line below,
+or call `register(spec)`, or (from another package) declare an entry point in the group
+``archie_sim.planners`` that loads to a `PlannerSpec` or to a callable returning one. Entry
+points are read once per process, the first time the registry is asked for its names or for
+a name it does not know; a plug-in that cannot be loaded gives one warning line on stderr
+and is skipped. The contract test (`tests/test_planner_contract.py`) runs over every
+registered planner, plug-ins included.
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ import dataclasses
 import difflib
 import importlib
 import importlib.util
+import re
+import sys
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -101,23 +108,143 @@ SPECS: dict[str, PlannerSpec] = {
 }
 
 
+ENTRY_POINT_GROUP = "archie_sim.planners"
+"""The entry-point group of plug-in planners: each entry point loads to a `PlannerSpec` or to
+a callable returning one."""
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")  # no ':' ',' '=' or space: config text stays parseable
+_TARGET = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*")
+_PLUGINS: dict[str, PlannerSpec] = {}  # the specs found through entry points, by name
+_discovered = False
+
+
+def _validate(spec) -> PlannerSpec:
+    """`spec` checked field by field (`PlannerError` naming the field); `requires` given as
+    a list becomes a tuple."""
+    if not isinstance(spec, PlannerSpec):
+        raise PlannerError(f"a planner spec must be a PlannerSpec, got {type(spec).__name__}")
+    label = f"planner spec '{spec.name}'" if isinstance(spec.name, str) else "planner spec"
+    if not isinstance(spec.name, str) or not _NAME.fullmatch(spec.name):
+        raise PlannerError(f"{label}: name: expected letters, digits and '-_.+' (no ':', ',', '=' or spaces), "
+                           f"got {spec.name!r}")
+    if not isinstance(spec.target, str) or not _TARGET.fullmatch(spec.target):
+        raise PlannerError(f"{label}: target: expected 'module:Class', got {spec.target!r}")
+    for field in ("summary", "install_hint"):
+        if not isinstance(getattr(spec, field), str):
+            raise PlannerError(f"{label}: {field}: expected text, got {getattr(spec, field)!r}")
+    requires = spec.requires
+    if isinstance(requires, str) or not isinstance(requires, (tuple, list)) or not all(
+        isinstance(m, str) and _TARGET.fullmatch(m + ":x") for m in requires
+    ):
+        raise PlannerError(f"{label}: requires: expected a tuple of module names, got {requires!r}")
+    for field in ("safe", "complete", "deterministic"):
+        if not isinstance(getattr(spec, field), bool):
+            raise PlannerError(f"{label}: {field}: expected true or false, got {getattr(spec, field)!r}")
+    return spec if isinstance(requires, tuple) else dataclasses.replace(spec, requires=tuple(requires))
+
+
+def register(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec:
+    """Add `spec` to the registry of this process and return it (validated). A name already
+    registered is refused (`PlannerError`) unless `replace` is true. The planner's module is
+    not imported here; `make` imports it."""
+    spec = _validate(spec)
+    specs = _specs()
+    if spec.name in specs and not replace:
+        raise PlannerError(f"planner '{spec.name}' is already registered (target {specs[spec.name].target}); "
+                           "pass replace=True to replace it")
+    specs[spec.name] = spec
+    return spec
+
+
+def _warn(message: str) -> None:
+    print(f"archie-sim: warning: {message}", file=sys.stderr, flush=True)
+
+
+def _entry_points():
+    from importlib.metadata import entry_points
+
+    return entry_points(group=ENTRY_POINT_GROUP)
+
+
+def _load_entry_point(entry_point) -> PlannerSpec:
+    loaded = entry_point.load()
+    if not isinstance(loaded, PlannerSpec) and callable(loaded):
+        loaded = loaded()
+    if not isinstance(loaded, PlannerSpec):
+        raise PlannerError(f"loads to {type(loaded).__name__}, not a PlannerSpec or a callable returning one")
+    return _validate(loaded)
+
+
+def _describe(entry_point) -> str:
+    where = f"entry point '{entry_point.name} = {entry_point.value}'"
+    try:
+        dist = entry_point.dist
+        if dist is not None:
+            where += f" (package {dist.metadata['Name']} {dist.version})"
+    except Exception:  # noqa: BLE001 - incomplete metadata: the entry point alone names it
+        pass
+    return where
+
+
+def discover(force: bool = False) -> dict[str, PlannerSpec]:
+    """Read the plug-in planners of the entry-point group `ENTRY_POINT_GROUP` (once per
+    process unless `force`) and add each to the registry. A plug-in that cannot be loaded,
+    loads to something else than a spec, or takes a name already registered gives one
+    warning line on stderr naming its entry point and is skipped. Returns the plug-ins found."""
+    global _discovered
+    if _discovered and not force:
+        return dict(_PLUGINS)
+    _discovered = True
+    try:
+        found = list(_entry_points())
+    except Exception as exc:  # noqa: BLE001 - broken metadata must not stop archie-sim
+        _warn(f"planner plug-ins ({ENTRY_POINT_GROUP}) cannot be listed: {type(exc).__name__}: {exc}")
+        found = []
+    for entry_point in sorted(found, key=lambda ep: (ep.name, ep.value)):
+        where = _describe(entry_point)
+        try:
+            spec = _load_entry_point(entry_point)
+        except Exception as exc:  # noqa: BLE001 - a broken plug-in is skipped, never a crash
+            _warn(f"planner plug-in {where} skipped: {type(exc).__name__}: {exc}")
+            continue
+        known = _PLUGINS.get(spec.name) or SPECS.get(spec.name)
+        if known is not None and known != spec:
+            _warn(f"planner plug-in {where} skipped: the name '{spec.name}' is taken by {known.target}")
+            continue
+        _PLUGINS[spec.name] = spec
+        SPECS.setdefault(spec.name, spec)
+    return dict(_PLUGINS)
+
+
+def _specs() -> dict[str, PlannerSpec]:
+    """The registry, plug-ins discovered (and put back if `SPECS` was replaced, e.g. by a test)."""
+    discover()
+    for name, spec in _PLUGINS.items():
+        SPECS.setdefault(name, spec)
+    return SPECS
+
+
 def names() -> list[str]:
-    """Every registered planner name, installed or not."""
-    return list(SPECS)
+    """Every registered planner name, installed or not, plug-ins included."""
+    return list(_specs())
 
 
 def available() -> list[str]:
-    """Registered planners whose optional dependencies are installed."""
-    return [name for name, spec in SPECS.items() if spec.installed()]
+    """Registered planners whose optional dependencies are installed, plug-ins included."""
+    return [name for name, spec in _specs().items() if spec.installed()]
 
 
 def get_spec(name: str) -> PlannerSpec:
+    spec = SPECS.get(name)  # a built-in name needs no discovery (sweep workers never discover)
+    if spec is not None:
+        return spec
+    specs = _specs()
     try:
-        return SPECS[name]
+        return specs[name]
     except KeyError:
-        close = difflib.get_close_matches(name, SPECS, n=1)
+        close = difflib.get_close_matches(name, specs, n=1)
         hint = f"; did you mean '{close[0]}'?" if close else ""
-        raise PlannerError(f"unknown planner '{name}'{hint} (known: {', '.join(SPECS)})") from None
+        raise PlannerError(f"unknown planner '{name}'{hint} (known: {', '.join(specs)})") from None
 
 
 def parameters(name: str) -> dict[str, object]:
