@@ -179,11 +179,10 @@ def _describe(entry_point) -> str:
     where = f"entry point '{entry_point.name} = {entry_point.value}'"
     try:
         dist = entry_point.dist
-        if dist is not None:
-            where += f" (package {dist.metadata['Name']} {dist.version})"
+        package = f" (package {dist.metadata['Name']} {dist.version})" if dist is not None else ""
     except Exception:  # noqa: BLE001 - incomplete metadata: the entry point alone names it
-        pass
-    return where
+        package = ""
+    return where + package
 
 
 def discover(force: bool = False) -> dict[str, PlannerSpec]:

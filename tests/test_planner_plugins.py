@@ -98,7 +98,7 @@ def _env(site: Path) -> dict[str, str]:
 
 
 def _archie_sim(site: Path, *args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "archie_sim", *args], env=_env(site), cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "archie_sim", *args], check=False, env=_env(site), cwd=cwd,
                           capture_output=True, text=True, timeout=240)
 
 
@@ -137,7 +137,7 @@ def test_plugins_survive_a_replaced_registry(tiny_site, monkeypatch):
 
 def test_no_plugins_installed_changes_nothing(tmp_path, monkeypatch):
     _fresh_registry(monkeypatch, tmp_path)
-    monkeypatch.setattr(registry, "_entry_points", lambda: [])
+    monkeypatch.setattr(registry, "_entry_points", list)
     assert registry.names() == list(registry.SPECS)
     assert "tiny" not in registry.names()
 
@@ -171,7 +171,8 @@ def test_entry_points_that_cannot_be_listed_warn(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(registry, "_entry_points", broken)
     assert "optimal" in registry.names()
     assert capsys.readouterr().err == (
-        "archie-sim: warning: planner plug-ins (archie_sim.planners) cannot be listed: OSError: unreadable site-packages\n"
+        "archie-sim: warning: planner plug-ins (archie_sim.planners) cannot be listed: "
+        "OSError: unreadable site-packages\n"
     )
 
 
@@ -203,7 +204,7 @@ def test_the_contract_test_runs_over_plugins(tmp_path):
     process = subprocess.run(
         [sys.executable, "-m", "pytest", str(REPO / "tests" / "test_planner_contract.py"), "-q", "-k", "tiny",
          "-p", "no:cacheprovider", "-o", "addopts="],
-        env=_env(site), cwd=REPO, capture_output=True, text=True, timeout=240)
+        check=False, env=_env(site), cwd=REPO, capture_output=True, text=True, timeout=240)
     assert process.returncode == 0, process.stdout[-3000:] + process.stderr[-2000:]
     # 4 contract tests per planner (the seed and random maps, inside start/goal, determinism, empty world)
     assert "8 passed" in process.stdout.splitlines()[-1], process.stdout[-2000:]
@@ -229,7 +230,8 @@ def test_archie_sim_plan_with_a_plugin(tmp_path, repo_root):
 
     process = _archie_sim(site, "plan", fig93, "--planner", "tiny-mad")
     assert process.returncode == 2
-    assert process.stderr.splitlines()[-1].startswith("archie-sim plan: unknown planner 'tiny-mad'; did you mean 'tiny-made'?")
+    assert process.stderr.splitlines()[-1].startswith(
+        "archie-sim plan: unknown planner 'tiny-mad'; did you mean 'tiny-made'?")
 
 
 def test_a_sweep_row_from_a_plugin(tmp_path, repo_root):
