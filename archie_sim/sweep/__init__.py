@@ -8,6 +8,9 @@ run), `folder` (the sweep folder's files), `progress`, `provenance` (meta.json) 
 
 from __future__ import annotations
 
+import sys
+import types
+
 from archie_sim.sweep.driver import (
     DEFAULT_PATHS,
     SweepOptions,
@@ -28,3 +31,17 @@ __all__ = [
     "DEFAULT_PATHS", "DEFAULT_REPEATS", "DEFAULT_TIME_LIMIT", "PlannerRef", "SweepOptions", "SweepOutcome",
     "SweepTask", "finalize_results", "parse_budgets", "resolve_planners", "run_sweep", "run_task",
 ]
+
+
+class _CallableModule(types.ModuleType):
+    """``archie_sim.sweep`` is this subpackage and, called, the API's `archie_sim.api.sweep`
+    (the import system sets the package attribute ``archie_sim.sweep`` to this module, so a
+    function of that name could not stay there)."""
+
+    def __call__(self, *args, **kwargs):
+        from archie_sim.api import sweep
+
+        return sweep(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
