@@ -300,3 +300,14 @@ def _empty():
     from planner.problem import Problem
 
     return Problem([0, 0], [3, 4], np.zeros((0, 2)), [])
+
+
+def test_a_registered_planner_runs_in_a_sweep(monkeypatch, repo_root, tmp_path):
+    import archie_sim
+
+    monkeypatch.setattr(registry, "SPECS", dict(registry.SPECS))
+    registry.register(PlannerSpec("mine-straight", "planner.testing:StraightPlanner", "test", safe=False,
+                                  complete=False))
+    frame = archie_sim.sweep(repo_root / "scenarios" / "seed" / "fig93.yaml", planners="mine-straight",
+                             out=tmp_path / "sweep", repeats=1, jobs=1, progress=False)  # a spawned worker
+    assert list(zip(frame.planner, frame.status, frame.collides)) == [("mine-straight", "solved", True)]
