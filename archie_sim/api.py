@@ -15,8 +15,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from pathlib import Path
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from planner.errors import ArchieError
@@ -70,7 +70,8 @@ def _scenario(scenario_or_world, query=None) -> Scenario:
         try:
             start, goal = query
         except (TypeError, ValueError):
-            raise ArchieError(f"query: expected (start, goal) or an object with start and goal, got {query!r}") from None
+            raise ArchieError(
+                f"query: expected (start, goal) or an object with start and goal, got {query!r}") from None
     start, goal = _point(start, "start"), _point(goal, "goal")
     if scenario.map is not None:
         from archie_sim.scenario.map_ref import check_inside

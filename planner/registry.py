@@ -133,7 +133,7 @@ def _validate(spec) -> PlannerSpec:
         if not isinstance(getattr(spec, field), str):
             raise PlannerError(f"{label}: {field}: expected text, got {getattr(spec, field)!r}")
     requires = spec.requires
-    if isinstance(requires, str) or not isinstance(requires, (tuple, list)) or not all(
+    if not isinstance(requires, (tuple, list)) or not all(
         isinstance(m, str) and _TARGET.fullmatch(m + ":x") for m in requires
     ):
         raise PlannerError(f"{label}: requires: expected a tuple of module names, got {requires!r}")

@@ -41,11 +41,13 @@ def test_readme_example_runs_and_prints_what_the_readme_says(repo_root, tmp_path
 
 
 def test_import_archie_sim_is_light(repo_root):
-    script = ("import sys, archie_sim; "
-              "print([m for m in ('pybullet', 'matplotlib', 'pandas', 'archie_sim.api') if m in sys.modules])")
+    heavy = "[m for m in ('pybullet', 'matplotlib', 'pandas', 'archie_sim.api') if m in sys.modules]"
+    script = (f"import sys, archie_sim; print({heavy}); print(sorted(set(archie_sim.__all__) - set(dir(archie_sim)))); "
+              f"archie_sim.plan, archie_sim.simulate, archie_sim.sweep, archie_sim.read_results; print({heavy})")
     process = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=repo_root,
                              check=True)
-    assert process.stdout.strip() == "[]"
+    # nothing heavy on import, every name listed by dir(), and only the API module once its names are used
+    assert process.stdout.splitlines() == ["[]", "[]", "['archie_sim.api']"]
 
 
 def test_all_names_resolve():
@@ -120,8 +122,10 @@ def test_simulate_follows_the_given_path(fig93):
     np.testing.assert_array_equal(from_outcome.trajectory, from_waypoints.trajectory)
     planned_first = archie_sim.simulate(fig93, planner="optimal")  # no path: plans first
     np.testing.assert_array_equal(from_outcome.trajectory, planned_first.trajectory)
-    smooth = archie_sim.simulate(fig93, outcome.plan, follower="pure-pursuit", timeout_s=2.0)
-    assert smooth.status.value == "timeout" and smooth.duration_s <= 2.0 + 1e-9  # the options reach the run
+    short = archie_sim.simulate(fig93, outcome.plan, timeout_s=2.0)
+    assert short.status.value == "timeout" and short.duration_s <= 2.0 + 1e-9  # the options reach the run
+    smooth = archie_sim.simulate(fig93, outcome.plan, follower="pure-pursuit")
+    assert smooth.reached and smooth.duration_s < from_outcome.duration_s  # pure pursuit does not stop to turn
     np.testing.assert_allclose(from_outcome.trajectory[0, 1:3], (0.0, 0.0))
 
 
@@ -189,14 +193,32 @@ def test_read_results_skips_a_truncated_line_and_reads_an_empty_file(swept, tmp_
         archie_sim.read_results(tmp_path / "nowhere")
 
 
-def test_sweep_options(repo_root, tmp_path):
+def test_sweep_options(repo_root, tmp_path, capsys):
     fig93 = repo_root / "scenarios" / "seed" / "fig93.yaml"
     with pytest.raises(ArchieError, match=r"^sweep: no option 'repeat'; did you mean 'repeats'\?"):
         archie_sim.sweep(fig93, planners="optimal", out=tmp_path, repeat=1)
+    archie_sim.sweep(fig93, planners="optimal", out=tmp_path / "loud", repeats=1, executor="serial")
+    assert "sweep: 1/1 runs (100 %)" in capsys.readouterr().err
     frame = archie_sim.sweep(fig93, planners="optimal", repeats=1, jobs=1, executor="serial", progress=False)
+    assert capsys.readouterr().err == ""
     folder = Path(frame.attrs["folder"])
     try:
         assert folder.name.startswith("archie-sim-sweep-") and list(frame.planner) == ["optimal"]
         assert archie_sim.read_results(folder).equals(frame)
     finally:
         shutil.rmtree(folder)
+
+
+def test_a_query_on_a_map_must_lie_inside_it(tmp_path):
+    from PIL import Image
+
+    (tmp_path / "maps").mkdir()
+    Image.fromarray(np.full((40, 40), 254, dtype=np.uint8)).save(tmp_path / "maps" / "room.pgm")
+    (tmp_path / "maps" / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
+                                                 "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    path = tmp_path / "q1.yaml"
+    path.write_text("schema: 2\nname: q1\nstart: [0.5, 0.5]\ngoal: [1.5, 1.5]\nmap:\n  file: maps/room.yaml\n"
+                    "obstacles: []\n")
+    assert archie_sim.plan(path, ((0.2, 0.2), (1.8, 1.0)), planner="optimal").plan.solved
+    with pytest.raises(ArchieError, match=r"q1.yaml: goal: \(3, 1\) lies outside the map's extent"):
+        archie_sim.plan(path, ((0.2, 0.2), (3.0, 1.0)))

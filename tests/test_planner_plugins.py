@@ -135,11 +135,12 @@ def test_plugins_survive_a_replaced_registry(tiny_site, monkeypatch):
     assert registry.names() == ["optimal", *PLUGIN_NAMES]
 
 
-def test_no_plugins_installed_changes_nothing(tmp_path, monkeypatch):
+def test_no_plugins_installed_changes_nothing(tmp_path, monkeypatch, capsys):
     _fresh_registry(monkeypatch, tmp_path)
     monkeypatch.setattr(registry, "_entry_points", list)
-    assert registry.names() == list(registry.SPECS)
-    assert "tiny" not in registry.names()
+    before = dict(registry.SPECS)
+    assert registry.names() == list(before) and registry.SPECS == before
+    assert capsys.readouterr().err == ""
 
 
 def test_broken_plugins_warn_one_line_each_and_are_skipped(broken_site, capsys):
@@ -202,12 +203,14 @@ def test_the_plugin_meets_the_contract(tiny_site, seed_scenarios):
 def test_the_contract_test_runs_over_plugins(tmp_path):
     site = install_tiny(tmp_path / "site")
     process = subprocess.run(
-        [sys.executable, "-m", "pytest", str(REPO / "tests" / "test_planner_contract.py"), "-q", "-k", "tiny",
+        [sys.executable, "-m", "pytest", str(REPO / "tests" / "test_planner_contract.py"), "-v", "-k", "tiny",
          "-p", "no:cacheprovider", "-o", "addopts="],
         check=False, env=_env(site), cwd=REPO, capture_output=True, text=True, timeout=240)
     assert process.returncode == 0, process.stdout[-3000:] + process.stderr[-2000:]
-    # 4 contract tests per planner (the seed and random maps, inside start/goal, determinism, empty world)
-    assert "8 passed" in process.stdout.splitlines()[-1], process.stdout[-2000:]
+    for name in PLUGIN_NAMES:
+        passed = [line for line in process.stdout.splitlines() if f"[{name}] PASSED" in line]
+        assert any("test_contract_on_seed_and_random_maps" in line for line in passed), process.stdout[-2000:]
+        assert len(passed) >= 4, passed  # the seed and random maps, inside start/goal, determinism, empty world
 
 
 # ---------------------------------------------------------------- archie-sim plan and sweep
