@@ -51,17 +51,36 @@ def _point(value, field: str) -> tuple[float, float]:
     return (x, y)
 
 
-def _scenario(scenario_or_world, query=None) -> Scenario:
-    """A `Scenario` from a scenario or a scenario file, with `query` (an object with `start`
-    and `goal`, or a pair ``(start, goal)``) replacing its start and goal."""
+def _scenario(scenario_or_world, query=None, physical: bool = False) -> Scenario:
+    """A `Scenario` from a scenario, a scenario file, a `planner.problem.World` (its planning
+    disks as obstacles of a robot of size zero, so that they plan as they are; `query`
+    required) or a `planner.problem.Problem` (a world and a query), with `query` (an object
+    with `start` and `goal`, or a pair ``(start, goal)``) replacing the start and goal.
+    `physical`: a world or problem is refused (the simulation needs the physical obstacles and
+    the robot's size)."""
     from archie_sim.scenario import Scenario
+    from planner.problem import Problem, World
 
     if isinstance(scenario_or_world, (str, os.PathLike)):
         scenario = load_scenario(scenario_or_world)
     elif isinstance(scenario_or_world, Scenario):
         scenario = scenario_or_world
+    elif isinstance(scenario_or_world, (World, Problem)):
+        kind = type(scenario_or_world).__name__
+        if physical:
+            raise ArchieError(f"expected a Scenario or a scenario file (the physical obstacles and the robot's size), "
+                              f"got a {kind}")
+        if isinstance(scenario_or_world, Problem):
+            query = scenario_or_world.query if query is None else query
+            scenario_or_world = scenario_or_world.world
+        if query is None:
+            raise ArchieError("a World has no start and goal: give a query")
+        obstacles = tuple((float(x), float(y), float(r)) for x, y, r in scenario_or_world.disks)
+        scenario = Scenario(name="world", start=(0.0, 0.0), goal=(0.0, 0.0), obstacles=obstacles,
+                            hip_length=0.0, margin=0.0)
     else:
-        raise ArchieError(f"expected a Scenario or a scenario file, got {type(scenario_or_world).__name__}")
+        raise ArchieError(f"expected a Scenario, a scenario file, a World or a Problem, "
+                          f"got {type(scenario_or_world).__name__}")
     if query is None:
         return scenario
     if hasattr(query, "start") and hasattr(query, "goal"):
@@ -89,9 +108,10 @@ def plan(
 ) -> RunOutcome:
     """Plan one scenario with `planner`, check the path exactly and score it against the optimum.
 
-    - `scenario_or_world`: a `Scenario` or the path of a scenario file.
+    - `scenario_or_world`: a `Scenario`, the path of a scenario file, a `planner.problem.World`
+      (planning disks, already inflated; `query` required) or a `planner.problem.Problem`.
     - `query`: optional start and goal overriding the scenario's, as ``((sx, sy), (gx, gy))``
-      in metres or any object with `start` and `goal` attributes.
+      in metres or any object with `start` and `goal` attributes (a `planner.problem.Query`).
     - `planner`: a registry name, optionally with parameters (``"bintree:max_depth=1000"``),
       plug-ins included, or a `planner.registry.PlannerConfig`.
     - `repeats`: planning calls to time (the median is reported).
@@ -120,6 +140,9 @@ def simulate(
 ) -> SimOutcome:
     """Walk Archie along a path in PyBullet, open loop (no replanning), and report what happened.
 
+    - `scenario_or_world`: a `Scenario` or the path of a scenario file (a bare `World` has no
+      physical obstacles nor robot size: refused).
+
     - `path`: a `Plan`, the `RunOutcome` of `plan`, or waypoints ``(K, 2)`` from start to goal
       (metres); None plans the scenario with `planner` first.
     - `query`: optional start and goal overriding the scenario's (as for `plan`); the robot is
@@ -135,7 +158,7 @@ def simulate(
     from archie_sim.sim.simulate import simulate_plan
     from planner.problem import Plan
 
-    scenario = _scenario(scenario_or_world, query)
+    scenario = _scenario(scenario_or_world, query, physical=True)
     if path is None:
         path = plan(scenario, planner=planner)
     if isinstance(path, RunOutcome):

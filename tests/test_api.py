@@ -93,6 +93,20 @@ def test_plan_with_a_query(fig93):
     assert inside.plan.status.value == "invalid_start"
 
 
+def test_plan_a_world_and_a_query(fig93):
+    from planner.problem import Problem, Query
+
+    scenario = archie_sim.load_scenario(fig93)
+    expected = archie_sim.plan(scenario, planner="bintree")
+    query = Query((0.0, 0.0), (1.0, -3.0))
+    for args in ((scenario.world(), query), (scenario.problem(),), (Problem(world=scenario.world(), query=query),)):
+        outcome = archie_sim.plan(*args, planner="bintree")
+        np.testing.assert_array_equal(outcome.plan.waypoints, expected.plan.waypoints)
+        assert outcome.result.ratio == expected.result.ratio and outcome.result.n_obstacles == 11
+    moved = archie_sim.plan(scenario.problem(), ((0.0, 0.0), (4.0, 1.0)), planner="optimal")  # the query wins
+    np.testing.assert_array_equal(moved.plan.waypoints[-1], (4.0, 1.0))
+
+
 @pytest.mark.parametrize(
     "call, message",
     [
@@ -101,7 +115,9 @@ def test_plan_with_a_query(fig93):
         (lambda s: archie_sim.plan(s, query=((0, float("nan")), (1, 1))), r"^query: start: expected finite"),
         (lambda s: archie_sim.plan(s, planner="bintre"), r"^unknown planner 'bintre'; did you mean 'bintree'"),
         (lambda s: archie_sim.plan(s, repeats=0), r"^repeats: must be at least 1"),
-        (lambda s: archie_sim.plan(s.problem()), r"^expected a Scenario or a scenario file, got Problem"),
+        (lambda s: archie_sim.plan(s.obstacles), r"^expected a Scenario, a scenario file, a World or a Problem, got"),
+        (lambda s: archie_sim.plan(s.world()), r"^a World has no start and goal: give a query"),
+        (lambda s: archie_sim.simulate(s.world(), query=((0, 0), (1, 1))), r"^expected a Scenario or a scenario file"),
         (lambda s: archie_sim.plan("no/such/file.yaml"), r"^no/such/file.yaml: \(file\): no such file"),
     ],
 )
