@@ -4,6 +4,7 @@ example run as it is written."""
 from __future__ import annotations
 
 import csv
+import inspect
 import json
 import re
 import shutil
@@ -58,6 +59,7 @@ def test_all_names_resolve():
     for name in ("load_scenario", "plan", "simulate", "read_results"):
         assert getattr(archie_sim, name) is getattr(archie_sim.api, name)
     assert callable(archie_sim.sweep) and archie_sim.sweep.run_sweep  # the subpackage, callable
+    assert inspect.signature(archie_sim.sweep) == inspect.signature(archie_sim.api.sweep)
     with pytest.raises(AttributeError, match="has no attribute 'nope'"):
         archie_sim.nope  # noqa: B018
 

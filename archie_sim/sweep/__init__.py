@@ -43,5 +43,13 @@ class _CallableModule(types.ModuleType):
 
         return sweep(*args, **kwargs)
 
+    @property
+    def __signature__(self):  # what `inspect.signature` (help, IDEs) shows for the call
+        import inspect
+
+        from archie_sim.api import sweep
+
+        return inspect.signature(sweep)
+
 
 sys.modules[__name__].__class__ = _CallableModule
