@@ -7,11 +7,12 @@ from pathlib import Path
 
 from archie_sim.cli._args import positive_float, positive_int
 
-PLOT_CHOICES = ("none", "failures", "all", "auto")
 
 
 def add_report_options(parser) -> None:
-    parser.add_argument("--plots", choices=PLOT_CHOICES, default="auto",
+    from archie_sim.report.build import PLOT_MODES
+
+    parser.add_argument("--plots", choices=PLOT_MODES, default="auto",
                         help="scenario pictures to draw: none, failures (any planner not solved, "
                         "colliding or touching), all, or auto (all up to 200 scenarios, else failures)")
     parser.add_argument("--tree", action="store_true",
@@ -21,6 +22,10 @@ def add_report_options(parser) -> None:
 
 
 def register(subparsers) -> None:
+    from archie_sim.sim.follower import DEFAULT_FOLLOWER, FOLLOWERS
+    from archie_sim.sweep.executors import EXECUTORS
+    from archie_sim.sweep.worker import DEFAULT_REPEATS, DEFAULT_TIME_LIMIT
+
     parser = subparsers.add_parser(
         "sweep",
         help="run every scenario with every planner; write results.csv, meta.json and the report",
@@ -33,16 +38,24 @@ def register(subparsers) -> None:
                         help="comma-separated planner configs, e.g. bintree,optimal,ompl-rrtstar:time_limit=0.1 "
                         "(default: every available planner)")
     parser.add_argument("--no-sim", dest="simulate", action="store_false", help="plan and check only, no physics")
-    parser.add_argument("--repeats", type=positive_int, default=5, help="planning calls timed per run (median; default 5)")
+    parser.add_argument("--repeats", type=positive_int, default=DEFAULT_REPEATS,
+                        help=f"planning calls timed per run (median; default {DEFAULT_REPEATS})")
     parser.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: number of cores)")
     parser.add_argument("--out", type=Path, default=Path("reports/latest"), metavar="DIR", help="output folder (default reports/latest)")
-    parser.add_argument("--resume", action="store_true", help="keep DIR's finished rows and run only the missing ones")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep DIR's finished rows and run only the missing ones (and those of a worker that "
+                        "died); refused when other options than DIR was made with are given")
+    parser.add_argument("--force", action="store_true",
+                        help="run into a DIR that holds an earlier sweep: remove the files archie-sim wrote there "
+                        "(a user's own files stay); with --resume, accept other options (recorded in meta.json)")
     parser.add_argument("--budgets", default=None, metavar="LIST",
                         help="seconds, e.g. 0.01,0.05,0.25,1: planners with a time_limit parameter run once per budget")
-    parser.add_argument("--time-limit", type=positive_float, default=60.0, metavar="S",
-                        help="per-run limit in seconds (planning repeats and simulation); past it the row is 'limit' (default 60)")
-    parser.add_argument("--follower", default=None, metavar="MODE", help="path follower for the simulation")
-    parser.add_argument("--executor", default="local", choices=("local", "serial", "dask", "dask-local"),
+    parser.add_argument("--time-limit", type=positive_float, default=DEFAULT_TIME_LIMIT, metavar="S",
+                        help="per-run limit in seconds (planning repeats and simulation); past it the row is 'limit' "
+                        f"(default {DEFAULT_TIME_LIMIT:g})")
+    parser.add_argument("--follower", default=None, choices=tuple(FOLLOWERS), metavar="MODE",
+                        help=f"path follower for the simulation: {', '.join(FOLLOWERS)} (default {DEFAULT_FOLLOWER})")
+    parser.add_argument("--executor", default="local", choices=EXECUTORS,
                         help="local (process pool, default), serial, dask (an existing Dask cluster, with "
                         "--scheduler) or dask-local (a Dask LocalCluster of --jobs workers on 127.0.0.1); "
                         'the dask executors need pip install -e ".[dask]"')
@@ -80,6 +93,7 @@ def run(args) -> int:
         repeats=args.repeats,
         jobs=args.jobs,
         resume=args.resume,
+        force=args.force,
         budgets=tuple(parse_budgets(args.budgets)),
         time_limit=args.time_limit,
         follower=args.follower,

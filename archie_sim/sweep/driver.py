@@ -11,7 +11,15 @@ limit is used; the `repeats` column says how many ran). Each run (its repeats an
 inside the worker (SIGALRM where available) and becomes a `limit` row; as a backstop the
 executor kills a worker whose whole task overruns, and those runs become `limit` rows too. A
 worker that dies turns its scenario's unfinished runs into `error` rows. Finished rows are
-on disk already: results.csv is appended to and flushed per task.
+on disk already: results.csv is appended to and flushed per task. Rows of a worker that died
+(``worker: worker process died ...``) are not finished: ``--resume`` runs them again.
+
+The output folder: a folder that holds an earlier sweep's results is never overwritten
+silently. Without ``resume`` or ``force`` the sweep refuses to start; ``force`` removes the
+files archie-sim wrote there (`archie_sim.sweep.folder.written_files`; a user's own files
+stay) and says so; ``resume`` refuses options other than the folder's (`RESUME_OPTIONS`)
+unless ``force`` is given too, and then records the change in meta.json
+(``resume_changes``).
 
 Memory: the sweep process keeps, per scenario, its file path and name (the order of the
 final sort and the resume check; ~160 bytes measured) and, with ``--resume``, a bit per finished
@@ -33,6 +41,7 @@ from typing import Callable, Sequence
 
 from archie_sim.errors import ArchieError, SimError
 from archie_sim.scenario import SEED_DIR
+from archie_sim.sim.follower import DEFAULT_FOLLOWER, follower_params
 from archie_sim.sweep import provenance
 from archie_sim.sweep.catalogue import catalogue, read_text
 from archie_sim.sweep.executors import make_executor
@@ -40,7 +49,9 @@ from archie_sim.sweep.folder import (
     SweepDir,
     append_jsonl,
     copy_clean_jsonl,
+    holds_results,
     write_trajectory,
+    written_files,
 )
 from archie_sim.sweep.planners import planner_seeds, resolve_planners
 from archie_sim.sweep.progress import Progress
@@ -57,14 +68,21 @@ from archie_sim.sweep.worker import (
     DEFAULT_TIME_LIMIT,
     SweepTask,
     TaskOutput,
+    rerun_on_resume,
     rows_for_failed_task,
     run_task,
 )
 
-__all__ = ["DEFAULT_PATHS", "SweepOptions", "SweepOutcome", "finalize_results", "run_sweep"]
+__all__ = ["DEFAULT_PATHS", "RESUME_OPTIONS", "SweepOptions", "SweepOutcome", "finalize_results", "run_sweep"]
 
 DEFAULT_PATHS = (str(SEED_DIR),)  # the seed maps shipped with the package
 HARD_LIMIT_SLACK = 60.0  # seconds added to a task's backstop limit
+# The meta.json keys of the options that shape a row: `--resume` refuses to mix rows made
+# with other values (option name for messages, meta.json key).
+RESUME_OPTIONS = (
+    ("--planners", "planners"), ("--no-sim", "simulate"), ("--follower", "follower"),
+    ("--repeats", "repeats"), ("--budgets", "budgets_s"), ("--time-limit", "time_limit_s"),
+)
 
 
 @dataclass(frozen=True)
@@ -76,6 +94,7 @@ class SweepOptions:
     repeats: int = DEFAULT_REPEATS
     jobs: int | None = None
     resume: bool = False
+    force: bool = False  # replace an earlier sweep's files; with resume: accept other options
     budgets: tuple[float, ...] = ()
     time_limit: float | None = DEFAULT_TIME_LIMIT
     follower: str | None = None
@@ -103,35 +122,83 @@ def _check_simulation() -> None:
 
 
 
-def _start_files(sweep: SweepDir, resume: bool, labels: Sequence[str]) -> dict[str, int]:
+def _remove_earlier(sweep: SweepDir, stream) -> None:
+    """``--force``: remove the files archie-sim wrote in DIR, saying which."""
+    files = written_files(sweep)
+    rows = 0
+    if sweep.results.is_file():
+        rows = sum(1 for _ in scan_rows(sweep.results)) if header_of(sweep.results) else 0
+    top = [f.name + (f" ({rows} rows)" if f == sweep.results else "") for f in files if f.parent == sweep.root]
+    counts = {folder: sum(1 for f in files if f.parent == folder) for folder in (sweep.plots, sweep.trajectories)}
+    kept = 0
+    for folder in (sweep.plots, sweep.trajectories):
+        if folder.is_dir():
+            kept += sum(1 for f in folder.iterdir()) - counts[folder]
+    what = top + [f"{n} files in {folder.name}/" for folder, n in counts.items() if n]
+    print(f"sweep: --force: removing what archie-sim wrote in {sweep.root}: {', '.join(what) or 'nothing'}"
+          + (f"; keeping {kept} other files in plots/ and trajectories/" if kept else ""), file=stream)
+    for file in files:
+        file.unlink()
+
+
+def _start_files(sweep: SweepDir, resume: bool, labels: Sequence[str], force: bool = False,
+                 stream=None) -> dict[str, int]:
     """Prepare DIR; with `resume`, return which runs are finished, as scenario -> bit mask
-    over `labels` (bit k: ``labels[k]`` has a row), with results.csv and paths.jsonl
-    rewritten without a truncated last line so that appending is safe (streamed)."""
-    sweep.root.mkdir(parents=True, exist_ok=True)
+    over `labels` (bit k: ``labels[k]`` has a row that is not a dead worker's), with
+    results.csv and paths.jsonl rewritten without a truncated last line so that appending is
+    safe (streamed). Without `resume`, a DIR that holds results is refused unless `force`,
+    which removes archie-sim's files there first."""
     done: dict[str, int] = {}
     if resume and sweep.results.exists():
         bit = {label: 1 << k for k, label in enumerate(labels)}
         columns = header_of(sweep.results)
         if "scenario" in columns and "planner" in columns:
             i_s, i_p = columns.index("scenario"), columns.index("planner")
+            i_st = columns.index("status") if "status" in columns else None
+            i_e = columns.index("error") if "error" in columns else None
             for _, _, cells in scan_rows(sweep.results):
                 flag = bit.get(cells[i_p])
-                if flag:
+                if flag and not (i_st is not None and i_e is not None and rerun_on_resume(cells[i_st], cells[i_e])):
                     done[cells[i_s]] = done.get(cells[i_s], 0) | flag
             copy_clean(sweep.results)
         else:
             write_header(sweep.results)
         copy_clean_jsonl(sweep.paths)
         return done
+    if not resume and holds_results(sweep):
+        if not force:
+            raise ArchieError(f"{sweep.root}: --out: holds the results of an earlier sweep; "
+                              "add --resume to finish it, or --force to replace it")
+        _remove_earlier(sweep, stream or sys.stderr)
+    sweep.root.mkdir(parents=True, exist_ok=True)
     write_header(sweep.results)
     sweep.paths.write_text("")
-    for folder in (sweep.trajectories, sweep.plots):
-        if folder.is_dir():
-            for old in folder.iterdir():
-                if old.is_file():
-                    old.unlink()
     return done
 
+
+def _resume_changes(sweep: SweepDir, previous: dict | None, now: dict) -> list[dict]:
+    """The options of `RESUME_OPTIONS` whose values differ between the folder's meta.json
+    (`previous`) and this sweep (`now`), as ``{"option", "before", "now"}``; the follower
+    counts only where a simulation runs. A folder with rows and no readable meta.json is a
+    difference (its options are unknown)."""
+    if previous is None:
+        if sweep.results.is_file() and any(True for _ in scan_rows(sweep.results)):
+            return [{"option": "meta.json", "before": None, "now": "missing or unreadable"}]
+        return []
+    changes = []
+    for option, key in RESUME_OPTIONS:
+        if key not in previous:
+            continue
+        before, after = previous.get(key), now.get(key)
+        if key == "follower" and not (previous.get("simulate") or now.get("simulate")):
+            continue
+        if key == "follower":
+            before, after = before or DEFAULT_FOLLOWER, after or DEFAULT_FOLLOWER
+        if key in ("planners", "budgets_s"):
+            before, after = list(before or ()), list(after or ())
+        if before != after:
+            changes.append({"option": option, "before": before, "now": after})
+    return changes
 
 
 def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
@@ -146,6 +213,14 @@ def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
         if run.trajectory is not None and len(run.trajectory):
             write_trajectory(sweep.trajectory_file(output.scenario, run.result.planner), run.trajectory)
     append_jsonl(sweep.paths, records)
+
+
+def _show(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list):
+        return "[" + ", ".join(map(str, value)) + "]"
+    return "none" if value is None else str(value)
 
 
 def finalize_results(sweep: SweepDir, scenario_rank: dict[str, int], planner_order: Sequence[str]) -> int:
@@ -163,6 +238,11 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     stream = stream or sys.stderr
     if options.repeats < 1:
         raise ArchieError(f"--repeats: must be at least 1, got {options.repeats}")
+    if options.follower is not None:
+        follower_params(options.follower)  # SimError naming the known modes
+    out = Path(options.out)
+    if out.exists() and not out.is_dir():
+        raise ArchieError(f"{out}: --out: exists and is not a folder")
     scenarios = catalogue(options.paths)
     if not scenarios.files:
         raise ArchieError(f"{', '.join(map(str, options.paths))}: (file): no scenario files found")
@@ -171,7 +251,15 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     if options.simulate:
         _check_simulation()
     sweep = SweepDir(options.out)
-    done = _start_files(sweep, options.resume, labels)
+    previous = provenance.read(sweep.meta) if options.resume else None
+    option_values = dict(planners=labels, simulate=options.simulate, repeats=options.repeats,
+                         time_limit_s=options.time_limit, budgets_s=list(options.budgets), follower=options.follower)
+    changes = _resume_changes(sweep, previous, option_values) if options.resume else []
+    if changes and not options.force:
+        said = "; ".join(f"{c['option']} {_show(c['before'])} -> {_show(c['now'])}" for c in changes)
+        raise ArchieError(f"{sweep.meta}: --resume: other options than the folder was made with ({said}); "
+                          "rerun with the folder's options, or add --force to mix them (recorded in meta.json)")
+    done = _start_files(sweep, options.resume, labels, options.force, stream)
     all_bits = (1 << len(refs)) - 1
     skipped = sum(bin(done.get(name, 0) & all_bits).count("1") for name in scenarios.names)
     total = len(scenarios.files) * len(refs) - skipped
@@ -185,17 +273,11 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
                                 options.simulate, options.follower, options.time_limit)
 
     tasks = make_tasks()
-    previous = provenance.read(sweep.meta) if options.resume else None
     meta = provenance.collect(
         list(options.argv) if options.argv is not None else None,
         scenario_count=len(scenarios.files),
         scenario_paths=[str(p) for p in options.paths],
-        planners=[ref.label for ref in refs],
-        simulate=options.simulate,
-        repeats=options.repeats,
-        time_limit_s=options.time_limit,
-        budgets_s=list(options.budgets),
-        follower=options.follower,
+        **option_values,
         executor=options.executor,
         jobs=options.jobs or os.cpu_count(),
         seeds={"planners": planner_seeds(refs), "scenarios": "fixed by each scenario file (generated files name their seed)"},
@@ -203,6 +285,11 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     )
     if previous:
         meta["previous"] = {k: previous.get(k) for k in ("command", "started", "finished", "git")}
+        meta["previous"].update({key: previous.get(key) for _, key in RESUME_OPTIONS if key in previous})
+        if previous.get("resume_changes"):
+            meta["resume_changes"] = list(previous["resume_changes"])
+    if changes:  # --resume --force with other options: the rows mix them, say so
+        meta.setdefault("resume_changes", []).append({"resumed": meta["started"], "changes": changes})
     provenance.write(sweep.meta, meta)
 
     progress = Progress(total, stream)

@@ -10,9 +10,11 @@
     DIR/trajectories/<scenario>__<planner>.csv   executed trajectory: t (s), x, y (m), yaw (rad),
                                          one sample per 0.02 s
     DIR/summary.csv, DIR/plots/*.png, DIR/index.html   the report
+    DIR/difficulty.csv                   the report's difficulty strata
 
 Every file is appended to and flushed as results arrive; readers skip a truncated last line,
-so an interrupted sweep leaves readable files.
+so an interrupted sweep leaves readable files. `written_files` lists what archie-sim wrote
+in a folder (and nothing of a user's own), for ``sweep --force``.
 """
 
 from __future__ import annotations
@@ -49,6 +51,71 @@ class SweepDir:
 
     def scenario_plot(self, scenario: str) -> Path:
         return self.plots / f"scenario-{safe_name(scenario)}.png"
+
+
+# The files archie-sim writes at the top of DIR and in DIR/plots besides the scenario
+# pictures (`archie_sim.report.build`; tests/test_sweep_folder_trust.py checks that a report
+# writes nothing else), and the temporary files of atomic rewrites.
+TOP_FILES = ("results.csv", "meta.json", "paths.jsonl", "summary.csv", "index.html", "difficulty.csv")
+TMP_FILES = ("results.csv.tmp", "meta.json.tmp", "paths.jsonl.tmp")
+SUMMARY_PLOTS = ("summary-ratio.png", "summary-time.png", "summary-clearance.png", "summary-pareto.png")
+RESULT_FILES = ("results.csv", "meta.json", "paths.jsonl")  # a folder with one of these holds results
+
+
+def holds_results(sweep: SweepDir) -> bool:
+    """Whether DIR holds an earlier sweep's results (results.csv, meta.json or paths.jsonl)."""
+    return any((sweep.root / name).is_file() for name in RESULT_FILES)
+
+
+def _names_in(sweep: SweepDir) -> tuple[set[str], set[str]]:
+    """The safe names of the scenarios and planner labels of DIR's results.csv, paths.jsonl
+    and meta.json (streamed; names only)."""
+    import csv
+
+    scenarios: set[str] = set()
+    planners: set[str] = set()
+    if sweep.results.is_file():
+        with open(sweep.results, newline="", errors="surrogateescape") as handle:
+            for row in csv.DictReader(handle):
+                scenarios.add(safe_name(row.get("scenario") or ""))
+                planners.add(safe_name(row.get("planner") or ""))
+    for record in read_jsonl(sweep.paths):
+        if isinstance(record, dict):
+            scenarios.add(safe_name(str(record.get("scenario", ""))))
+            if record.get("kind") == "path":
+                planners.add(safe_name(str(record.get("planner", ""))))
+    try:
+        meta = json.loads(sweep.meta.read_text())
+        planners.update(safe_name(str(label)) for label in meta.get("planners") or ())
+    except (OSError, ValueError, AttributeError, TypeError):
+        pass
+    return scenarios, planners
+
+
+def written_files(sweep: SweepDir) -> list[Path]:
+    """The files of DIR that archie-sim wrote: the known files at the top, the summary and
+    scenario pictures in plots/ and the trajectories in trajectories/ whose names are those
+    archie-sim gives the scenarios and planners named in DIR's results.csv, paths.jsonl or
+    meta.json. A file of any other name (a user's own) is never listed."""
+    found = [sweep.root / name for name in TOP_FILES + TMP_FILES if (sweep.root / name).is_file()]
+    scenarios, planners = _names_in(sweep)
+    if sweep.plots.is_dir():
+        for file in sorted(sweep.plots.iterdir()):
+            name = file.name
+            ours = name in SUMMARY_PLOTS or (
+                name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios)
+            if ours and file.is_file():
+                found.append(file)
+    if sweep.trajectories.is_dir():
+        for file in sorted(sweep.trajectories.iterdir()):
+            stem = file.name[:-4] if file.name.endswith(".csv") else None
+            if stem is None or not file.is_file():
+                continue
+            parts = stem.split("__")
+            if any("__".join(parts[:k]) in scenarios and "__".join(parts[k:]) in planners
+                   for k in range(1, len(parts))):
+                found.append(file)
+    return found
 
 
 def append_jsonl(path: Path, records: Iterable[dict]) -> None:

@@ -21,11 +21,14 @@ from archie_sim.difficulty import scenario_difficulty
 from archie_sim.results import RunResult
 from archie_sim.runner import reference_plan, run_one
 from archie_sim.scenario import Scenario, parse_scenario
-from archie_sim.sweep.executors.base import Done
+from archie_sim.sweep.executors.base import WORKER_DIED, Done
 from archie_sim.sweep.timeouts import RunTimeLimit, time_limit
 from planner.problem import Plan, PlanStatus
 
-__all__ = ["PlannerRef", "RunRecord", "SweepTask", "TaskOutput", "failed_result", "rows_for_failed_task", "run_task"]
+__all__ = [
+    "PlannerRef", "RunRecord", "SweepTask", "TaskOutput", "failed_result", "rerun_on_resume", "rows_for_failed_task",
+    "run_task",
+]
 
 DEFAULT_REPEATS = 5
 DEFAULT_TIME_LIMIT = 60.0  # seconds per run
@@ -127,12 +130,21 @@ def run_task(task: SweepTask) -> TaskOutput:
     )
 
 
+FAILED_TASK_PREFIX = "worker: "  # the `error` of the rows of a task that did not come back
+
+
+def rerun_on_resume(status: str, error: str) -> bool:
+    """Whether a results.csv row is one of a task whose worker died (`WORKER_DIED`): not a
+    finished run, so ``--resume`` runs it again."""
+    return status == "error" and error.startswith(FAILED_TASK_PREFIX + WORKER_DIED)
+
+
 def rows_for_failed_task(done: Done) -> TaskOutput:
     task: SweepTask = done.task
     scenario = parse_scenario(task.scenario_text, task.source)
     status = PlanStatus.LIMIT if done.timed_out else PlanStatus.ERROR
     first_line = (done.error or "").strip().splitlines()[-1:] or [""]
-    message = f"worker: {first_line[0]}"
+    message = f"{FAILED_TASK_PREFIX}{first_line[0]}"
     runs = tuple(RunRecord(failed_result(scenario, ref.label, status, message), []) for ref in task.planners)
     difficulty = scenario_difficulty(scenario, Plan.failed(PlanStatus.ERROR)).to_record()
     reference = {"status": PlanStatus.ERROR.value, "length": None, "waypoints": [], "difficulty": difficulty}

@@ -14,7 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator, Protocol
 
-__all__ = ["Done", "Executor"]
+__all__ = ["WORKER_DIED", "Done", "Executor"]
+
+# How every executor's `Done.error` begins when the worker process running the task died or
+# was lost (a crash in native code, the OOM killer, a SIGKILL): such a task did not finish,
+# and `archie-sim sweep --resume` runs it again.
+WORKER_DIED = "worker process died"
 
 
 @dataclass(frozen=True)

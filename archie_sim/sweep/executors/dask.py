@@ -36,7 +36,7 @@ import traceback
 from typing import Any, Callable, Iterable, Iterator
 
 from archie_sim.errors import ArchieError
-from archie_sim.sweep.executors.base import Done
+from archie_sim.sweep.executors.base import WORKER_DIED, Done
 
 INSTALL_HINT = 'pip install -e ".[dask]"'
 DEFAULT_RETRIES = 1
@@ -207,7 +207,7 @@ class DaskExecutor:
             exc = future.exception()
             name = type(exc).__name__
             if name == "KilledWorker":
-                return Done(task, error=f"worker process died or was lost ({exc})", elapsed_s=elapsed)
+                return Done(task, error=f"{WORKER_DIED} or was lost ({exc})", elapsed_s=elapsed)
             tb = future.traceback()
             text = "".join(traceback.format_exception(type(exc), exc, tb, limit=8)).strip()
             return Done(task, error=text or f"{name}: {exc}", elapsed_s=elapsed)

@@ -10,7 +10,7 @@ import traceback
 from multiprocessing.connection import wait
 from typing import Any, Iterator
 
-from archie_sim.sweep.executors.base import Done
+from archie_sim.sweep.executors.base import WORKER_DIED, Done
 
 __all__ = ["LocalExecutor", "SerialExecutor"]
 
@@ -132,7 +132,7 @@ class LocalExecutor:
                         code = worker.process.exitcode
                         worker.stop(kill=True)
                         workers[i] = _Worker(self._context, fn)
-                        yield Done(task, error=f"worker process died (exit code {code})", elapsed_s=elapsed)
+                        yield Done(task, error=f"{WORKER_DIED} (exit code {code})", elapsed_s=elapsed)
                     elif timeout is not None and elapsed >= timeout:
                         worker.stop(kill=True)
                         workers[i] = _Worker(self._context, fn)
