@@ -198,6 +198,7 @@ def test_sweep_help_and_defaults_come_from_the_modules(monkeypatch, capsys):
     from archie_sim.sim import follower
     from archie_sim.sweep import executors, worker
 
+    monkeypatch.setenv("COLUMNS", "400")  # help on one line per option
     monkeypatch.setattr(worker, "DEFAULT_REPEATS", 7)
     monkeypatch.setattr(worker, "DEFAULT_TIME_LIMIT", 12.5)
     monkeypatch.setattr(executors, "EXECUTORS", ("local", "serial", "other"))
