@@ -52,9 +52,10 @@ def test_regressions_fail_naming_the_row(changes, reason):
 
 
 def test_within_tolerance_improvements_and_time():
-    assert not compare(BASE, _with(0, ratio=BASE[0].ratio * 1.009)).failed
-    assert compare(BASE, _with(0, ratio=BASE[0].ratio * 1.009), ratio_tol=0.005).failed
-    better = compare(BASE, _with(2, status="solved", ratio=1.1, path_length_m=6.6))
+    longer = _with(0, ratio=BASE[0].ratio * 1.009, path_length_m=4.6 * 1.009)  # the gate recomputes the ratio
+    assert not compare(BASE, longer).failed
+    assert compare(BASE, longer, ratio_tol=0.005).failed
+    better = compare(BASE, _with(2, status="solved", ratio=1.1, path_length_m=6.6, min_clearance_m=0.1))
     assert not better.failed and any("aborted -> solved" in n for n in better.rows[2].notes)
     slow = _with(1, plan_ms_median=50.0)
     assert not compare(BASE, slow).failed
@@ -92,7 +93,7 @@ def _write(path, rows):
 def test_command_exit_codes_and_junit(tmp_path, capsys):
     base = _write(tmp_path / "base" / "results.csv", BASE)
     same = _write(tmp_path / "same.csv", BASE)
-    _write(tmp_path / "worse" / "results.csv", _with(0, ratio=1.5))  # a folder holding results.csv
+    _write(tmp_path / "worse" / "results.csv", _with(0, ratio=1.5, path_length_m=6.6))  # a folder holding results.csv
     assert main(["check", str(same), "--baseline", str(tmp_path / "base")]) == 0
     junit = tmp_path / "junit.xml"
     assert main(["check", str(tmp_path / "worse"), "--baseline", str(base), "--junit", str(junit)]) == 1

@@ -29,7 +29,9 @@ def register(subparsers) -> None:
         help="compare results with a baseline; exit 1 when a path got worse",
         description="Compare RESULTS with BASELINE per (scenario, planner). Fails (exit 1) when a "
         "status got worse, a path started to collide or to touch in simulation, the ratio rose "
-        "beyond the tolerance, a row is missing, or (with --time-factor) planning got slower.",
+        "beyond the tolerance, a solved row lacks a value, a row is missing, or (with --time-factor) "
+        "a planner's median planning time grew. Ratios are recomputed from the lengths and collisions "
+        "from the clearance; two rows for one scenario and planner are refused (exit 2).",
     )
     parser.add_argument("results", type=Path, metavar="RESULTS", help="results.csv or a sweep folder")
     parser.add_argument("--baseline", type=Path, required=True, metavar="BASELINE",
@@ -37,7 +39,8 @@ def register(subparsers) -> None:
     parser.add_argument("--ratio-tol", type=_non_negative, default=0.01, metavar="X",
                         help="allowed relative rise of the ratio (default 0.01 = 1 %%)")
     parser.add_argument("--time-factor", type=positive_float, default=None, metavar="F",
-                        help="fail when median planning time grows by more than F times (and > 1 ms)")
+                        help="fail a planner whose median over its rows of (new / baseline planning time) exceeds F "
+                        "(and whose median rise exceeds 1 ms)")
     parser.add_argument("--junit", type=Path, default=None, metavar="FILE", help="write JUnit XML here")
     parser.add_argument("--all", action="store_true", help="list every row, not only changed ones")
     parser.set_defaults(func=run)
@@ -49,7 +52,8 @@ def run(args) -> int:
 
     baseline = read_results(args.baseline)
     results = read_results(args.results)
-    outcome = compare(baseline, results, ratio_tol=args.ratio_tol, time_factor=args.time_factor)
+    outcome = compare(baseline, results, ratio_tol=args.ratio_tol, time_factor=args.time_factor,
+                      names=(str(args.baseline), str(args.results)))
     print(format_report(outcome, show_all=args.all))
     if args.junit:
         args.junit.parent.mkdir(parents=True, exist_ok=True)
