@@ -57,10 +57,12 @@ def register(subparsers) -> None:
                         help=f"path follower for the simulation: {', '.join(FOLLOWERS)} (default {DEFAULT_FOLLOWER})")
     parser.add_argument("--executor", default="local", choices=EXECUTORS,
                         help="local (process pool, default), serial, dask (an existing Dask cluster, with "
-                        "--scheduler) or dask-local (a Dask LocalCluster of --jobs workers on 127.0.0.1); "
+                        "--scheduler) or dask-local (a private Dask LocalCluster of --jobs workers on 127.0.0.1: TLS "
+                        "with credentials made for the run, no dashboard); "
                         'the dask executors need pip install -e ".[dask]"')
-    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                        help="address of the Dask scheduler for --executor dask")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="address of the Dask scheduler for --executor dask, e.g. tls://HOST:8786 (TLS "
+                        "credentials from Dask's configuration, distributed.comm.tls.*; tcp:// is unauthenticated)")
     add_report_options(parser)
     parser.set_defaults(func=run)
 

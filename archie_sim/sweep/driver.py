@@ -99,7 +99,7 @@ class SweepOptions:
     time_limit: float | None = DEFAULT_TIME_LIMIT
     follower: str | None = None
     executor: str = "local"
-    scheduler: str | None = None  # tcp://HOST:PORT for executor "dask"
+    scheduler: str | None = None  # tls://HOST:PORT (or tcp://) for executor "dask"
     plots: str = "auto"
     tree: bool = False
     argv: tuple[str, ...] | None = None

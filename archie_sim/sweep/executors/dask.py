@@ -1,10 +1,17 @@
 """Dask distributed behind the executor interface of `archie_sim.sweep.executors` (optional extra).
 
-- ``DaskExecutor(scheduler="tcp://HOST:PORT")`` connects to an existing cluster
-  (``--executor dask --scheduler tcp://HOST:PORT``);
+- ``DaskExecutor(scheduler="tls://HOST:PORT")`` connects to an existing cluster
+  (``--executor dask --scheduler tls://HOST:PORT``) with the TLS credentials of Dask's own
+  configuration (``distributed.comm.tls.*``, e.g. the ``DASK_DISTRIBUTED__COMM__TLS__...``
+  environment variables; README "Sweeps on a Dask cluster"); a ``tcp://`` address works too
+  and is unauthenticated;
 - ``DaskExecutor(local_workers=N)`` starts a `LocalCluster` of N worker *processes* with one
-  thread each, listening on the loopback interface 127.0.0.1 only, dashboard off
-  (``--executor dask-local --jobs N``), and shuts it down at the end.
+  thread each, listening on the loopback interface 127.0.0.1 only (``--executor dask-local
+  --jobs N``), and shuts it down at the end. It is private: every connection is TLS with a
+  key and a self-signed certificate made for this run and held in memory only
+  (``Security.temporary()``, needs the ``cryptography`` package), so another local user can
+  neither connect nor run code on its workers; no HTTP dashboard, and the scheduler's and
+  workers' HTTP servers listen on a random loopback port with no routes.
 
 `map_unordered` keeps at most `window` tasks submitted at a time (default: twice the
 cluster's threads) and submits the next one as each finishes, so memory stays flat for any
@@ -90,25 +97,24 @@ class DaskExecutor:
     def _start(self):
         distributed = _import_distributed()
         cluster = None
+        security = None  # an external cluster: Dask's configuration (distributed.comm.tls.*)
         if self.local_workers is not None:
-            cluster = distributed.LocalCluster(
-                n_workers=self.local_workers,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                scheduler_port=0,
-                dashboard_address=None,
-                silence_logs=logging.ERROR,
-            )
+            cluster, security = start_private_cluster(self.local_workers)
             address = cluster.scheduler_address
         else:
             address = self.scheduler
         try:
-            client = distributed.Client(address, timeout=self.connect_timeout, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
+            client = distributed.Client(address, timeout=self.connect_timeout, set_as_default=False,
+                                        security=security)
+        except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, TLS without credentials (TypeError)
             if cluster is not None:
                 cluster.close()
-            raise DaskExecutorError(f"--scheduler: cannot reach the Dask scheduler at {address}: {exc}") from None
+            hint = ""
+            if str(address).startswith("tls://"):
+                hint = " (a tls:// scheduler needs Dask's TLS settings: distributed.comm.tls.ca-file, .client.cert, " \
+                       ".client.key, e.g. as DASK_DISTRIBUTED__COMM__TLS__CA_FILE=...)"
+            raise DaskExecutorError(f"--scheduler: cannot reach the Dask scheduler at {address}: "
+                                    f"{type(exc).__name__}: {exc}{hint}") from None
         try:
             if self.local_workers is not None:
                 client.wait_for_workers(self.local_workers, timeout=self.connect_timeout)
@@ -235,6 +241,39 @@ class DaskExecutor:
                 pass
 
 
+# Dask settings of a private cluster: no HTTP routes on the scheduler's and the workers' HTTP
+# servers (their health, metrics and info pages are unauthenticated).
+PRIVATE_CONFIG = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+
+
+def start_private_cluster(workers: int, **options):
+    """A `LocalCluster` of `workers` single-threaded worker processes on 127.0.0.1 that only a
+    holder of this run's credentials can use: TLS with a temporary key and certificate
+    (mutual: client, scheduler and workers each present it), no dashboard, HTTP servers on a
+    random loopback port with no routes. Returns (cluster, security): connect with
+    ``Client(cluster.scheduler_address, security=security)``."""
+    import dask
+
+    distributed = _import_distributed()
+    try:
+        security = distributed.Security.temporary()
+    except ImportError:
+        raise DaskExecutorError(
+            "--executor dask-local needs the cryptography package for its TLS credentials, which is not "
+            f"installed: {INSTALL_HINT}"
+        ) from None
+    settings = dict(
+        n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", scheduler_port=0,
+        protocol="tls://", security=security, dashboard_address=None,
+        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+        silence_logs=logging.ERROR,
+    )
+    settings.update(options)
+    with dask.config.set(PRIVATE_CONFIG):  # the nannies hand this configuration to their workers
+        cluster = distributed.LocalCluster(**settings)
+    return cluster, security
+
+
 def make_dask_executor(kind: str, jobs: int | None = None, scheduler: str | None = None, **options) -> DaskExecutor:
     """``dask`` (connect to `scheduler`) or ``dask-local`` (a LocalCluster of `jobs`
     single-threaded worker processes, default the number of cores)."""
@@ -242,7 +281,7 @@ def make_dask_executor(kind: str, jobs: int | None = None, scheduler: str | None
 
     if kind == "dask":
         if not scheduler:
-            raise DaskExecutorError("--executor dask needs --scheduler tcp://HOST:PORT (or use --executor dask-local)")
+            raise DaskExecutorError("--executor dask needs --scheduler tls://HOST:PORT (or use --executor dask-local)")
         return DaskExecutor(scheduler=scheduler, **options)
     if kind == "dask-local":
         if scheduler:
