@@ -14,10 +14,17 @@ What the parameters mean:
   simplification) even when the first solution came early.
 - `simplify`: run OMPL's path simplifier (``PathSimplifier.simplifyMax``: shortcutting and
   smoothing, each new segment checked by OMPL's own discrete motion check) on the solution.
-- `seed` (an integer >= 1; OMPL rejects 0): set with ``ompl.util.RNG.setSeed`` before the
-  planner is built, so every random generator of the call is seeded from it. The sample
-  sequence is then reproducible; the path still depends on how many iterations fit into the
-  time budget, which varies with machine load.
+- `iterations` (optional, a whole number >= 1): stop after this many checks of the planner's
+  termination condition (about one per planner iteration), or at `time_limit`, whichever
+  comes first. ``stats["stopped_by"]`` says which. Stopped by `iterations`, the plan is
+  reproducible: the same on every run and machine. Not for `ompl-prmstar`: PRM* checks the
+  condition from a second thread, which a Python condition cannot serve (ValueError).
+- `seed` (an integer >= 1; OMPL rejects 0): set with ``ompl.util.RNG.setSeed`` before every
+  solve, before the planner is built, so every random generator of the call is seeded from
+  it. The sample sequence is then reproducible; with a time budget alone the path still
+  depends on how many iterations fit into `time_limit`, which varies with the machine's
+  speed and load (three runs of fig93 with ``ompl-bitstar`` may give 4.280, 4.292 and
+  4.304 m).
 - `resolution` (a fraction): OMPL's state validity checking resolution, the largest step
   between two states that OMPL checks along a motion, as a fraction of the space's maximum
   extent (the diagonal of the bounds). ``stats["motion_check_step_m"]`` gives it in metres:
@@ -49,12 +56,14 @@ class _OmplPlanner:
 
     name = ""
     ompl_class = ""
+    counts_iterations = True  # `iterations` is supported
 
     time_limit: float = 0.25
     simplify: bool = True
     seed: int = 1
     resolution: float = 0.01
     padding: float = 0.5
+    iterations: int | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.time_limit) and self.time_limit > 0):
@@ -65,6 +74,12 @@ class _OmplPlanner:
             raise ValueError(f"resolution must be a fraction in (0, 1], got {self.resolution!r}")
         if not (math.isfinite(self.padding) and self.padding >= 0):
             raise ValueError(f"padding must be a non-negative number of metres, got {self.padding!r}")
+        if self.iterations is not None and (
+                isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1):
+            raise ValueError(f"iterations must be a whole number >= 1, got {self.iterations!r}")
+        if self.iterations is not None and not self.counts_iterations:
+            raise ValueError(f"{self.name}: iterations is not supported (OMPL's {self.ompl_class} checks its "
+                             "termination condition from a second thread); use time_limit")
 
     def plan(self, problem: Problem) -> Plan:
         bad = problem.endpoint_status()
@@ -119,13 +134,22 @@ class _OmplPlanner:
             "bounds": [[float(low[0]), float(low[1])], [float(high[0]), float(high[1])]],
         }
         began = time.perf_counter()
-        status = planner.solve(self.time_limit)
+        if self.iterations is None:
+            status = planner.solve(self.time_limit)
+        else:
+            checks = _Countdown(self.iterations)
+            counted = ob.PlannerTerminationCondition(checks)
+            either = ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(self.time_limit), counted)
+            status = planner.solve(either)
+            del either, counted  # before the Python callable: nanobind reports leaks otherwise
+            stats["iterations"] = self.iterations
+            stats["stopped_by"] = "iterations" if checks.reached else "time_limit"
         stats["solve_ms"] = (time.perf_counter() - began) * 1000.0
         kind = status.getStatus().name
         stats["ompl_status"] = kind
         exact = kind == "EXACT_SOLUTION" and pdef.hasExactSolution()
         if not exact:
-            return _failure(kind, self.time_limit, stats)
+            return _failure(kind, self.time_limit, stats, self.iterations)
 
         path = pdef.getSolutionPath()
         stats["raw_states"] = path.getStateCount()
@@ -172,11 +196,26 @@ def _validity_arrays(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return world.centres[:, 0].copy(), world.centres[:, 1].copy(), np.where(limit > 0, limit * limit, -1.0)
 
 
-def _failure(kind: str, time_limit: float, stats: dict) -> Plan:
+class _Countdown:
+    """A termination condition's callable: true from the (`limit` + 1)-th call on."""
+
+    def __init__(self, limit: int):
+        self.limit = limit
+        self.calls = 0
+
+    @property
+    def reached(self) -> bool:
+        return self.calls > self.limit
+
+    def __call__(self) -> bool:
+        self.calls += 1
+        return self.calls > self.limit
+
+
+def _failure(kind: str, time_limit: float, stats: dict, iterations: int | None = None) -> Plan:
     if kind in ("TIMEOUT", "APPROXIMATE_SOLUTION"):
-        return Plan.failed(
-            PlanStatus.LIMIT, f"no exact solution within time_limit={time_limit} s (OMPL: {kind})", **stats
-        )
+        budget = f"time_limit={time_limit} s" + (f" and iterations={iterations}" if iterations else "")
+        return Plan.failed(PlanStatus.LIMIT, f"no exact solution within {budget} (OMPL: {kind})", **stats)
     if kind == "INFEASIBLE":
         return Plan.failed(PlanStatus.NO_PATH, "OMPL proved the problem infeasible", **stats)
     if kind == "INVALID_START":
@@ -200,6 +239,7 @@ class OmplPRMstarPlanner(_OmplPlanner):
 
     name = "ompl-prmstar"
     ompl_class = "PRMstar"
+    counts_iterations = False
 
 
 @dataclass(frozen=True)
