@@ -23,8 +23,7 @@ What the parameters mean:
   solve, before the planner is built, so every random generator of the call is seeded from
   it. The sample sequence is then reproducible; with a time budget alone the path still
   depends on how many iterations fit into `time_limit`, which varies with the machine's
-  speed and load (three runs of fig93 with ``ompl-bitstar`` may give 4.280, 4.292 and
-  4.304 m).
+  speed and load.
 - `resolution` (a fraction): OMPL's state validity checking resolution, the largest step
   between two states that OMPL checks along a motion, as a fraction of the space's maximum
   extent (the diagonal of the bounds). ``stats["motion_check_step_m"]`` gives it in metres:
