@@ -11,7 +11,11 @@ import pytest
 distributed = pytest.importorskip("distributed")
 pytest.importorskip("cryptography")
 
-from archie_sim.sweep.executors.dask import DaskExecutor, DaskExecutorError, start_private_cluster  # noqa: E402
+from archie_sim.sweep.executors.dask import (
+    DaskExecutor,
+    DaskExecutorError,
+    start_private_cluster,
+)
 
 DASHBOARD_PORT = 8787  # Dask's default dashboard port
 
@@ -28,17 +32,16 @@ def _add(x):
 
 @pytest.fixture(scope="module")
 def private():
-    if _listening(DASHBOARD_PORT):
-        pytest.skip(f"something else listens on port {DASHBOARD_PORT}")
+    taken = _listening(DASHBOARD_PORT)  # by another program before the cluster starts
     cluster, security = start_private_cluster(1)
     try:
-        yield cluster, security
+        yield cluster, security, taken
     finally:
         cluster.close()
 
 
 def test_the_local_cluster_speaks_tls_with_its_own_credentials(private):
-    cluster, security = private
+    cluster, security, _ = private
     assert cluster.scheduler_address.startswith("tls://127.0.0.1:")
     with distributed.Client(cluster.scheduler_address, security=security, timeout=30) as client:
         assert client.submit(_add, 1).result(timeout=60) == 2
@@ -47,7 +50,7 @@ def test_the_local_cluster_speaks_tls_with_its_own_credentials(private):
 
 @pytest.mark.parametrize("how", ["plain tcp", "tls, no credentials", "tls, other credentials"])
 def test_a_client_without_the_run_s_credentials_cannot_connect(private, how):
-    cluster, _ = private
+    cluster, _, _ = private
     address = cluster.scheduler_address
     if how == "plain tcp":
         address, security = address.replace("tls://", "tcp://"), None
@@ -55,18 +58,19 @@ def test_a_client_without_the_run_s_credentials_cannot_connect(private, how):
         security = None
     else:
         security = distributed.Security.temporary()  # a valid TLS identity, not signed by the run's CA
-    with pytest.raises(Exception):  # noqa: B017 - refused, whatever the error type
+    with pytest.raises((OSError, TimeoutError, TypeError)):  # refused: reset, timed out, or no TLS context
         client = distributed.Client(address, security=security, timeout=5)
         client.close()
 
 
 def test_no_http_dashboard(private):
-    cluster, _ = private
-    assert not _listening(DASHBOARD_PORT)
-    assert cluster.dashboard_link in ("", None) or "8787" not in str(cluster.dashboard_link)
+    cluster, _, taken = private
     server = cluster.scheduler.http_server  # the scheduler's HTTP server: loopback, random port, no pages
-    ports = [s.getsockname()[1] for s in server._sockets.values()]
-    for port in ports:
+    addresses = [sock.getsockname()[:2] for sock in server._sockets.values()]
+    assert addresses and all(host == "127.0.0.1" and port != DASHBOARD_PORT for host, port in addresses)
+    if not taken:
+        assert not _listening(DASHBOARD_PORT)
+    for _, port in addresses:
         for page in ("/status", "/info/main/workers.html", "/health", "/metrics", "/json/identity.json"):
             with pytest.raises(urllib.error.HTTPError) as answer:
                 urllib.request.urlopen(f"http://127.0.0.1:{port}{page}", timeout=5)

@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("ompl", reason="the ompl extra is not installed (pip install -e '.[ompl]')")
 
-from planner import registry  # noqa: E402
-from planner.problem import Problem  # noqa: E402
+from planner import registry
+from planner.problem import Problem
 
 COUNTED = ["ompl-bitstar", "ompl-rrtstar", "ompl-informedrrtstar"]
 ITERATIONS = 300

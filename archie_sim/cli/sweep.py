@@ -8,7 +8,6 @@ from pathlib import Path
 from archie_sim.cli._args import positive_float, positive_int
 
 
-
 def add_report_options(parser) -> None:
     from archie_sim.report.build import PLOT_MODES
 

@@ -252,8 +252,9 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         _check_simulation()
     sweep = SweepDir(options.out)
     previous = provenance.read(sweep.meta) if options.resume else None
-    option_values = dict(planners=labels, simulate=options.simulate, repeats=options.repeats,
-                         time_limit_s=options.time_limit, budgets_s=list(options.budgets), follower=options.follower)
+    option_values = {"planners": labels, "simulate": options.simulate, "repeats": options.repeats,
+                     "time_limit_s": options.time_limit, "budgets_s": list(options.budgets),
+                     "follower": options.follower}
     changes = _resume_changes(sweep, previous, option_values) if options.resume else []
     if changes and not options.force:
         said = "; ".join(f"{c['option']} {_show(c['before'])} -> {_show(c['now'])}" for c in changes)

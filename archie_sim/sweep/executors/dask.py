@@ -262,12 +262,12 @@ def start_private_cluster(workers: int, **options):
             "--executor dask-local needs the cryptography package for its TLS credentials, which is not "
             f"installed: {INSTALL_HINT}"
         ) from None
-    settings = dict(
-        n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", scheduler_port=0,
-        protocol="tls://", security=security, dashboard_address=None,
-        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-        silence_logs=logging.ERROR,
-    )
+    settings = {
+        "n_workers": workers, "threads_per_worker": 1, "processes": True, "host": "127.0.0.1", "scheduler_port": 0,
+        "protocol": "tls://", "security": security, "dashboard_address": None,
+        "scheduler_kwargs": {"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+        "silence_logs": logging.ERROR,
+    }
     settings.update(options)
     with dask.config.set(PRIVATE_CONFIG):  # the nannies hand this configuration to their workers
         cluster = distributed.LocalCluster(**settings)
