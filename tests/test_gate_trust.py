@@ -10,7 +10,8 @@ import pytest
 
 from archie_sim.cli import main
 from archie_sim.gate import GateInputError, compare, format_report, junit_xml
-from archie_sim.results import RunResult, append_rows, write_header
+from archie_sim.results import RunResult
+from archie_sim.sweep.store import append_rows, write_header
 
 GOOD = RunResult("fig87", "bintree", "solved", 5, path_length_m=4.6, optimal_length_m=4.4, ratio=4.6 / 4.4,
                  plan_ms_median=2.0, min_clearance_m=0.01, sim_status="reached")

@@ -8,13 +8,14 @@ import pytest
 
 from archie_sim.cli import build_parser, main
 from archie_sim.errors import ArchieError
-from archie_sim.results import append_rows, read_results
+from archie_sim.results import read_results
 from archie_sim.scenario import save_scenario
 from archie_sim.scenario.generate import generate_scenarios
 from archie_sim.sweep import SweepOptions, run_sweep
 from archie_sim.sweep.executors.base import Done
 from archie_sim.sweep.folder import SweepDir, written_files
 from archie_sim.sweep.planners import resolve_planners
+from archie_sim.sweep.store import append_rows
 from archie_sim.sweep.worker import SweepTask, rows_for_failed_task
 from planner import registry, testing
 

@@ -136,7 +136,7 @@ FAILED_TASK_PREFIX = "worker: "  # the `error` of the rows of a task that did no
 def rerun_on_resume(status: str, error: str) -> bool:
     """Whether a results.csv row is one of a task whose worker died (`WORKER_DIED`): not a
     finished run, so ``--resume`` runs it again."""
-    return status == "error" and error.startswith(FAILED_TASK_PREFIX + WORKER_DIED)
+    return status == PlanStatus.ERROR.value and error.startswith(FAILED_TASK_PREFIX + WORKER_DIED)
 
 
 def rows_for_failed_task(done: Done) -> TaskOutput:
