@@ -38,7 +38,7 @@ def test_resume_after_kill(tmp_path, testing_planners, kill_blocked_sweep, execu
 
     (gate / "release").touch()  # from now on testing-block plans at once
     options = dict(paths=(str(maps),), planners=tuple(planners), out=out, simulate=False, repeats=1,
-                   resume=True, plots="none", executor=executor)
+                   time_limit=600.0, resume=True, plots="none", executor=executor)  # the folder's options
     resumed = run_sweep(SweepOptions(jobs=2, **options), stream=io.StringIO())
     after = read_results(results)
     keys = [r.key for r in after]
