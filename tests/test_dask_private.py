@@ -3,6 +3,8 @@ unauthenticated client gets in, no HTTP dashboard; an external cluster is reache
 with Dask's own configuration (issue 14, item 14)."""
 
 import socket
+import subprocess
+import sys
 import urllib.error
 import urllib.request
 
@@ -48,19 +50,31 @@ def test_the_local_cluster_speaks_tls_with_its_own_credentials(private):
         assert all(address.startswith("tls://") for address in client.scheduler_info()["workers"])
 
 
+CONNECT = """
+import sys
+import distributed
+address, how = sys.argv[1:]
+security = distributed.Security.temporary() if how == "other" else None
+try:
+    distributed.Client(address, security=security, timeout=5).close()
+except Exception as exc:
+    print("refused", type(exc).__name__)
+else:
+    print("connected")
+"""
+
+
 @pytest.mark.parametrize("how", ["plain tcp", "tls, no credentials", "tls, other credentials"])
 def test_a_client_without_the_run_s_credentials_cannot_connect(private, how):
+    """Each attempt in a fresh process (a refused client may leave threads behind)."""
     cluster, _, _ = private
     address = cluster.scheduler_address
     if how == "plain tcp":
-        address, security = address.replace("tls://", "tcp://"), None
-    elif how == "tls, no credentials":
-        security = None
-    else:
-        security = distributed.Security.temporary()  # a valid TLS identity, not signed by the run's CA
-    with pytest.raises((OSError, TimeoutError, TypeError)):  # refused: reset, timed out, or no TLS context
-        client = distributed.Client(address, security=security, timeout=5)
-        client.close()
+        address = address.replace("tls://", "tcp://")
+    kind = "other" if how == "tls, other credentials" else "none"  # other: a valid identity, not the run's
+    attempt = subprocess.run([sys.executable, "-c", CONNECT, address, kind], capture_output=True, text=True, check=False,
+                             timeout=300)
+    assert attempt.stdout.startswith("refused"), (attempt.stdout, attempt.stderr[-2000:])
 
 
 def test_no_http_dashboard(private):
