@@ -72,8 +72,8 @@ def test_a_client_without_the_run_s_credentials_cannot_connect(private, how):
     if how == "plain tcp":
         address = address.replace("tls://", "tcp://")
     kind = "other" if how == "tls, other credentials" else "none"  # other: a valid identity, not the run's
-    attempt = subprocess.run([sys.executable, "-c", CONNECT, address, kind], capture_output=True, text=True, check=False,
-                             timeout=300)
+    attempt = subprocess.run([sys.executable, "-c", CONNECT, address, kind], capture_output=True, text=True,
+                             check=False, timeout=300)
     assert attempt.stdout.startswith("refused"), (attempt.stdout, attempt.stderr[-2000:])
 
 
