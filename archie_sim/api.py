@@ -186,7 +186,8 @@ def _sweep_argv(options) -> tuple[str, ...]:
         if value != getattr(default, name) and value is not None:
             text = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
             argv += [flag, text]
-    argv += [flag for name, flag in (("resume", "--resume"), ("tree", "--tree")) if getattr(options, name)]
+    argv += [flag for name, flag in (("resume", "--resume"), ("force", "--force"), ("tree", "--tree"))
+             if getattr(options, name)]
     if not options.simulate:
         argv.append("--no-sim")
     return tuple(argv)
