@@ -6,6 +6,7 @@ by the exact checker; `plan`, `run` and `sweep` all go through `run_one`.
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from dataclasses import dataclass, field, replace
@@ -86,8 +87,11 @@ def run_one(
 
     clearance = polyline_clearance(plan.waypoints, problem.centres, problem.radii) if plan.solved else None
     min_clearance = None
+    unchecked = ""  # a clearance that is not a finite number fails closed: collides, with a message
     if clearance is not None and clearance.disk >= 0:
         min_clearance = clearance.value
+        if not math.isfinite(min_clearance):
+            unchecked = f"exact check failed: clearance is {min_clearance} (coordinates too large?)"
     ratio = None
     if plan.solved and optimal_length:
         ratio = plan.length / optimal_length
@@ -107,7 +111,7 @@ def run_one(
         n_waypoints=len(plan.waypoints),
         min_clearance_m=min_clearance,
         collides=bool(min_clearance is not None and clearance is not None and clearance.collides),
-        error=plan.message if plan.status in (PlanStatus.ERROR, PlanStatus.LIMIT) else "",
+        error=plan.message if plan.status in (PlanStatus.ERROR, PlanStatus.LIMIT) else unchecked,
         file=scenario.file,
         stats=stats_json(plan.stats),
     )

@@ -5,7 +5,8 @@ Analytic, no sampling. Clearance of a path to disk i is ``min over the path of |
 a disk; it *collides* only below ``-TOL`` (touching a boundary is allowed), give or take the
 representation of its coordinates (`Clearance.slack`). Distances are computed in the disks'
 local frame (`planner.problem.local_origin`), so the answer does not depend on where the map
-lies.
+lies. A clearance that is not a finite number (NaN where squares overflow, infinite
+waypoints) fails closed: it collides.
 """
 
 from __future__ import annotations
@@ -37,7 +38,11 @@ class Clearance:
 
     @property
     def collides(self) -> bool:
-        return self.value < -(TOL + self.slack)
+        """True below ``-(TOL + slack)``, and whenever disks exist but the clearance is not
+        finite (a NaN `value` means the check could not be computed: never a pass)."""
+        if self.disk < 0:
+            return False
+        return not (math.isfinite(self.value) and self.value >= -(TOL + self.slack))
 
 
 NO_DISKS = Clearance(math.inf, -1, -1)
@@ -95,7 +100,9 @@ def pieces_clearance(pieces, centres, radii) -> Clearance:
         else:
             raise TypeError(f"not a path piece: {piece!r}")
         gaps = distances - radii
-        disk = int(np.argmin(gaps))
+        disk = int(np.argmin(gaps))  # the first NaN, if any
+        if math.isnan(gaps[disk]):
+            return Clearance(math.nan, disk, index, slack)
         if gaps[disk] < best.value:
             best = Clearance(float(gaps[disk]), disk, index)
     return Clearance(best.value, best.disk, best.element, slack)

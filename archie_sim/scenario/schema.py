@@ -46,6 +46,10 @@ MAX_PROBLEMS = 20
 TOP_KEYS = ("schema", "name", "description", "start", "goal", "robot", "obstacles", "map")
 REQUIRED_KEYS = ("name", "start", "goal", "obstacles")
 ROBOT_KEYS = ("hip_length", "margin")
+MAX_LENGTH_M = 1e12
+"""Largest magnitude (metres) of any number in a file (coordinates, radii, hip_length,
+margin) and of a planning radius once inflated: squares of differences stay far from the
+float range (a clearance computed from overflowed squares would be NaN)."""
 
 
 @dataclass(frozen=True)
@@ -186,6 +190,8 @@ def _number(source: str, where: str, value) -> float:
         _fail(source, where, f"too large for a number (beyond 1.8e308), got {show(value)}")
     if not math.isfinite(number):
         _fail(source, where, f"must be finite, got {value!r}")
+    if abs(number) > MAX_LENGTH_M:
+        _fail(source, where, f"must be within +-{MAX_LENGTH_M:g} m, got {number!r}")
     return number
 
 
@@ -251,7 +257,8 @@ def _obstacles(found: _Problems, raw_obstacles) -> list | None:
 
 
 def _check_inflation(found: _Problems, hip_length: float, margin: float, obstacles) -> None:
-    """Planning radii ``r + hip_length / 2 + margin`` must stay finite."""
+    """Planning radii ``r + hip_length / 2 + margin`` must stay finite and within
+    `MAX_LENGTH_M`."""
     inflation = hip_length / 2.0 + margin
     if not math.isfinite(inflation):
         found.fail("robot", "hip_length / 2 + margin overflows")
@@ -259,6 +266,10 @@ def _check_inflation(found: _Problems, hip_length: float, margin: float, obstacl
         if obstacle is not None and not math.isfinite(obstacle[2] + inflation):
             what = f"planning radius r + hip_length / 2 + margin overflows, got {obstacle[2]!r}"
             found.fail(f"obstacles[{i}][2]", what)
+        elif obstacle is not None and obstacle[2] + inflation > MAX_LENGTH_M:
+            planning = obstacle[2] + inflation
+            found.fail(f"obstacles[{i}][2]", f"planning radius r + hip_length / 2 + margin = {planning!r} m "
+                       f"exceeds {MAX_LENGTH_M:g} m")
 
 
 def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:

@@ -1,0 +1,93 @@
+"""Answers that must be right at the edges: a checker that fails closed on NaN, a load-time
+range for coordinates, points within the tolerance of a boundary, and narrow passages."""
+
+import numpy as np
+import pytest
+
+from archie_sim.cli import main
+from archie_sim.errors import ScenarioError
+from archie_sim.runner import run_one
+from archie_sim.scenario import Scenario, parse_scenario
+from planner.check import pieces_clearance, polyline_clearance
+from planner.problem import Arc, Segment
+
+# ---------------------------------------------------------------- item 2: NaN fails closed
+
+HUGE = dict(start=(0.0, 0.0), goal=(1.0e200, 0.0), obstacles=((5.0e199, 0.0, 1.0),))
+
+
+def test_a_nan_clearance_collides():
+    clearance = polyline_clearance([[0.0, 0.0], [1.0e200, 0.0]], [[5.0e199, 0.0]], [1.0])
+    assert np.isnan(clearance.value)
+    assert clearance.collides
+    exact = pieces_clearance((Segment([0.0, 0.0], [1.0e200, 0.0]),), [[5.0e199, 0.0]], [1.0])
+    assert np.isnan(exact.value) and exact.collides
+
+
+def test_a_nan_inside_a_path_of_pieces_is_not_hidden_by_later_pieces():
+    pieces = (Segment([0.0, 0.0], [1.0e200, 0.0]), Arc([0.0, 10.0], 1.0, 0.0, 1.0))
+    clearance = pieces_clearance(pieces, [[5.0e199, 0.0], [0.0, 10.0]], [1.0, 0.5])
+    assert np.isnan(clearance.value) and clearance.collides and clearance.element == 0
+
+
+def test_no_disks_never_collides_and_finite_clearances_are_unchanged():
+    assert not polyline_clearance([[0, 0], [1, 0]], np.zeros((0, 2)), []).collides
+    assert not polyline_clearance([[0, 0], [4, 0]], [[2, 1]], [1.0]).collides  # touching
+    assert polyline_clearance([[0, 0], [4, 0]], [[2, 1]], [1.0 + 2e-9]).collides
+
+
+@pytest.mark.parametrize("planner", ["bintree", "bintree-plus", "optimal"])
+def test_the_row_of_a_path_with_an_unchecked_clearance_collides(planner):
+    scenario = Scenario(name="huge", hip_length=0.0, margin=0.0, **HUGE)  # built in code: no loader
+    result = run_one(scenario, planner).result
+    assert result.status == "solved"
+    assert result.collides, "a NaN clearance must never pass"
+    assert "not finite" in result.error or "nan" in result.error
+
+
+HUGE_FILE = """\
+name: huge
+start: [0, 0]
+goal: [1.0e+200, 0]
+robot: {hip_length: 0, margin: 0}
+obstacles:
+  - [5.0e+199, 0, 1]
+"""
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (HUGE_FILE, "huge.yaml: goal[0]: must be within +-1e+12 m, got 1e+200"),
+        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]"),
+         "huge.yaml: obstacles[0][0]: must be within +-1e+12 m, got 5e+199"),
+        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("[5.0e+199, 0, 1]", "[5, 0, -2.0e+12]"),
+         "huge.yaml: obstacles[0][2]: must be within +-1e+12 m, got -2000000000000.0"),
+        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("hip_length: 0", "hip_length: 1.7e+308"),
+         "huge.yaml: robot.hip_length: must be within +-1e+12 m, got 1.7e+308"),
+        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("margin: 0", "margin: 1.0e+13"),
+         "huge.yaml: robot.margin: must be within +-1e+12 m, got 10000000000000.0"),
+        # each number in range, the planning radius beyond it once inflated
+        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("hip_length: 0", "hip_length: 1.0e+12")
+         .replace("[5.0e+199, 0, 1]", "[5, 0, 6.0e+11]"),
+         "huge.yaml: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m exceeds 1e+12 m"),
+    ],
+)
+def test_coordinates_beyond_the_supported_range_are_refused_at_load_time(text, message):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, "huge.yaml")
+    assert str(info.value) == message
+
+
+def test_the_range_limit_itself_is_accepted():
+    text = HUGE_FILE.replace("[1.0e+200, 0]", "[1.0e+12, -1.0e+12]").replace("[5.0e+199, 0, 1]", "[-1.0e+12, 0, 1]")
+    scenario = parse_scenario(text, "edge.yaml")
+    assert scenario.goal == (1e12, -1e12)
+
+
+def test_plan_on_a_huge_file_is_one_line_and_exit_2(tmp_path, capsys):
+    path = tmp_path / "huge.yaml"
+    path.write_text(HUGE_FILE)
+    assert main(["plan", str(path), "--planner", "optimal"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"archie-sim plan: {path}: goal[0]: must be within +-1e+12 m, got 1e+200"]
