@@ -60,14 +60,32 @@ class Waypoints:
 
 def _tangent_angles(dx: np.ndarray, dy: np.ndarray, radii: np.ndarray):
     """``theta``, ``alpha`` and the inside mask for offsets ``point - centre``, exactly as
-    `planner.geometry.tangent_points` decides them."""
+    `planner.geometry.tangent_points` decides them, and the mask of points on the boundary
+    within the tolerance (``|point - centre| < R + TOL``, not inside)."""
     distance = np.hypot(dx, dy)
     inside = distance < radii - TOL
     theta = np.arctan2(dy, dx)
     positive = distance > 0.0
     ratio = radii / np.where(positive, distance, 1.0)
     alpha = np.where(positive, np.arccos(np.minimum(1.0, ratio)), 0.0)
-    return theta, alpha, inside
+    return theta, alpha, inside, ~inside & (distance < radii + TOL)
+
+
+def _tangent_lines(px, py, tx, ty, theta, alpha, signs, on_boundary):
+    """Homogeneous lines ``(a, b, c)`` from the points ``(px, py)`` through their tangent
+    points ``(tx, ty)`` at angles ``theta + signs * alpha`` about the centre (arrays that
+    broadcast together). For a point on the boundary within the tolerance the two points
+    (nearly) coincide, so its line is built from its direction ``theta + signs (pi/2 + alpha)``
+    instead: the tangent line at the point, the limit of the tangent from a point approaching
+    the circle (never a radial or undefined line)."""
+    a, b, c = py - ty, tx - px, px * ty - py * tx
+    if np.any(on_boundary):
+        heading = theta + signs * (0.5 * np.pi + alpha)
+        hx, hy = np.cos(heading), np.sin(heading)
+        a = np.where(on_boundary, -hy, a)
+        b = np.where(on_boundary, hx, b)
+        c = np.where(on_boundary, px * hy - py * hx, c)
+    return a, b, c
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,11 +105,12 @@ class Avoider:
         goal = np.asarray(goal, dtype=float).reshape(2)
         centres = np.asarray(centres, dtype=float).reshape(-1, 2)
         radii = np.asarray(radii, dtype=float).reshape(-1)
-        theta, alpha, inside = _tangent_angles(goal[0] - centres[:, 0], goal[1] - centres[:, 1], radii)
+        theta, alpha, inside, edge = _tangent_angles(goal[0] - centres[:, 0], goal[1] - centres[:, 1], radii)
         angles = theta[:, None] - _SIGNS[None, :] * alpha[:, None]  # (N, 2): +alpha for k=0
         tx = centres[:, 0, None] + radii[:, None] * np.cos(angles)
         ty = centres[:, 1, None] + radii[:, None] * np.sin(angles)
-        lines = np.stack([goal[1] - ty, tx - goal[0], goal[0] * ty - goal[1] * tx], axis=-1)
+        a, b, c = _tangent_lines(goal[0], goal[1], tx, ty, theta[:, None], alpha[:, None], -_SIGNS[None, :], edge[:, None])
+        lines = np.stack([a, b, c], axis=-1)
         return cls(goal=goal, centres=centres, radii=radii, goal_lines=lines, goal_inside=inside)
 
     def waypoints(self, points, chosen) -> Waypoints:
@@ -102,13 +121,14 @@ class Avoider:
         px, py = points[:, 0], points[:, 1]
         cx, cy = self.centres[chosen].T
         radii = self.radii[chosen]
-        theta, alpha, inside = _tangent_angles(px - cx, py - cy, radii)
+        theta, alpha, inside, edge = _tangent_angles(px - cx, py - cy, radii)
         no_tangent = inside | self.goal_inside[chosen]
         angles = theta[:, None] + _SIGNS * alpha[:, None]  # (M, 2): -alpha for k=0
         tx = cx[:, None] + radii[:, None] * np.cos(angles)
         ty = cy[:, None] + radii[:, None] * np.sin(angles)
         px, py = px[:, None], py[:, None]
-        a1, b1, c1 = py - ty, tx - px, px * ty - py * tx  # line X -> X's tangent point
+        # line X -> X's tangent point
+        a1, b1, c1 = _tangent_lines(px, py, tx, ty, theta[:, None], alpha[:, None], _SIGNS[None, :], edge[:, None])
         lines = self.goal_lines[chosen]  # (M, 2, 3)
         a2, b2, c2 = lines[..., 0], lines[..., 1], lines[..., 2]
         x = b1 * c2 - c1 * b2

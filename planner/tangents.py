@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from planner.problem import TOL
+
 SLACK = 1e-12
 """Relative slack on ``|c| <= 1``: circles that touch (``d == R1 + R2`` or ``d == |R1 - R2|``)
 still get their zero-length tangent through the touching point despite rounding."""
@@ -31,7 +33,8 @@ def directed_tangents(c1, r1: float, s1, centres, radii, s2):
     Returns ``(valid, phi1, phi2, p1, p2)``: ``(K,)`` booleans (the tangent exists), the angle
     of the touching point on circle 1 and on circle k (radians, in ``(-pi, 3 pi)``; only
     meaningful where valid), and the touching points ``(K, 2)``. Coincident centres give no
-    tangent.
+    tangent. A point up to `TOL` inside a circle (or circles overlapping by up to `TOL`) gets
+    the degenerate tangent through the nearest boundary point, as if on the boundary.
     """
     c1 = np.asarray(c1, dtype=float)
     centres = np.asarray(centres, dtype=float)
@@ -43,7 +46,9 @@ def directed_tangents(c1, r1: float, s1, centres, radii, s2):
     beta = np.arctan2(rel[:, 1], rel[:, 0])
     with np.errstate(divide="ignore", invalid="ignore"):
         c = (s1 * r1 - s2 * radii) / d
-    valid = (d > 0.0) & (np.abs(c) <= 1.0 + SLACK)
+    # within the tolerance a point on a boundary is on it, and circles that overlap by at most
+    # TOL touch: ``|s1 R1 - s2 R2| <= d + TOL`` gives the tangent through the touching point
+    valid = (d > 0.0) & ((np.abs(c) <= 1.0 + SLACK) | (np.abs(s1 * r1 - s2 * radii) <= d + TOL))
     c = np.clip(np.where(valid, c, 0.0), -1.0, 1.0)
     nu = beta - np.arccos(c)
     nx, ny = np.cos(nu), np.sin(nu)

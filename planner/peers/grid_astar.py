@@ -12,7 +12,9 @@ Safety, by construction:
   the union of the two (free) squares, so it never enters a disk;
 - start and goal join the grid by segments tested exactly against every disk, and
   line-of-sight smoothing only ever replaces a run of waypoints by a segment that passes the
-  same exact test (without the tolerance, so the exact checker's ``TOL`` is pure slack).
+  same exact test (without the tolerance, so the exact checker's ``TOL`` is pure slack). A
+  start or goal up to ``TOL`` inside a disk is on its boundary: that disk's radius is then
+  taken as the end point's own distance from its centre in these segment tests.
 
 Completeness: resolution-limited. A gap narrower than about two cells is invisible to the
 grid, so when the grid search exhausts the status is `limit` (the resolution is the cap),
@@ -105,6 +107,10 @@ class GridAStarPlanner:
             return Plan.failed(bad, f"{bad.value.replace('_', ' ')}: inside a planning disk or not finite")
         start, goal = problem.start, problem.goal
         centres, radii = problem.centres, problem.radii
+        # an end point up to TOL inside a disk is on its boundary: the segments are tested
+        # against that disk at the end point's own distance (the rest of the grid is exact)
+        if problem.n_disks:
+            radii = np.minimum(radii, np.minimum(np.hypot(*(centres - start).T), np.hypot(*(centres - goal).T)))
         if self.smooth and segment_free(start, goal, centres, radii):
             return Plan(PlanStatus.SOLVED, np.array([start, goal]), stats={"direct": True, "expanded": 0})
 
@@ -114,8 +120,8 @@ class GridAStarPlanner:
         low = points.min(axis=0)
         high = points.max(axis=0)
         if problem.n_disks:
-            low = np.minimum(low, (centres - radii[:, None]).min(axis=0))
-            high = np.maximum(high, (centres + radii[:, None]).max(axis=0))
+            low = np.minimum(low, (centres - problem.radii[:, None]).min(axis=0))
+            high = np.maximum(high, (centres + problem.radii[:, None]).max(axis=0))
         low = low - pad
         high = high + pad
         nx = int(math.ceil((high[0] - low[0]) / h))
@@ -128,7 +134,7 @@ class GridAStarPlanner:
                 **stats,
             )
         x0, y0 = float(low[0]), float(low[1])
-        free = free_cells(x0, y0, h, (nx, ny), centres, radii)
+        free = free_cells(x0, y0, h, (nx, ny), centres, problem.radii)
         stats["free_cells"] = int(free.sum())
 
         def centre_of(index: int) -> np.ndarray:
