@@ -1,15 +1,20 @@
 """Answers that must be right at the edges: a checker that fails closed on NaN, a load-time
 range for coordinates, points within the tolerance of a boundary, and narrow passages."""
 
+import math
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from archie_sim.cli import main
 from archie_sim.errors import ScenarioError
 from archie_sim.runner import run_one
 from archie_sim.scenario import Scenario, parse_scenario
 from planner.check import pieces_clearance, polyline_clearance
-from planner.problem import Arc, Segment
+from planner.problem import TOL, Arc, Problem, Segment
+from planner.registry import parse_config
 
 # ---------------------------------------------------------------- item 2: NaN fails closed
 
@@ -91,3 +96,77 @@ def test_plan_on_a_huge_file_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["plan", str(path), "--planner", "optimal"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"archie-sim plan: {path}: goal[0]: must be within +-1e+12 m, got 1e+200"]
+
+
+# ---------------------------------------------------------------- item 3: within TOL of a boundary
+
+PLANNERS = {name: parse_config(name).make() for name in ("bintree", "bintree-plus", "optimal", "grid-astar")}
+DISK = [1.0, 0.0, 0.5]
+
+
+def test_a_start_a_picometre_inside_a_disk_is_on_its_boundary():
+    problem = Problem.from_disks([0.500000000001, 0.0], [2.5, 0.05], [DISK])
+    for name, planner in PLANNERS.items():
+        plan = planner.plan(problem)
+        assert plan.solved, (name, plan.status, plan.message)
+        assert not polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides, name
+    assert PLANNERS["optimal"].plan(problem).length == pytest.approx(2.3536551658875715, abs=1e-9)
+
+
+def _boundary_pair(theta, inward, far, swap):
+    """The problem with an end point exactly on the disk's boundary (up to rounding) at angle
+    `theta` and the same with that point moved `inward` metres towards the centre."""
+    r = DISK[2]
+    on = [DISK[0] + r * math.cos(theta), DISK[1] + r * math.sin(theta)]
+    off = [DISK[0] + (r - inward) * math.cos(theta), DISK[1] + (r - inward) * math.sin(theta)]
+    ends = (lambda point: (far, point)) if swap else (lambda point: (point, far))
+    return Problem.from_disks(*ends(on), [DISK]), Problem.from_disks(*ends(off), [DISK])
+
+
+def _check_boundary_behaviour(theta, inward, far, swap):
+    exact, inside = _boundary_pair(theta, inward, far, swap)
+    assert inside.endpoint_status() is None  # the tolerance calls it valid ...
+    reference = PLANNERS["optimal"].plan(exact)
+    assert reference.solved
+    for name, planner in PLANNERS.items():  # ... so every planner treats it as on the boundary
+        on, off = planner.plan(exact), planner.plan(inside)
+        assert off.status == on.status, (name, on.status, off.status, off.message)
+        assert off.solved, (name, off.status, off.message)
+        assert off.length >= reference.length - 1e-8, name
+        if name != "grid-astar":  # grid-astar's shortcuts may differ: resolution-limited
+            assert off.length == pytest.approx(on.length, abs=1e-6), name
+        if name != "bintree":  # bintree keeps the seed's flaw 1 (unchecked legs)
+            clearance = polyline_clearance(off.waypoints, inside.centres, inside.radii)
+            assert clearance.value >= -TOL, (name, clearance)
+        if name == "bintree-plus":
+            assert off.stats["fallback"] == 0
+    assert PLANNERS["optimal"].plan(inside).length == pytest.approx(reference.length, abs=1e-8)
+
+
+boundary_cases = dict(
+    theta=st.floats(0.0, 2 * math.pi),
+    inward=st.one_of(st.just(0.0), st.floats(0.0, 0.999 * TOL), st.just(1e-12), st.just(0.999 * TOL)),
+    far=st.sampled_from([(2.5, 0.05), (-1.0, 0.3), (1.0, -2.0), (3.0, 2.0), (0.2, 0.9)]),
+    swap=st.booleans(),
+)
+
+
+@settings(max_examples=100, deadline=None)
+@given(**boundary_cases)
+def test_every_planner_treats_a_point_within_tol_inside_as_on_the_boundary(theta, inward, far, swap):
+    _check_boundary_behaviour(theta, inward, far, swap)
+
+
+@pytest.mark.slow
+@settings(max_examples=800, deadline=None)
+@given(**boundary_cases)
+def test_every_planner_treats_a_point_within_tol_inside_as_on_the_boundary_many(theta, inward, far, swap):
+    _check_boundary_behaviour(theta, inward, far, swap)
+
+
+def test_grid_astar_leaves_a_start_on_a_boundary_at_every_angle():
+    for degree in range(360):
+        theta = math.radians(degree)
+        start = [DISK[0] + DISK[2] * math.cos(theta), DISK[1] + DISK[2] * math.sin(theta)]
+        plan = PLANNERS["grid-astar"].plan(Problem.from_disks(start, [2.5, 0.05], [DISK]))
+        assert plan.solved, (degree, plan.status, plan.message)
