@@ -29,6 +29,8 @@ RIGHT = 1
 ORIENTATION = {LEFT: -1, RIGHT: +1}
 """Travel orientation around the disk for each side: +1 counter-clockwise, -1 clockwise."""
 SAME_POINT = 1e-9
+PASSAGES = 8
+"""Narrow gaps crossed in a row by one `Avoidance.passage` child."""
 
 
 class Avoidance:
@@ -195,13 +197,14 @@ class Avoidance:
         while the cluster still stands between the current vertex and `target` the walk
         jumps to the same side's extreme vertex of the cluster seen from the current vertex
         (the next vertex of its hull) and goes on, at most `hull_steps` times. Returns the
-        points ``(K, 2)``, the disk of each point, and the merge key ``(disk, j)`` of the
-        last one."""
+        points ``(K, 2)``, the disk of each point, the merge key ``(disk, j)`` of the last
+        one, and whether the last walk stopped at a notch (see `polygon_steps`)."""
         poly = self.polygons
         multi = self.p.clusters and poly.group_size(disk) > 1
         members = poly.group(disk).tolist() if multi else []
         pts: list = []
         labels: list = []
+        notch = False
         for jump in range(self.p.hull_steps + 1):
             run, j, notch = self.polygon_steps(side, disk, j, target)
             pts.extend(run)
@@ -220,7 +223,103 @@ class Avoidance:
             if self.p.check_legs and self.disks.first_blocker(np.array(cur), poly.vertices(d2)[j2]) >= 0:
                 break
             disk, j = d2, j2
-        return np.array(pts), labels, (disk, j)
+        return np.array(pts), labels, (disk, j), notch
+
+    def passage(self, q, side: int, disk: int, j: int, target, depth: int = 0):
+        """The way through a narrow gap that stops a walk around `disk` at vertex j: the
+        next vertex in the travel direction of `side` lies inside one other disk k that does
+        not overlap `disk` by more than `TOL` (a gap narrower than the polygons' overshoot, or
+        two disks touching at a point), so no polygon vertex leads between them, yet the
+        tolerance lets a path pass.
+
+        From `q` (the point before vertex j on the path), the path follows the tangent to
+        `disk`, circumscribed corners up to the tangent at the gap's direction, the middle of
+        the gap, corners on k from its tangent there to the first valid vertex of k's polygon
+        beyond, and the walk around k with the other side's orientation (`polygon_steps`),
+        through further such gaps up to `PASSAGES` in a row. Returns ``(points (K, 2),
+        labels, key, (group, side))`` as a child of the tree (the middle of a gap is labelled
+        -1), or None when there is no such gap or its legs are blocked."""
+        d, poly = self.disks, self.polygons
+        s = ORIENTATION[side]
+        m = poly.m
+        nxt = (j + s) % m
+        if poly.valid_list(disk)[nxt]:
+            return None
+        vx, vy = poly.vertex_lists(disk)
+        px, py = vx[nxt], vy[nxt]
+        ci_x, ci_y, ri = d.cxl[disk], d.cyl[disk], d.rl[disk]
+        holders = [k for k in poly.near(disk) if (px - d.cxl[k]) ** 2 + (py - d.cyl[k]) ** 2 < d.liml[k] ** 2]
+        if len(holders) != 1:
+            return None
+        k = holders[0]
+        ck_x, ck_y, rk = d.cxl[k], d.cyl[k], d.rl[k]
+        dist = math.hypot(ck_x - ci_x, ck_y - ci_y)
+        gap = dist - ri - rk
+        if gap < -TOL or ri <= TOL or rk <= TOL:
+            return None  # overlapping disks: a notch of a cluster, not a gap
+        phi = math.atan2(ck_y - ci_y, ck_x - ci_x)
+        middle = (ci_x + (ri + 0.5 * gap) * math.cos(phi), ci_y + (ri + 0.5 * gap) * math.sin(phi))
+        theta, alpha = tangent_angle(q, (ci_x, ci_y), ri)
+        arrive = theta + s * alpha
+        sweep = (s * (phi - arrive)) % TWO_PI
+        if sweep > TWO_PI - 1e-12:
+            sweep = 0.0
+        if sweep >= math.pi:
+            return None  # the gap is behind: not on this way round
+        before = self._corner_run((float(q[0]), float(q[1])), ci_x, ci_y, ri, arrive, sweep, s, middle)
+        if before is None:
+            return None
+        # onto k, travelling the other way round it, from its point nearest the gap
+        s2 = -s
+        side2 = RIGHT if side == LEFT else LEFT
+        arrive2 = phi + math.pi
+        ok2 = poly.valid_list(k)
+        step = TWO_PI / m
+        best_j, best_progress = -1, math.inf
+        for j2 in range(m):
+            if ok2[j2]:
+                progress = (s2 * (step * j2 - s2 * step / 2 - arrive2)) % TWO_PI
+                if progress < best_progress:
+                    best_j, best_progress = j2, progress
+        if best_j < 0 or best_progress >= math.pi:
+            return None
+        vx2, vy2 = poly.vertex_lists(k)
+        vertex = (vx2[best_j], vy2[best_j])
+        after = self._corner_run(middle, ck_x, ck_y, rk, arrive2, best_progress, s2, vertex)
+        if after is None:
+            return None
+        run, j_end, notch = self.polygon_steps(side2, k, best_j, target)
+        pts = before + [middle] + after + run
+        labels = [disk] * len(before) + [-1] + [k] * (len(after) + len(run))
+        if notch and depth + 1 < PASSAGES:
+            last = pts[-2] if len(pts) > 1 else middle
+            further = self.passage(last, side2, k, j_end, target, depth + 1)
+            if further is not None:
+                more, more_labels, key, arrival = further
+                return np.vstack([np.array(pts[:-1]), more]), labels[:-1] + more_labels, key, arrival
+        return np.array(pts), labels, (k, j_end), (poly.group_label(k), side2)
+
+    def _corner_run(self, start, cx: float, cy: float, r: float, arrive: float, sweep: float, s: int, end):
+        """Circumscribed corners around the circle ``(cx, cy, r)`` from the tangent at angle
+        `arrive` to the tangent at ``arrive + s * sweep`` (pieces of at most
+        ``2 pi / polygon_sides``, halved until every leg from `start` through the corners to
+        `end` is free, at most 64 pieces); a list of points, or None when no such run is
+        free."""
+        first_blocker = self.disks.first_blocker
+        pieces = max(1, math.ceil(sweep / (TWO_PI / self.polygons.m))) if sweep > 1e-12 else 0
+        while True:
+            corners = []
+            if pieces:
+                h = sweep / pieces
+                rho = r / math.cos(h / 2)
+                corners = [(cx + rho * math.cos(arrive + s * (t + 0.5) * h), cy + rho * math.sin(arrive + s * (t + 0.5) * h))
+                           for t in range(pieces)]
+            legs = [start] + corners + [end]
+            if all(first_blocker(np.array(a), np.array(b)) < 0 for a, b in zip(legs, legs[1:])):
+                return corners
+            if pieces == 0 or pieces >= 64:
+                return None
+            pieces *= 2
 
     def polygon_steps(self, side: int, disk: int, j: int, target):
         """Vertices of `disk`'s polygon from j on, in the travel direction of `side`, until

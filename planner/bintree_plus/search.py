@@ -75,11 +75,17 @@ class TreeSearch:
             ):
                 out.append((prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9)), (group, side)))
                 continue
-            pts, labels, key = avoid.chain(x, side, disk, j, target)
+            pts, labels, key, notch = avoid.chain(x, side, disk, j, target)
             if prefix is not None:
                 pts = np.vstack([prefix[None, :], pts])
                 labels = [disk] + labels
             out.append((pts, labels, key, (group, side)))
+            if notch:  # stopped by a neighbour: through the gap, if the tolerance allows one
+                before = pts[-2] if len(pts) > 1 else x
+                through = avoid.passage(before, side, labels[-1], key[1], target)
+                if through is not None:
+                    more, more_labels, key2, arrival = through
+                    out.append((np.vstack([pts[:-1], more]), labels[:-1] + more_labels, key2, arrival))
         return out
 
     def path(self, nodes, k):
