@@ -40,6 +40,7 @@ from typing import ClassVar
 import numpy as np
 
 from planner.geometry import (
+    arc_points_distance,
     dedupe_points,
     segment_points_distance,
     segments_enter_disks,
@@ -541,12 +542,18 @@ class _Search:
             return points[1:]
         nc, nr = self.c[near], self.r[near]
         lo, hi = min(psi[0], psi[-1]), max(psi[0], psi[-1])
+        # the polygon may come as close to a neighbour as half-way from the arc's own gap to
+        # it (an arc may pass up to TOL inside a disk that overlaps its circle by less) to -TOL
+        own = arc_points_distance(centre, radius, arc.start_angle, arc.sweep, nc) - nr
+        limits = np.minimum(-0.5 * TOL, 0.5 * (own - TOL))[None, :]
         for _ in range(60):
             poly = np.array(points)
             gaps = segments_points_distance(poly[:-1], poly[1:], nc) - nr[None, :]
-            bad = np.argwhere(gaps < -0.5 * TOL)
+            bad = np.argwhere(gaps < limits)
             if len(bad) == 0:
                 return points[1:]
+            if len(psi) > 100_000:
+                break  # refinement cannot help: report it rather than grow without end
             new = set()
             for seg, disk in bad.tolist():
                 # polyline segment `seg` lies on the tangent at psi[seg]

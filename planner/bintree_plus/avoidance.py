@@ -29,8 +29,6 @@ RIGHT = 1
 ORIENTATION = {LEFT: -1, RIGHT: +1}
 """Travel orientation around the disk for each side: +1 counter-clockwise, -1 clockwise."""
 SAME_POINT = 1e-9
-PASSAGES = 8
-"""Narrow gaps crossed in a row by one `Avoidance.passage` child."""
 
 
 class Avoidance:
@@ -42,6 +40,7 @@ class Avoidance:
         self.disks = disks
         self.polygons = polygons
         self.clusters = polygons.clusters
+        self._gaps: dict[int, list] = {}
 
     def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False):
         """The left and right avoidance waypoints of the obstacle `blocker` (with its
@@ -225,40 +224,60 @@ class Avoidance:
             disk, j = d2, j2
         return np.array(pts), labels, (disk, j), notch
 
-    def passage(self, q, side: int, disk: int, j: int, target, depth: int = 0):
-        """The way through a narrow gap that stops a walk around `disk` at vertex j: the
-        next vertex in the travel direction of `side` lies inside one other disk k that does
-        not overlap `disk` by more than `TOL` (a gap narrower than the polygons' overshoot, or
-        two disks touching at a point), so no polygon vertex leads between them, yet the
-        tolerance lets a path pass.
-
-        From `q` (the point before vertex j on the path), the path follows the tangent to
-        `disk`, circumscribed corners up to the tangent at the gap's direction, the middle of
-        the gap, corners on k from its tangent there to the first valid vertex of k's polygon
-        beyond, and the walk around k with the other side's orientation (`polygon_steps`),
-        through further such gaps up to `PASSAGES` in a row. Returns ``(points (K, 2),
-        labels, key, (group, side))`` as a child of the tree (the middle of a gap is labelled
-        -1), or None when there is no such gap or its legs are blocked."""
+    def passage(self, q, side: int, disk: int, j: int, target) -> list:
+        """The ways past the narrow gap that stops a walk around `disk` at vertex j, if
+        there is one: the next vertex in the travel direction of `side` lies inside exactly
+        one other disk k, a `gap_neighbours` of `disk`. `q` is the point before vertex j on the
+        path. A list of children (see `through`): across the gap, and along it."""
         d, poly = self.disks, self.polygons
-        s = ORIENTATION[side]
-        m = poly.m
-        nxt = (j + s) % m
+        nxt = (j + ORIENTATION[side]) % poly.m
         if poly.valid_list(disk)[nxt]:
-            return None
+            return []
         vx, vy = poly.vertex_lists(disk)
         px, py = vx[nxt], vy[nxt]
-        ci_x, ci_y, ri = d.cxl[disk], d.cyl[disk], d.rl[disk]
         holders = [k for k in poly.near(disk) if (px - d.cxl[k]) ** 2 + (py - d.cyl[k]) ** 2 < d.liml[k] ** 2]
-        if len(holders) != 1:
-            return None
-        k = holders[0]
+        if len(holders) != 1 or holders[0] not in self.gap_neighbours(disk):
+            return []
+        out = []
+        for cross in (True, False):
+            child = self.through(q, side, disk, holders[0], target, cross)
+            if child is not None:
+                out.append(child)
+        return out
+
+    def gap_neighbours(self, disk: int) -> list:
+        """Disks k whose gap to `disk` is narrower than the polygon's overshoot (so `disk`'s
+        polygon reaches into k) but which do not overlap `disk` by more than `TOL`: the
+        tolerance lets a path pass between them where no polygon vertex does."""
+        out = self._gaps.get(disk)
+        if out is None:
+            d = self.disks
+            out = []
+            if d.rl[disk] > TOL:
+                for k in self.polygons.near(disk):
+                    gap = math.hypot(d.cxl[k] - d.cxl[disk], d.cyl[k] - d.cyl[disk]) - d.rl[disk] - d.rl[k]
+                    if gap >= -TOL and d.rl[k] > TOL:
+                        out.append(k)
+            self._gaps[disk] = out
+        return out
+
+    def through(self, q, side: int, disk: int, k: int, target, cross: bool):
+        """A way from `q` past the narrow gap between `disk` and its `gap_neighbours` k,
+        passing `disk` on `side`: the tangent from `q` to `disk` and circumscribed corners up
+        to the tangent at the gap's direction (pieces fine enough to stay out of k); then,
+        with `cross`, the middle of the gap and the same onto k, travelling the other way
+        round it; without, on along `disk` past the gap. Onwards (`onward`) the corners end
+        where the tangent from `target` leaves the circle, or at the first valid polygon
+        vertex beyond the gap, from which the walk goes on (`polygon_steps`). Returns
+        ``(points (K, 2), labels, key, (group, side))`` as a child of the tree (the middle of
+        a gap is labelled -1), or None when the gap is not on this way round (a sweep of
+        half a turn or more) or a leg is blocked."""
+        d = self.disks
+        s = ORIENTATION[side]
+        ci_x, ci_y, ri = d.cxl[disk], d.cyl[disk], d.rl[disk]
         ck_x, ck_y, rk = d.cxl[k], d.cyl[k], d.rl[k]
-        dist = math.hypot(ck_x - ci_x, ck_y - ci_y)
-        gap = dist - ri - rk
-        if gap < -TOL or ri <= TOL or rk <= TOL:
-            return None  # overlapping disks: a notch of a cluster, not a gap
+        gap = math.hypot(ck_x - ci_x, ck_y - ci_y) - ri - rk
         phi = math.atan2(ck_y - ci_y, ck_x - ci_x)
-        middle = (ci_x + (ri + 0.5 * gap) * math.cos(phi), ci_y + (ri + 0.5 * gap) * math.sin(phi))
         theta, alpha = tangent_angle(q, (ci_x, ci_y), ri)
         arrive = theta + s * alpha
         sweep = (s * (phi - arrive)) % TWO_PI
@@ -266,60 +285,86 @@ class Avoidance:
             sweep = 0.0
         if sweep >= math.pi:
             return None  # the gap is behind: not on this way round
-        before = self._corner_run((float(q[0]), float(q[1])), ci_x, ci_y, ri, arrive, sweep, s, middle)
+        start = (float(q[0]), float(q[1]))
+        target = np.asarray(target, dtype=float)
+        if not cross:
+            return self.onward(start, side, disk, [(arrive, sweep)], phi, target, ("along", disk, k, side))
+        middle = (ci_x + (ri + 0.5 * gap) * math.cos(phi), ci_y + (ri + 0.5 * gap) * math.sin(phi))
+        before = self._corner_run(start, disk, s, [(arrive, sweep)], middle)
         if before is None:
             return None
-        # onto k, travelling the other way round it, from its point nearest the gap
-        s2 = -s
         side2 = RIGHT if side == LEFT else LEFT
-        arrive2 = phi + math.pi
-        ok2 = poly.valid_list(k)
-        step = TWO_PI / m
-        best_j, best_progress = -1, math.inf
-        for j2 in range(m):
-            if ok2[j2]:
-                progress = (s2 * (step * j2 - s2 * step / 2 - arrive2)) % TWO_PI
-                if progress < best_progress:
-                    best_j, best_progress = j2, progress
-        if best_j < 0 or best_progress >= math.pi:
+        key = ("across", disk, k, side)
+        if d.first_blocker(np.array(middle), target) < 0:  # across, and the target in view
+            return np.array(before + [middle]), [disk] * len(before) + [-1], key, (self.polygons.group_label(k), side2)
+        rest = self.onward(middle, side2, k, [], phi + math.pi, target, key)
+        if rest is None:
             return None
-        vx2, vy2 = poly.vertex_lists(k)
-        vertex = (vx2[best_j], vy2[best_j])
-        after = self._corner_run(middle, ck_x, ck_y, rk, arrive2, best_progress, s2, vertex)
-        if after is None:
-            return None
-        run, j_end, notch = self.polygon_steps(side2, k, best_j, target)
-        pts = before + [middle] + after + run
-        labels = [disk] * len(before) + [-1] + [k] * (len(after) + len(run))
-        if notch and depth + 1 < PASSAGES:
-            last = pts[-2] if len(pts) > 1 else middle
-            further = self.passage(last, side2, k, j_end, target, depth + 1)
-            if further is not None:
-                more, more_labels, key, arrival = further
-                return np.vstack([np.array(pts[:-1]), more]), labels[:-1] + more_labels, key, arrival
-        return np.array(pts), labels, (k, j_end), (poly.group_label(k), side2)
+        pts, labels, key, arrival = rest
+        return np.vstack([np.array(before + [middle]), pts]), [disk] * len(before) + [-1] + labels, key, arrival
 
-    def _corner_run(self, start, cx: float, cy: float, r: float, arrive: float, sweep: float, s: int, end):
-        """Circumscribed corners around the circle ``(cx, cy, r)`` from the tangent at angle
-        `arrive` to the tangent at ``arrive + s * sweep`` (pieces of at most
-        ``2 pi / polygon_sides``, halved until every leg from `start` through the corners to
-        `end` is free, at most 64 pieces); a list of points, or None when no such run is
-        free."""
-        first_blocker = self.disks.first_blocker
-        pieces = max(1, math.ceil(sweep / (TWO_PI / self.polygons.m))) if sweep > 1e-12 else 0
+    def onward(self, start, side: int, disk: int, spans: list, angle: float, target, key):
+        """Corners around `disk` from `start`: over `spans` (``(tangent angle, sweep)``, in
+        the orientation of `side`), then on from the tangent at `angle` to where the tangent
+        from `target` leaves the circle or, if the first valid polygon vertex comes sooner, to
+        that vertex and the walk beyond it. A child ``(points, labels, key, (group, side))``
+        or None when a leg is blocked."""
+        d, poly = self.disks, self.polygons
+        s = ORIENTATION[side]
+        m = poly.m
+        step = TWO_PI / m
+        ok = poly.valid_list(disk)
+        best_j, best = -1, math.inf
+        for j in range(m):  # the edge into vertex j is tangent at step * j - s * step / 2
+            if ok[j]:
+                progress = (s * (step * j - s * step / 2 - angle)) % TWO_PI
+                if progress < best:
+                    best_j, best = j, progress
+        cx, cy, r = d.cxl[disk], d.cyl[disk], d.rl[disk]
+        tt, at = tangent_angle(target, (cx, cy), r)
+        leave = (s * (tt - s * at - angle)) % TWO_PI
+        if leave > TWO_PI - 1e-12:
+            leave = 0.0
+        group = (poly.group_label(disk), side)
+        if leave <= best:  # the target comes in view before the next vertex
+            corners = self._corner_run(start, disk, s, spans + [(angle, leave)], None)
+            if not corners:
+                return None
+            return np.array(corners), [disk] * len(corners), key, group
+        if best >= math.pi:
+            return None
+        vx, vy = poly.vertex_lists(disk)
+        corners = self._corner_run(start, disk, s, spans + [(angle, best)], (vx[best_j], vy[best_j]))
+        if corners is None:
+            return None
+        run, j_end, _notch = self.polygon_steps(side, disk, best_j, target)
+        pts = corners + run
+        return np.array(pts), [disk] * len(pts), (disk, j_end), group
+
+    def _corner_run(self, start, disk: int, s: int, spans: list, end):
+        """Circumscribed corners around `disk` over `spans` (``(tangent angle, sweep)`` each,
+        orientation `s`; pieces of at most ``2 pi / polygon_sides``, halved until every leg
+        from `start` through the corners to `end` (if given) is free, at most 64 pieces per
+        span); a list of points, or None when no such run is free."""
+        d = self.disks
+        cx, cy, r = d.cxl[disk], d.cyl[disk], d.rl[disk]
+        first_blocker = d.first_blocker
+        base = TWO_PI / self.polygons.m
+        pieces = [max(1, math.ceil(sweep / base)) if sweep > 1e-12 else 0 for _a, sweep in spans]
         while True:
             corners = []
-            if pieces:
-                h = sweep / pieces
-                rho = r / math.cos(h / 2)
-                corners = [(cx + rho * math.cos(arrive + s * (t + 0.5) * h), cy + rho * math.sin(arrive + s * (t + 0.5) * h))
-                           for t in range(pieces)]
-            legs = [start] + corners + [end]
+            for (a, sweep), n in zip(spans, pieces):
+                if n:
+                    h = sweep / n
+                    rho = r / math.cos(h / 2)
+                    corners.extend((cx + rho * math.cos(a + s * (t + 0.5) * h), cy + rho * math.sin(a + s * (t + 0.5) * h))
+                                   for t in range(n))
+            legs = [start] + corners + ([end] if end is not None else [])
             if all(first_blocker(np.array(a), np.array(b)) < 0 for a, b in zip(legs, legs[1:])):
                 return corners
-            if pieces == 0 or pieces >= 64:
+            if not any(pieces) or max(pieces) >= 64:
                 return None
-            pieces *= 2
+            pieces = [2 * n for n in pieces]
 
     def polygon_steps(self, side: int, disk: int, j: int, target):
         """Vertices of `disk`'s polygon from j on, in the travel direction of `side`, until

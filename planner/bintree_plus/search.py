@@ -17,7 +17,7 @@ from collections import deque
 
 import numpy as np
 
-from planner.bintree_plus.avoidance import Avoidance
+from planner.bintree_plus.avoidance import LEFT, RIGHT, Avoidance
 from planner.bintree_plus.circles import leg_length
 from planner.problem import PlanStatus
 
@@ -80,12 +80,22 @@ class TreeSearch:
                 pts = np.vstack([prefix[None, :], pts])
                 labels = [disk] + labels
             out.append((pts, labels, key, (group, side)))
-            if notch:  # stopped by a neighbour: through the gap, if the tolerance allows one
+            if notch:  # stopped by a neighbour: past the gap, if the tolerance allows one
                 before = pts[-2] if len(pts) > 1 else x
-                through = avoid.passage(before, side, labels[-1], key[1], target)
-                if through is not None:
-                    more, more_labels, key2, arrival = through
+                for more, more_labels, key2, arrival in avoid.passage(before, side, labels[-1], key[1], target):
                     out.append((np.vstack([pts[:-1], more]), labels[:-1] + more_labels, key2, arrival))
+        # straight from x through a narrow gap beside the blocker: around the blocker or
+        # around its neighbour first, on either side
+        for k in avoid.gap_neighbours(blocker):
+            for first, second in ((blocker, k), (k, blocker)):
+                group = poly.group_label(first)
+                for side in (LEFT, RIGHT):
+                    if came is not None and came[0] == group and came[1] != side:
+                        continue
+                    for cross in (True, False):
+                        through = avoid.through(x, side, first, second, self.goal, cross)
+                        if through is not None:
+                            out.append(through)
         return out
 
     def path(self, nodes, k):
