@@ -1,8 +1,9 @@
 """Connected clusters of overlapping disks, found lazily, and their angular extent.
 
 Metres and radians, angles counter-clockwise. Two planning disks belong to one cluster when
-they overlap (``|C_i - C_j| < R_i + R_j``); a cluster is a connected component of that
-relation. Components are found on demand by a breadth-first search from one disk (one
+they overlap by more than the tolerance (``|C_i - C_j| < R_i + R_j - TOL``: disks that touch
+or overlap by less leave a passage a path may take); a cluster is a connected component of
+that relation. Components are found on demand by a breadth-first search from one disk (one
 vectorised distance pass per member), so a planner pays only for the clusters near its path,
 not for the whole map.
 """
@@ -12,6 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from planner.problem import TOL
 
 TWO_PI = 2.0 * math.pi
 _PYTHON_BELOW = 32  # up to this many disks, `angular_extent` runs in plain Python
@@ -57,7 +60,7 @@ class DiskClusters:
         while stack:
             i = stack.pop()
             gap = np.hypot(centres[:, 0] - centres[i, 0], centres[:, 1] - centres[i, 1]) - (radii + radii[i])
-            new = np.flatnonzero((gap < 0.0) & (self._label < 0))
+            new = np.flatnonzero((gap < -TOL) & (self._label < 0))
             if len(new):
                 self._label[new] = label
                 stack.extend(new.tolist())

@@ -174,3 +174,87 @@ def test_grid_astar_leaves_a_start_on_a_boundary_at_every_angle():
         start = [DISK[0] + DISK[2] * math.cos(theta), DISK[1] + DISK[2] * math.sin(theta)]
         plan = PLANNERS["grid-astar"].plan(Problem.from_disks(start, [2.5, 0.05], [DISK]))
         assert plan.solved, (degree, plan.status, plan.message)
+
+
+# ---------------------------------------------------------------- item 4: narrow passages
+
+PLUS, OPTIMAL = PLANNERS["bintree-plus"], PLANNERS["optimal"]
+
+
+def _through_the_gap(start, goal, disks):
+    problem = Problem.from_disks(start, goal, disks)
+    best, plan = OPTIMAL.plan(problem), PLUS.plan(problem)
+    assert best.solved and plan.solved
+    assert plan.stats["fallback"] == 0, plan.stats  # the tree itself, not the exact search
+    assert polyline_clearance(plan.waypoints, problem.centres, problem.radii).value >= -TOL
+    return plan.length / best.length, best
+
+
+def test_bintree_plus_passes_a_tenth_of_a_millimetre_gap_between_two_large_disks():
+    ratio, best = _through_the_gap([-5, 1], [9, -1], [[2, 10.00005, 10], [2, -10.00005, 10]])
+    assert best.length == pytest.approx(14.153, abs=1e-3)  # through the gap (around: 52.4 m)
+    assert 1.0 - 1e-12 <= ratio <= 1.0005
+
+
+def test_bintree_plus_passes_between_two_disks_touching_at_a_point():
+    ratio, best = _through_the_gap([0, 0.2], [4, -0.2], [[2, 0.5, 0.5], [2, -0.5, 0.5]])
+    assert best.length == pytest.approx(4.020, abs=1e-3)  # through the contact point
+    assert 1.0 - 1e-12 <= ratio <= 1.0005
+
+
+@pytest.mark.timeout(60)
+def test_optimal_ends_on_disks_overlapping_by_less_than_tol():
+    # its circumscribed polygon used to be refined without end near the 5e-10 m overlap
+    r1, r2, rot = 2.380043280715331, 5.665926309688803, 4.4798711060217675
+    centre = (r1 + r2 - 5e-10) * np.array([math.cos(rot), math.sin(rot)])
+    problem = Problem.from_disks([7.365474463161909, -4.404337472728675], [-8.547027529869816, -0.5853113521841575],
+                                 [[0, 0, r1], [*centre, r2]])
+    plan = OPTIMAL.plan(problem)
+    assert plan.solved, plan.message
+    assert polyline_clearance(plan.waypoints, problem.centres, problem.radii).value >= -TOL
+
+
+def _two_disk_gap(r1, r2, gap, rotation, across, offsets):
+    """Two disks `gap` metres apart (negative: overlapping) along the direction `rotation`,
+    start and goal `across` metres to either side of the gap, shifted by `offsets` along it."""
+    u = np.array([math.cos(rotation), math.sin(rotation)])
+    n = np.array([-u[1], u[0]])
+    middle = (r1 + 0.5 * gap) * u
+    scale = min(r1, r2)
+    start = middle + across * scale * n + offsets[0] * scale * u
+    goal = middle - across * scale * n + offsets[1] * scale * u
+    return start, goal, [[0.0, 0.0, r1], [*((r1 + r2 + gap) * u), r2]]
+
+
+gap_cases = dict(
+    r1=st.floats(0.2, 10.0), r2=st.floats(0.2, 10.0),
+    gap=st.sampled_from([-0.9 * TOL, -1e-10, 0.0, 1e-10, 1e-6, 1e-4, 1e-3, -1e-6]),
+    rotation=st.floats(0.0, 2 * math.pi), across=st.floats(0.75, 4.5),
+    offsets=st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
+)
+
+
+def _check_gap(r1, r2, gap, rotation, across, offsets):
+    start, goal, disks = _two_disk_gap(r1, r2, gap, rotation, across, offsets)
+    problem = Problem.from_disks(start, goal, disks)
+    if problem.endpoint_status() is not None:
+        return
+    best, plan = OPTIMAL.plan(problem), PLUS.plan(problem)
+    assert best.solved and plan.solved
+    assert plan.stats["fallback"] == 0, plan.stats
+    clearance = polyline_clearance(plan.waypoints, problem.centres, problem.radii)
+    assert clearance.value >= -TOL, clearance  # never through disks overlapping by more than TOL
+    assert plan.length <= 1.005 * best.length  # bintree-plus's usual quality, through the gap or not
+
+
+@settings(max_examples=200, deadline=None)
+@given(**gap_cases)
+def test_bintree_plus_finds_narrow_passages_between_two_disks(r1, r2, gap, rotation, across, offsets):
+    _check_gap(r1, r2, gap, rotation, across, offsets)
+
+
+@pytest.mark.slow
+@settings(max_examples=1500, deadline=None)
+@given(**gap_cases)
+def test_bintree_plus_finds_narrow_passages_between_two_disks_many(r1, r2, gap, rotation, across, offsets):
+    _check_gap(r1, r2, gap, rotation, across, offsets)

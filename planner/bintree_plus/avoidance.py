@@ -306,9 +306,9 @@ class Avoidance:
     def onward(self, start, side: int, disk: int, spans: list, angle: float, target, key):
         """Corners around `disk` from `start`: over `spans` (``(tangent angle, sweep)``, in
         the orientation of `side`), then on from the tangent at `angle` to where the tangent
-        from `target` leaves the circle or, if the first valid polygon vertex comes sooner, to
-        that vertex and the walk beyond it. A child ``(points, labels, key, (group, side))``
-        or None when a leg is blocked."""
+        from `target` leaves the circle or, if the edge after the first valid polygon vertex
+        comes sooner, to that vertex and the walk beyond it. A child ``(points, labels, key,
+        (group, side))`` or None when a leg is blocked."""
         d, poly = self.disks, self.polygons
         s = ORIENTATION[side]
         m = poly.m
@@ -326,7 +326,7 @@ class Avoidance:
         if leave > TWO_PI - 1e-12:
             leave = 0.0
         group = (poly.group_label(disk), side)
-        if leave <= best:  # the target comes in view before the next vertex
+        if leave <= best + step:  # the target comes in view before the edge after the next vertex
             corners = self._corner_run(start, disk, s, spans + [(angle, leave)], None)
             if not corners:
                 return None
