@@ -109,7 +109,9 @@ class Avoider:
         angles = theta[:, None] - _SIGNS[None, :] * alpha[:, None]  # (N, 2): +alpha for k=0
         tx = centres[:, 0, None] + radii[:, None] * np.cos(angles)
         ty = centres[:, 1, None] + radii[:, None] * np.sin(angles)
-        a, b, c = _tangent_lines(goal[0], goal[1], tx, ty, theta[:, None], alpha[:, None], -_SIGNS[None, :], edge[:, None])
+        a, b, c = _tangent_lines(
+            goal[0], goal[1], tx, ty, theta[:, None], alpha[:, None], -_SIGNS[None, :], edge[:, None]
+        )
         lines = np.stack([a, b, c], axis=-1)
         return cls(goal=goal, centres=centres, radii=radii, goal_lines=lines, goal_inside=inside)
 

@@ -18,7 +18,7 @@ from planner.registry import parse_config
 
 # ---------------------------------------------------------------- item 2: NaN fails closed
 
-HUGE = dict(start=(0.0, 0.0), goal=(1.0e200, 0.0), obstacles=((5.0e199, 0.0, 1.0),))
+HUGE = {"start": (0.0, 0.0), "goal": (1.0e200, 0.0), "obstacles": ((5.0e199, 0.0, 1.0),)}
 
 
 def test_a_nan_clearance_collides():
@@ -147,12 +147,12 @@ def _check_boundary_behaviour(theta, inward, far, swap):
     assert PLANNERS["optimal"].plan(inside).length == pytest.approx(reference.length, abs=1e-8)
 
 
-boundary_cases = dict(
-    theta=st.floats(0.0, 2 * math.pi),
-    inward=st.one_of(st.just(0.0), st.floats(0.0, 0.999 * TOL), st.just(1e-12), st.just(0.999 * TOL)),
-    far=st.sampled_from([(2.5, 0.05), (-1.0, 0.3), (1.0, -2.0), (3.0, 2.0), (0.2, 0.9)]),
-    swap=st.booleans(),
-)
+boundary_cases = {
+    "theta": st.floats(0.0, 2 * math.pi),
+    "inward": st.one_of(st.just(0.0), st.floats(0.0, 0.999 * TOL), st.just(1e-12), st.just(0.999 * TOL)),
+    "far": st.sampled_from([(2.5, 0.05), (-1.0, 0.3), (1.0, -2.0), (3.0, 2.0), (0.2, 0.9)]),
+    "swap": st.booleans(),
+}
 
 
 @settings(max_examples=100, deadline=None)
@@ -226,12 +226,12 @@ def _two_disk_gap(r1, r2, gap, rotation, across, offsets):
     return start, goal, [[0.0, 0.0, r1], [*((r1 + r2 + gap) * u), r2]]
 
 
-gap_cases = dict(
-    r1=st.floats(0.2, 10.0), r2=st.floats(0.2, 10.0),
-    gap=st.sampled_from([-0.9 * TOL, -1e-10, 0.0, 1e-10, 1e-6, 1e-4, 1e-3, -1e-6]),
-    rotation=st.floats(0.0, 2 * math.pi), across=st.floats(0.75, 4.5),
-    offsets=st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
-)
+gap_cases = {
+    "r1": st.floats(0.2, 10.0), "r2": st.floats(0.2, 10.0),
+    "gap": st.sampled_from([-0.9 * TOL, -1e-10, 0.0, 1e-10, 1e-6, 1e-4, 1e-3, -1e-6]),
+    "rotation": st.floats(0.0, 2 * math.pi), "across": st.floats(0.75, 4.5),
+    "offsets": st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
+}
 
 
 def _check_gap(r1, r2, gap, rotation, across, offsets):

@@ -11,6 +11,7 @@ With fix 3 off, the seed's single apex of two tangents is used instead (`apexes`
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -357,10 +358,10 @@ class Avoidance:
                 if n:
                     h = sweep / n
                     rho = r / math.cos(h / 2)
-                    corners.extend((cx + rho * math.cos(a + s * (t + 0.5) * h), cy + rho * math.sin(a + s * (t + 0.5) * h))
-                                   for t in range(n))
+                    mids = [a + s * (t + 0.5) * h for t in range(n)]
+                    corners.extend((cx + rho * math.cos(m), cy + rho * math.sin(m)) for m in mids)
             legs = [start] + corners + ([end] if end is not None else [])
-            if all(first_blocker(np.array(a), np.array(b)) < 0 for a, b in zip(legs, legs[1:])):
+            if all(first_blocker(np.array(a), np.array(b)) < 0 for a, b in itertools.pairwise(legs)):
                 return corners
             if not any(pieces) or max(pieces) >= 64:
                 return None
