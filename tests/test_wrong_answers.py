@@ -258,3 +258,15 @@ def test_bintree_plus_finds_narrow_passages_between_two_disks(r1, r2, gap, rotat
 @given(**gap_cases)
 def test_bintree_plus_finds_narrow_passages_between_two_disks_many(r1, r2, gap, rotation, across, offsets):
     _check_gap(r1, r2, gap, rotation, across, offsets)
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        (0.25, 6.0, -9e-10, 5.8125, 4.0, (0.0, 0.25)),  # along a large disk, past a small one
+        (0.203125, 0.30078125, -9e-10, 0.0, 0.75, (0.125, 0.203125)),  # a walk stopped at the overlap
+    ],
+)
+def test_disks_overlapping_by_less_than_tol_are_not_one_obstacle(case):
+    ratio, _best = _through_the_gap(*_two_disk_gap(*case))
+    assert ratio <= 1.0005

@@ -344,13 +344,13 @@ class Avoidance:
 
     def _corner_run(self, start, disk: int, s: int, spans: list, end):
         """Circumscribed corners around `disk` over `spans` (``(tangent angle, sweep)`` each,
-        orientation `s`; pieces of at most ``2 pi / polygon_sides``, halved until every leg
+        orientation `s`; pieces of at most `tight_step`, halved until every leg
         from `start` through the corners to `end` (if given) is free, at most 64 pieces per
         span); a list of points, or None when no such run is free."""
         d = self.disks
         cx, cy, r = d.cxl[disk], d.cyl[disk], d.rl[disk]
         first_blocker = d.first_blocker
-        base = TWO_PI / self.polygons.m
+        base = self.p.tight_step
         pieces = [max(1, math.ceil(sweep / base)) if sweep > 1e-12 else 0 for _a, sweep in spans]
         while True:
             corners = []
