@@ -17,7 +17,7 @@ from planner.bintree_plus.circles import tangent_angle
 from planner.bintree_plus.disks import DiskSet
 from planner.clusters import TWO_PI
 from planner.geometry import segments_points_distance
-from planner.problem import polyline_length
+from planner.problem import TOL, polyline_length
 
 
 class Tightener:
@@ -27,6 +27,7 @@ class Tightener:
     def __init__(self, disks: DiskSet, tight_step: float) -> None:
         self.disks = disks
         self.tight_step = tight_step
+        self._gaps: dict[int, list] = {}
 
     def shortcut(self, points: list, labels: list, window: int = 8):
         """Greedy: from each kept point, jump to the farthest of the next `window` points in
@@ -149,10 +150,31 @@ class Tightener:
             sweep -= TWO_PI
         if sweep <= 1e-12:
             return np.zeros((0, 2))
-        pieces = max(1, math.ceil(sweep / self.tight_step))
-        h = sweep / pieces
-        if h >= math.pi / 2:
-            return None
-        rho = r / math.cos(h / 2)
-        mids = [arrive + s * (k + 0.5) * h for k in range(pieces)]
-        return np.array([[cx + rho * math.cos(a), cy + rho * math.sin(a)] for a in mids])
+        # tangent breakpoints: the ends, and the direction of every narrow gap to a neighbour
+        # within the sweep (a corner there would enter the neighbour)
+        cuts = sorted({0.0, sweep, *(t for t in ((s * (g - arrive)) % TWO_PI for g in self.gaps(disk)) if t < sweep)})
+        out = []
+        for lo, hi in zip(cuts, cuts[1:]):
+            pieces = max(1, math.ceil((hi - lo) / self.tight_step))
+            h = (hi - lo) / pieces
+            if h >= math.pi / 2:
+                return None
+            rho = r / math.cos(h / 2)
+            out.extend([cx + rho * math.cos(arrive + s * (lo + (k + 0.5) * h)),
+                        cy + rho * math.sin(arrive + s * (lo + (k + 0.5) * h))] for k in range(pieces))
+        return np.array(out)
+
+    def gaps(self, disk: int) -> list:
+        """Directions (radians) from `disk`'s centre to the neighbours whose gap to it is
+        narrower than a tightening corner's overshoot but not an overlap beyond ``TOL``."""
+        out = self._gaps.get(disk)
+        if out is None:
+            d = self.disks
+            r = d.rl[disk]
+            reach = r / math.cos(self.tight_step / 2) - r
+            gap = np.hypot(d.cx - d.cx[disk], d.cy - d.cy[disk]) - d.radii - r
+            gap[disk] = math.inf
+            near = np.flatnonzero((gap >= -TOL) & (gap < reach) & (d.radii > TOL))
+            out = [math.atan2(d.cyl[k] - d.cyl[disk], d.cxl[k] - d.cxl[disk]) for k in near.tolist()]
+            self._gaps[disk] = out
+        return out
