@@ -9,6 +9,7 @@ shorter, so tightening never creates a collision.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -154,7 +155,7 @@ class Tightener:
         # within the sweep (a corner there would enter the neighbour)
         cuts = sorted({0.0, sweep, *(t for t in ((s * (g - arrive)) % TWO_PI for g in self.gaps(disk)) if t < sweep)})
         out = []
-        for lo, hi in zip(cuts, cuts[1:]):
+        for lo, hi in itertools.pairwise(cuts):
             pieces = max(1, math.ceil((hi - lo) / self.tight_step))
             h = (hi - lo) / pieces
             if h >= math.pi / 2:
