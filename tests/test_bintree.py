@@ -181,10 +181,13 @@ def test_invalid_end_points():
     assert BintreePlanner().plan(Problem.from_disks([np.nan, 0], [3, 0], disks)).status is PlanStatus.INVALID_START
     on_boundary = Problem.from_disks([-1, 0], [3, 0], disks)  # touching is allowed: a valid start
     assert on_boundary.endpoint_status() is None
-    # the seed's tangents from a point on the circle are degenerate, so its only branches fail:
-    # it aborts (faithfully), and never calls the start invalid
+    # from a point on the circle (within the tolerance) the seed's tangent is the tangent line
+    # at the point, the limit of the tangents from outside: never a degenerate line that made
+    # its branches fail (and never a radial line from a point a picometre inside)
     plan = BintreePlanner().plan(on_boundary)
-    assert plan.status is PlanStatus.ABORTED and "every branch failed" in plan.message
+    assert plan.status is PlanStatus.SOLVED
+    inside = BintreePlanner().plan(Problem.from_disks([-1 + 1e-12, 0], [3, 0], disks))
+    assert inside.status is PlanStatus.SOLVED and inside.length == pytest.approx(plan.length, abs=1e-9)
 
 
 def test_wall_of_overlapping_disks_aborts():

@@ -162,12 +162,17 @@ def test_radii_that_overflow_once_inflated_name_the_file_and_validate_goes_on(tm
     good = write(tmp_path / "b.yaml", GOOD.format(name="b"))
     code, out, err = validate(capsys, bad, good)
     assert code == 2
-    assert err == [f"{bad}: obstacles[0][2]: planning radius r + hip_length / 2 + margin overflows, got 1e+308"]
+    # beyond the supported range (+-1e12 m) already as numbers
+    assert err == [f"{bad}: robot.hip_length: must be within +-1e+12 m, got 1.7e+308",
+                   f"{bad}: obstacles[0][2]: must be within +-1e+12 m, got 1e+308"]
     assert out == f"{good}: ok: b, 1 obstacles\n"
-    wide = write(tmp_path / "c.yaml", GOOD.format(name="c") + "robot: {hip_length: 1.7e+308, margin: 1.7e+308}\n")
-    code, out, err = validate(capsys, wide)
-    assert err == [f"{wide}: robot: hip_length / 2 + margin overflows",
-                   f"{wide}: obstacles[0][2]: planning radius r + hip_length / 2 + margin overflows, got 0.5"]
+    wide = write(tmp_path / "c.yaml", GOOD.format(name="c").replace("0.5]", "9.0e+11]")
+                 + "robot: {hip_length: 4.0e+11, margin: 0}\n")
+    code, out, err = validate(capsys, wide, good)
+    assert code == 2
+    assert err == [f"{wide}: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m "
+                   "exceeds 1e+12 m"]
+    assert out == f"{good}: ok: b, 1 obstacles\n"
 
 
 def test_validate_goes_on_when_the_planning_problem_refuses_a_file(tmp_path, capsys, monkeypatch):
