@@ -132,8 +132,8 @@ def main(argv=None) -> int:
     parser.add_argument("--size-cases", type=int, default=20)
     args = parser.parse_args(argv)
 
-    from archie_sim.scenario.generate import generate_scenarios, parse_obstacles
     from archie_sim.scenario import load_scenarios
+    from archie_sim.scenario.generate import generate_scenarios, parse_obstacles
 
     named = planners(not args.no_ablation)
     seed_problems = [s.problem() for s in load_scenarios([SEED_DIR])]

@@ -65,7 +65,7 @@ def load_planners(names: list[str]) -> dict[str, object]:
     for name in names:
         try:
             planners[name] = registry.make(name)
-        except Exception as exc:  # not installed, not written yet, import error: say so, go on
+        except Exception as exc:  # noqa: BLE001 - not installed, not written yet, import error: say so, go on
             print(f"note: skipping planner '{name}': {type(exc).__name__}: {exc}", file=sys.stderr)
     return planners
 

@@ -130,8 +130,8 @@ def main() -> None:
     parser.add_argument("--executors", default="local,dask-local")
     args = parser.parse_args()
 
-    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.scenario import save_scenario
+    from archie_sim.scenario.generate import generate_scenarios
 
     executors = [e for e in args.executors.split(",") if e]
     if "dask-local" in executors:

@@ -101,7 +101,7 @@ class Avoider:
     goal_inside: np.ndarray  # (N,): G inside disk i (no tangent)
 
     @classmethod
-    def build(cls, goal, centres, radii) -> "Avoider":
+    def build(cls, goal, centres, radii) -> Avoider:
         goal = np.asarray(goal, dtype=float).reshape(2)
         centres = np.asarray(centres, dtype=float).reshape(-1, 2)
         radii = np.asarray(radii, dtype=float).reshape(-1)

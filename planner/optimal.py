@@ -103,7 +103,7 @@ class OptimalPlanner:
             return Plan.failed(status)
         try:
             return _Search(self, problem).run()
-        except Exception as exc:  # a bug: report it as a status, never raise
+        except Exception as exc:  # noqa: BLE001 - a bug: report it as a status, never raise
             return Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
 
 
@@ -180,7 +180,7 @@ class _Search:
     """One planning call (mutable working state over the world's `_Prepared` disks; a
     backward search shares them with its forward search)."""
 
-    def __init__(self, planner: OptimalPlanner, problem: Problem, shared: "_Search | None" = None) -> None:
+    def __init__(self, planner: OptimalPlanner, problem: Problem, shared: _Search | None = None) -> None:
         """A search from `problem.start` to `problem.goal`; with `shared`, the search from the
         goal back to the start over the same prepared disks (for early `no_path`)."""
         self.planner = planner

@@ -295,7 +295,7 @@ class PlannerConfig:
     def make(self) -> Planner:
         return make(self.name, **dict(self.params))
 
-    def with_params(self, **params) -> "PlannerConfig":
+    def with_params(self, **params) -> PlannerConfig:
         merged = dict(self.params)
         merged.update(params)
         return PlannerConfig(self.name, tuple(sorted(merged.items())))

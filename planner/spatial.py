@@ -31,7 +31,7 @@ class DiskGrid:
     _rs: list = field(default_factory=list)
 
     @classmethod
-    def build(cls, centres, radii, cell: float | None = None) -> "DiskGrid":
+    def build(cls, centres, radii, cell: float | None = None) -> DiskGrid:
         """Bin the disks; the default cell side is twice the largest radius (at least the
         mean spacing of the centres), so each disk sits in a handful of cells."""
         centres = np.asarray(centres, dtype=float).reshape(-1, 2)

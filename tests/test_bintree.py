@@ -12,13 +12,13 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from archie_sim.scenario import load_scenario
-from planner.avoidance import Avoider, avoidance_waypoints
+from planner.avoidance import avoidance_waypoints
 from planner.bintree import BintreePlanner, NodeState
 from planner.check import polyline_clearance
+from planner.errors import PlannerError
 from planner.geometry import blocking_mask, line_intersection, tangent_points
 from planner.problem import TOL, PlanStatus, Problem, polyline_length
 from planner.registry import make
-from planner.errors import PlannerError
 
 SEED = Path(__file__).resolve().parents[1] / "scenarios" / "seed"
 SEED_MAPS = sorted(path.stem for path in SEED.glob("*.yaml"))

@@ -20,8 +20,8 @@ def _rows(path):
 
 @pytest.fixture
 def scenarios(tmp_path):
-    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.scenario import save_scenario
+    from archie_sim.scenario.generate import generate_scenarios
 
     folder = tmp_path / "scenarios"
     for scenario in generate_scenarios(6, "5-25", seed=11):
@@ -125,7 +125,7 @@ def test_bounded_window_streams_many_tasks(cluster):
 
     executor = DaskExecutor(scheduler=cluster.scheduler_address, window=4)
     seen = 0
-    for done in executor.map_unordered(math.sqrt, tasks()):
+    for _done in executor.map_unordered(math.sqrt, tasks()):
         seen += 1
         # never more than the window ahead of what came back
         assert len(submitted) <= seen + 4

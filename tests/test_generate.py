@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from archie_sim.cli import main
-from archie_sim.scenario.generate import GenerateError, generate_scenarios, parse_obstacles
 from archie_sim.scenario import load_scenarios
+from archie_sim.scenario.generate import GenerateError, generate_scenarios, parse_obstacles
 
 
 def test_same_seed_same_scenarios_and_prefix_stable():

@@ -7,8 +7,8 @@ import pytest
 
 from archie_sim.cli import main
 from archie_sim.errors import ScenarioError
-from archie_sim.scenario.ompl_circles import circle_scenarios, read_obstacles, read_queries
 from archie_sim.scenario import load_scenarios
+from archie_sim.scenario.ompl_circles import circle_scenarios, read_obstacles, read_queries
 
 DATA = Path(__file__).resolve().parent / "data" / "ompl_circles"  # OMPL's raw files (BSD, see README)
 

@@ -8,9 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from archie_sim.sim import robot
 from archie_sim.errors import SimError
 from archie_sim.scenario import Scenario
+from archie_sim.sim import robot
 from archie_sim.sim.scene import Scene, load_robot
 
 pytestmark = pytest.mark.sim

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from archie_sim.sim import robot
 from archie_sim.errors import SimError
-from archie_sim.sim.checker import PhysicsChecker
 from archie_sim.scenario import Scenario
+from archie_sim.sim import robot
+from archie_sim.sim.checker import PhysicsChecker
 from archie_sim.sim.scene import Pose, Scene
 from archie_sim.sim.simulate import SimOutcome, simulate_plan
 

@@ -22,7 +22,7 @@ import json
 import math
 import platform
 import sqlite3
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from archie_sim import __version__
@@ -152,7 +152,7 @@ def export_ompl_db(results_path, out, *, per_scenario: bool = False, name: str |
             insert = f"INSERT INTO runs ({', '.join(columns)}) VALUES ({', '.join('?' * len(columns))})"
             for result in group:
                 values = [experiment_id, planner_ids[result.planner]]
-                for column, _, getter in RUN_PROPERTIES:
+                for _column, _, getter in RUN_PROPERTIES:
                     values.append(scenarios.index(result.scenario) if getter is None else _finite(getter(result)))
                 db.execute(insert, values)
         _create_views(db)
@@ -188,7 +188,7 @@ def _insert_experiment(db, name: str, group: list[RunResult], meta: dict) -> int
             f"archie-sim {meta.get('archie_sim_version', __version__)}",
             meta.get("hostname") or platform.node(),
             meta.get("cpu") or platform.processor(),
-            meta.get("started") or datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            meta.get("started") or datetime.now(UTC).isoformat(timespec="seconds"),
             str(meta.get("seeds", meta.get("seed", 0))),
             setup,
         ),

@@ -8,8 +8,8 @@ out. matplotlib is imported lazily (Agg backend).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 

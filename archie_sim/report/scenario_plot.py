@@ -7,8 +7,8 @@ matplotlib is imported inside the functions (Agg backend), never at module impor
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 

@@ -286,7 +286,7 @@ class Scene:
             self._client = None
             self._calls = None
 
-    def __enter__(self) -> "Scene":
+    def __enter__(self) -> Scene:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -35,9 +35,9 @@ import importlib
 import os
 import sys
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
 
 from archie_sim.errors import ArchieError, SimError
 from archie_sim.scenario import SEED_DIR

@@ -3,7 +3,7 @@ seeds they use (for provenance)."""
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 from archie_sim.errors import ArchieError, PlannerError
 from archie_sim.sweep.worker import PlannerRef

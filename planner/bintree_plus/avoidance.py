@@ -382,7 +382,7 @@ class Avoidance:
         tx, ty = float(target[0]), float(target[1])
         picked = [(vx[j], vy[j])]
         notch = False  # True: stopped at a notch; False: the target is in view; None: blocked
-        for step in range(m - 1):
+        for _ in range(m - 1):
             px, py = vx[j], vy[j]
             # does the disk still stand between this vertex and the target?
             dx, dy = tx - px, ty - py
@@ -424,7 +424,7 @@ class Avoidance:
     def reach_apex(self, x, target, blocker: int, depth: int) -> list:
         """`reach` for the seed's apexes (fix 3 off): ``(disk, point)`` with a free leg."""
         out = []
-        for side, point in self.apexes(x, target, blocker):
+        for _side, point in self.apexes(x, target, blocker):
             hit = self.disks.first_blocker(x, point) if self.p.check_legs else -1
             if hit < 0:
                 out.append((blocker, point))

@@ -72,5 +72,5 @@ class BintreePlusPlanner:
             return Plan.failed(status, "start or goal inside a planning disk or not finite")
         try:
             return PlanningCall(self, problem).run()
-        except Exception as exc:  # a bug: reported, never raised
+        except Exception as exc:  # noqa: BLE001 - a bug: reported, never raised
             return Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")

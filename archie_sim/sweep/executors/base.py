@@ -11,8 +11,9 @@ the latter), and the other tasks go on.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Iterator, Protocol
+from typing import Any, Protocol
 
 __all__ = ["WORKER_DIED", "Done", "Executor"]
 

@@ -40,7 +40,8 @@ from __future__ import annotations
 import logging
 import time
 import traceback
-from typing import Any, Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
 
 from archie_sim.errors import ArchieError
 from archie_sim.sweep.executors.base import WORKER_DIED, Done

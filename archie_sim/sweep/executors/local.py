@@ -7,8 +7,9 @@ import multiprocessing
 import os
 import time
 import traceback
+from collections.abc import Iterator
 from multiprocessing.connection import wait
-from typing import Any, Iterator
+from typing import Any
 
 from archie_sim.sweep.executors.base import WORKER_DIED, Done
 
