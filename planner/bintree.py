@@ -184,6 +184,7 @@ class Tree:
         used."""
         ids = ids_from_root(leaf_id, leaf_level)
         current = self.node(ROOT_ID, ROOT_LEVEL)
+        assert current is not None  # a grown tree has its root
         path = [current]
         for index in range(1, leaf_level):
             level = index + 1
@@ -425,6 +426,7 @@ class BintreePlanner:
             growth = self._grow(problem)
             if growth.status is not PlanStatus.SOLVED:
                 return Plan(status=growth.status, message=growth.message, stats=growth.stats)
+            assert growth.tree is not None and growth.best is not None  # a solved growth has both
             path = growth.tree.read_path(*growth.best)
             leaf = path[-1]
             waypoints = np.array([node.waypoint for node in path] + [tuple(growth.tree.goal)], dtype=float)

@@ -43,12 +43,14 @@ def check_plan(spec: PlannerSpec, problem: Problem, plan: Plan, optimum: Plan | 
     _require(np.allclose(waypoints[0], problem.start, atol=1e-9), f"{spec.name}: path does not begin at the start")
     _require(np.allclose(waypoints[-1], problem.goal, atol=1e-9), f"{spec.name}: path does not end at the goal")
     _require(plan.length is not None and np.isfinite(plan.length), f"{spec.name}: solved without a finite length")
+    assert plan.length is not None  # required just above
     straight = float(np.hypot(*(problem.goal - problem.start)))
     _require(plan.length >= straight - 1e-9, f"{spec.name}: length {plan.length} below the straight line {straight}")
     clearance = polyline_clearance(waypoints, problem.centres, problem.radii)
     if spec.safe:
         _require(not clearance.collides, f"{spec.name}: path enters disk {clearance.disk} by {-clearance.value:.3g} m")
     if optimum is not None and optimum.solved and not clearance.collides:
+        assert optimum.length is not None  # a solved plan has a length
         floor = optimum.length * (1 - 1e-9) - TOL
         _require(plan.length >= floor, f"{spec.name}: collision-free length {plan.length} below the optimum {optimum.length}")
         _require(polyline_length(waypoints) >= floor, f"{spec.name}: collision-free polyline shorter than the optimum")

@@ -24,7 +24,7 @@ import importlib.util
 import re
 import sys
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from planner.errors import PlannerError, suggest
 from planner.problem import Plan, Problem
@@ -70,7 +70,7 @@ class PlannerSpec:
 # OMPL's sampling planners: optional extra; paths may enter a disk between OMPL's discrete
 # motion checks (re-checked exactly by the runner); probabilistically complete only; the result
 # depends on how many iterations fit into the time budget.
-_OMPL = dict(requires=("ompl",), install_hint='pip install -e ".[ompl]"', safe=False, complete=False, deterministic=False)
+_OMPL: dict[str, Any] = dict(requires=("ompl",), install_hint='pip install -e ".[ompl]"', safe=False, complete=False, deterministic=False)
 
 SPECS: dict[str, PlannerSpec] = {
     spec.name: spec

@@ -13,6 +13,8 @@ import time
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from planner.problem import Plan, PlanStatus, Problem
 from planner.registry import SPECS as REGISTRY_SPECS
 from planner.registry import PlannerSpec
@@ -34,8 +36,8 @@ class StraightPlanner:
             return Plan.failed(status)
         if self.detour:
             middle = (problem.start + problem.goal) / 2 + [0.0, self.detour]
-            return Plan(PlanStatus.SOLVED, [problem.start, middle, problem.goal], stats={"nodes": 3})
-        return Plan(PlanStatus.SOLVED, [problem.start, problem.goal], stats={"nodes": 2})
+            return Plan(PlanStatus.SOLVED, np.array([problem.start, middle, problem.goal]), stats={"nodes": 3})
+        return Plan(PlanStatus.SOLVED, np.array([problem.start, problem.goal]), stats={"nodes": 2})
 
 
 @dataclass(frozen=True)

@@ -134,11 +134,12 @@ class DiskSet:
                 best, best_entry = k, entry
         return best
 
-    def _grid_first_blocker(self, a: np.ndarray, b: np.ndarray) -> int:
+    def _grid_first_blocker(self, a: np.ndarray | tuple[float, float], b: np.ndarray | tuple[float, float]) -> int:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
         walked from a; once a blocker is found, the walk ends at the cell holding its entry
         point, since a disk entered earlier is registered in a cell crossed before it."""
         grid = self.grid
+        assert grid is not None  # called only when the grid is built
         ax, ay = float(a[0]), float(a[1])
         dx, dy = float(b[0]) - ax, float(b[1]) - ay
         dd = dx * dx + dy * dy

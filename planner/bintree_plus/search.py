@@ -59,7 +59,7 @@ class TreeSearch:
         blocker = self.disks.first_blocker(x, self.goal)
         if blocker < 0:
             return None
-        out = []
+        out: list[tuple] = []
         avoid, poly = self.avoid, self.polygons
         if not self.p.multi_waypoints:
             for disk, point in avoid.reach_apex(x, self.goal, blocker, 0):
@@ -71,7 +71,9 @@ class TreeSearch:
                 continue
             if prefix is not None and not (
                 poly.valid(disk)[j]
-                and self.disks.local_free(prefix[0], prefix[1], *poly.vertices(disk)[j].tolist(), poly.near(disk))
+                and self.disks.local_free(  # type: ignore[call-arg]  # the vertex unpacks to (x, y)
+                    prefix[0], prefix[1], *poly.vertices(disk)[j].tolist(), poly.near(disk)
+                )
             ):
                 out.append((prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9)), (group, side)))
                 continue
