@@ -1,6 +1,6 @@
 """`bintree`: the seed's binary-tree obstacle-avoidance planner, faithful, flaws included.
 
-The seed's steps (section 6.3.2; `shared/notes/algorithm.md` gives the clean reading):
+The seed's steps (section 6.3.2; `docs/algorithm.md` gives the clean reading):
 
 1. The root is ``(S, -, 0, id 1, level 1)``: waypoint, centre of the avoided obstacle,
    incremental path length, id, level.

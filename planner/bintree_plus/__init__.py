@@ -6,7 +6,7 @@ counter-clockwise travel around a disk's centre and ``-1`` for clockwise.
 The seed's idea is kept: from a tree node X heading for the goal G, the obstacle in the way
 is avoided on its left and on its right through waypoints built from tangents, and the
 shortest branch to reach G wins. Each known flaw of the seed (the algorithm note,
-`shared/notes/algorithm.md`, flaws 1-6) has its fix, and each fix can be switched off to measure its gain:
+`docs/algorithm.md`, flaws 1-6) has its fix, and each fix can be switched off to measure its gain:
 
 1. `check_legs`: every new leg X -> waypoint is checked against all disks; a blocked leg
    avoids its blocker on the way to that waypoint (left and right again, up to
