@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.geometry import arc_points_distance, segments_points_distance
-from planner.problem import TOL, Arc, Problem, Segment, local_origin
+from planner.problem import TOL, Arc, Segment, local_origin
 
 
 @dataclass(frozen=True)
@@ -107,7 +107,3 @@ def pieces_clearance(pieces, centres, radii) -> Clearance:
             best = Clearance(float(gaps[disk]), disk, index)
     return Clearance(best.value, best.disk, best.element, slack)
 
-
-def plan_clearance(plan, problem: Problem) -> Clearance:
-    """Clearance of what a robot would follow: the plan's waypoints polyline."""
-    return polyline_clearance(plan.waypoints, problem.centres, problem.radii)

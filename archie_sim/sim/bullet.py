@@ -102,13 +102,6 @@ class ContactPoint(NamedTuple):
         return cls(raw[1], raw[2], raw[3], raw[4], tuple(raw[5]), tuple(raw[6]), tuple(raw[7]), float(raw[8]), float(raw[9]))
 
 
-class JointState(NamedTuple):
-    """Position (m or rad) and velocity (m/s or rad/s) of one joint."""
-
-    position: float
-    velocity: float
-
-
 @dataclass(frozen=True)
 class JointInfo:
     index: int
@@ -150,38 +143,11 @@ class BoundCalls:
         return function
 
 
-def contact_points(client, body_a: int, body_b: int | None = None) -> list[ContactPoint]:
-    """Contact manifold points of the last `stepSimulation` involving `body_a` (and `body_b`)."""
-    raw = client.getContactPoints(bodyA=body_a) if body_b is None else client.getContactPoints(bodyA=body_a, bodyB=body_b)
-    return [ContactPoint.from_tuple(r) for r in raw or ()]
-
-
 def closest_points(client, body_a: int, body_b: int, max_distance: float) -> list[ContactPoint]:
-    """Closest points between two bodies, computed now; only pairs nearer than `max_distance`."""
+    """Closest points between two bodies, computed now; only pairs nearer than `max_distance`.
+    (Used by the tests to inspect the model; the checker reads PyBullet's tuples directly.)"""
     raw = client.getClosestPoints(bodyA=body_a, bodyB=body_b, distance=max_distance)
     return [ContactPoint.from_tuple(r) for r in raw or ()]
-
-
-def min_distance(client, body_a: int, body_b: int, max_distance: float) -> float | None:
-    """Smallest signed distance (m) between two bodies, or None when farther than
-    `max_distance`. The hot path of the checker: reads the distance field only."""
-    raw = client.getClosestPoints(bodyA=body_a, bodyB=body_b, distance=max_distance)
-    if not raw:
-        return None
-    return float(min(r[8] for r in raw))
-
-
-def closest_point(client, body_a: int, body_b: int, max_distance: float) -> ContactPoint | None:
-    """The closest of the closest points between two bodies (several when body B is a
-    compound), or None when farther than `max_distance`."""
-    raw = client.getClosestPoints(bodyA=body_a, bodyB=body_b, distance=max_distance)
-    if not raw:
-        return None
-    return ContactPoint.from_tuple(min(raw, key=lambda r: r[8]))
-
-
-def joint_states(client, body: int, joints) -> list[JointState]:
-    return [JointState(r[0], r[1]) for r in client.getJointStates(body, joints)]
 
 
 def joint_infos(client, body: int) -> list[JointInfo]:
@@ -193,6 +159,7 @@ def joint_infos(client, body: int) -> list[JointInfo]:
 
 
 def aabb(client, body: int, link: int = -1) -> Aabb:
+    """World-frame bounding box of one link (-1: the base). (Used by the tests of the model.)"""
     lower, upper = client.getAABB(body, link)
     return Aabb(tuple(lower), tuple(upper))
 

@@ -14,7 +14,7 @@ found; a query returns the closest points of every cylinder of the body within r
 obstacle a point belongs to is the one of its body whose side surface is nearest the point.
 
 For the smallest clearance of a whole run, a tick need not query at all when every lower
-bound is already at least the run's minimum so far (`check(..., below=run_minimum)`): the
+bound is already at least the run's minimum so far (`min_distance(x, y, below=run_minimum)`): the
 run's minimum stays exact while most ticks, far from any obstacle, cost no query. Nor need
 most ticks compute the bounds: each moves by at most the axis displacement (triangle
 inequality), so once the smallest bound at a reference position is known, every position
@@ -26,11 +26,8 @@ with one ``getContactPoints(bodyA=robot)`` for all obstacles. Units: metres.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
-
-from archie_sim.sim import bullet
 
 TOUCH_DISTANCE = 1e-4
 """A contact point at most this far apart (m) is a touch (covers solver jitter)."""
@@ -38,20 +35,6 @@ TOUCH_DISTANCE = 1e-4
 
 def _distance_field(raw) -> float:
     return raw[8]  # a contact or closest point's distance (see `bullet.ContactPoint`)
-
-
-@dataclass(frozen=True)
-class TickCheck:
-    """What one tick found: touching (any manifold point within `TOUCH_DISTANCE`), the number
-    of such points, and the smallest signed distance (m; negative = penetration) between the
-    robot and any obstacle, with that obstacle's index in the scenario (None without
-    obstacles); `touched` is the scenario index of an obstacle being touched (or None)."""
-
-    touching: bool
-    n_points: int
-    min_distance: float | None
-    nearest: int | None
-    touched: int | None = None
 
 
 class PhysicsChecker:
@@ -71,11 +54,6 @@ class PhysicsChecker:
         self._get_closest = self.client.getClosestPoints
         self._bound_at = None  # (x, y, smallest lower bound there) of the last full bound check
 
-    def contacts(self) -> list[bullet.ContactPoint]:
-        """Manifold points between the robot and any obstacle body after the last step (see
-        `obstacle_at` for the obstacle of a point)."""
-        return [p for p in bullet.contact_points(self.client, self.robot_id) if p.body_b in self._first]
-
     def obstacle_at(self, body: int, point) -> int:
         """Scenario index of the obstacle of `body` whose side surface is nearest `point`
         (a point on that body, world frame)."""
@@ -90,9 +68,9 @@ class PhysicsChecker:
         return first + int(np.argmin(gap))
 
     def touching(self) -> tuple[int, int | None]:
-        """The hot path of `contacts`: (number of manifold points robot-obstacle within
-        `TOUCH_DISTANCE` after the last step, scenario index of the first one's obstacle or
-        None). One PyBullet call, no values built when nothing touches."""
+        """(Number of manifold points robot-obstacle within `TOUCH_DISTANCE` after the last
+        step, scenario index of the first one's obstacle or None). The per-tick call: one
+        PyBullet call, no values built when nothing touches."""
         raw = self._get_contacts(bodyA=self.robot_id)
         if not raw:
             return 0, None
@@ -162,9 +140,3 @@ class PhysicsChecker:
             i = int(candidates[0])
             return float(axis_gap[i]), bodies[i], None, i
         return float(best), best_body, best_position, None
-
-    def check(self, x: float, y: float, below: float | None = None) -> TickCheck:
-        """Contacts after the last step and the clearance at (x, y) (see `clearance`)."""
-        n_points, touched = self.touching()
-        distance, nearest = self.clearance(x, y, below)
-        return TickCheck(touching=n_points > 0, n_points=n_points, min_distance=distance, nearest=nearest, touched=touched)

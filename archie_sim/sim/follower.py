@@ -48,10 +48,6 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _clamp(value: float, limit: float) -> float:
-    return max(-limit, min(limit, value))
-
-
 def clean_waypoints(waypoints, min_step: float = 1e-6) -> np.ndarray:
     """The waypoints as a ``(K, 2)`` float array without consecutive repeats (closer than
     `min_step` metres). SimError if there are none or they are not finite."""
@@ -136,14 +132,6 @@ class TurnWalk:
         self.target = 1  # index of the waypoint being approached
         self.turning = True
 
-    @property
-    def finished(self) -> bool:
-        return self.target >= len(self.points)
-
-    def _tolerance(self) -> float:
-        last = self.target == len(self.points) - 1
-        return self.params.goal_tolerance if last else self.params.corner_tolerance
-
     def command(self, x: float, y: float, yaw: float) -> Command:
         p = self.params
         xy, last = self._xy, len(self._xy) - 1
@@ -156,7 +144,7 @@ class TurnWalk:
             self.turning = True
         if self.target > last:
             return STOP
-        # wrap_angle and _clamp written out: this runs every control tick.
+        # wrap_angle and clamping written out: this runs every control tick.
         error = (math.atan2(ty - y, tx - x) - yaw + math.pi) % TWO_PI - math.pi
         size = -error if error < 0.0 else error
         if not self.turning and size > p.return_angle and dist > p.hold_distance:

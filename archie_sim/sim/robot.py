@@ -43,7 +43,6 @@ ASSET_URDF = Path(__file__).parent / "assets" / "urdf" / "archie.urdf"
 
 BASE_JOINTS = ("base_x_joint", "base_y_joint", "base_yaw_joint")
 """The actuated planar joints, in order: x (m), y (m), yaw (rad, counter-clockwise)."""
-BODY_ROOT = "pelvis"
 
 
 def physical_hip_length(hip_length: float) -> float:

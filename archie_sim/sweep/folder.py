@@ -159,15 +159,6 @@ def copy_clean_jsonl(path: Path) -> None:
     os.replace(tmp, path)
 
 
-def rewrite_jsonl(path: Path, records: Iterable[dict]) -> None:
-    """Replace the file atomically (used to drop a truncated line before resuming)."""
-    tmp = Path(str(path) + ".tmp")
-    with open(tmp, "w") as handle:
-        for record in records:
-            handle.write(json.dumps(record, separators=(",", ":")) + "\n")
-    os.replace(tmp, path)
-
-
 TRAJECTORY_DT = 0.02  # seconds between stored trajectory samples (the first and last are kept)
 
 
@@ -220,7 +211,8 @@ def _collect(found: Artifacts, record: dict) -> None:
 
 
 def read_artifacts(sweep: SweepDir) -> Artifacts:
-    """Everything in paths.jsonl at once (small sweeps; the report uses `ArtifactIndex`)."""
+    """Everything in paths.jsonl at once, in memory. The straightforward reading that the
+    tests hold `ArtifactIndex` (what the report uses, in bounded memory) against."""
     found = Artifacts()
     for record in read_jsonl(sweep.paths):
         _collect(found, record)

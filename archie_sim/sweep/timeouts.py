@@ -60,7 +60,6 @@ def _thread_time_limit(seconds: float):
             if not state["done"]:
                 ctypes.pythonapi.PyThreadState_SetAsyncExc(
                     ctypes.c_ulong(target), ctypes.py_object(_ThreadTimeLimit))
-                state["fired"] = True
 
     timer = threading.Timer(seconds, _ring)
     timer.daemon = True
