@@ -248,10 +248,9 @@ class BintreePlanner:
     - `max_nodes`: cap on the nodes stored in the tree (root included); reaching it gives
       status `limit`.
     - `max_depth`: cap on the number of levels (None: no cap); reaching it gives `limit`.
-      The default, 100, is far deeper than any finished tree seen (the seed maps finish
-      within 12 levels) but stops cycling branches early (fig91 reaches it in about 30 ms): ids at level L have about
-      ``L log2(L / e)`` bits (equation (93) multiplies by the level), so the 30 000-level
-      tree that fig91 grows before reaching 100 000 nodes holds about 2.7 GB of ids.
+      The default, 100, stops a cycling tree early: ids at level L have about
+      ``L log2(L / e)`` bits (equation (93) multiplies by the level), so the ids of a deep
+      tree take gigabytes (`docs/design-notes.md` has the figures).
 
     ``stats``: ``nodes`` (stored), ``leaves_complete``, ``leaves_failed`` (dead ends),
     ``depth`` (levels), ``deleted`` (waypoints deleted as inside a disk), ``parallel``

@@ -6,12 +6,12 @@ global, so several scenes can live in one process. Obstacles are static cylinder
 Archie's base is driven in the plane through velocity control with finite forces (see
 `BaseDrive`); its feet hover just above the ground and the ground collides with nothing, so
 the only contacts are with obstacles. The body's fixed links are merged into the ``pelvis``
-link at load time (one compound collision shape), which halves the cost of a physics step.
-The obstacles are static rigid bodies in maximal coordinates (a static multibody costs
-about 0.5 us per physics step each; 60 of them made a step four times dearer), grouped
-`OBSTACLES_PER_BODY` cylinders to a body (one compound shape: PyBullet's limit per compound),
-which makes both the scene's construction and a physics step cheaper again than one body per
-obstacle. Obstacle ``i`` is child ``i - first`` of body `obstacle_ids[i]`, where ``first`` is
+link at load time (one compound collision shape), which makes a physics step cheaper.
+The obstacles are static rigid bodies in maximal coordinates (cheaper per step than static
+multibodies), grouped `OBSTACLES_PER_BODY` cylinders to a body (one compound shape:
+PyBullet's limit per compound), which makes both the scene's construction and a physics step
+cheaper than one body per obstacle (`docs/design-notes.md` has the measurements). Obstacle
+``i`` is child ``i - first`` of body `obstacle_ids[i]`, where ``first`` is
 `obstacle_first[body]`. The obstacle bodies have no visual shapes (the renderer draws their
 collision shapes, coloured when `visuals` is on); the ground, which only shows and collides
 with nothing, is built only when something will look at it (`visuals`: GUI or video). The
@@ -36,9 +36,8 @@ from archie_sim.sim import bullet, robot
 OBSTACLE_HEIGHT = 1.0
 DEFAULT_TIMESTEP = 1.0 / 60.0
 """Physics step and control tick (s). At walking speed (0.2 m/s) the robot moves 3.3 mm per
-tick, at the turn-rate limit (0.8 rad/s) it turns 0.013 rad. (It was 1/120 s: on the seed and
-generated maps 1/60 s gives the same statuses, clearances within 0.3 mm and tracking errors
-within 0.4 mm, at half the ticks.)"""
+tick, at the turn-rate limit (0.8 rad/s) it turns 0.013 rad (`docs/design-notes.md`: why
+not finer)."""
 GROUND_THICKNESS = 0.1
 OBSTACLE_RGBA = (0.75, 0.3, 0.25, 1.0)
 OBSTACLES_PER_BODY = 16
