@@ -5,6 +5,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+# Light imports (no PyBullet, no plotting): the defaults come from the modules that apply them.
+from archie_sim.scenario import DEFAULT_HIP_LENGTH, DEFAULT_MARGIN
+from archie_sim.scenario.generate import DEFAULT_RADIUS
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -18,13 +22,14 @@ def register(subparsers) -> None:
                         help="disks per scenario, or a range drawn per scenario (e.g. 5-250)")
     parser.add_argument("--field", type=float, default=None, metavar="W",
                         help="side of the square field in metres (default grows with sqrt(N))")
-    parser.add_argument("--radius", type=float, nargs=2, default=(0.2, 0.6), metavar=("MIN", "MAX"),
-                        help="physical radius range in metres (default 0.2 0.6)")
+    parser.add_argument("--radius", type=float, nargs=2, default=DEFAULT_RADIUS, metavar=("MIN", "MAX"),
+                        help=f"physical radius range in metres (default {DEFAULT_RADIUS[0]} {DEFAULT_RADIUS[1]})")
     parser.add_argument("--clusters", type=int, default=0, metavar="K",
                         help="walls/chains and U-shaped traps of overlapping disks per scenario")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--hip-length", type=float, default=0.3, help="robot hip length, metres")
-    parser.add_argument("--margin", type=float, default=0.05, help="clearance margin, metres")
+    parser.add_argument("--hip-length", type=float, default=DEFAULT_HIP_LENGTH,
+                        help="robot hip length, metres (default %(default)s)")
+    parser.add_argument("--margin", type=float, default=DEFAULT_MARGIN, help="clearance margin, metres (default %(default)s)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="folder to write into")
     parser.set_defaults(func=run)
 

@@ -5,7 +5,40 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from archie_sim.cli.sweep import add_report_options
+
+class _ReportConstant:
+    """A constant of `archie_sim.report.build`, read only when argparse needs it (for --help,
+    or to check a given --plots value): importing the report package costs far more than the
+    rest of the command line, which needs only these values."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def value(self):
+        from archie_sim.report import build
+
+        return getattr(build, self.name)
+
+    def __iter__(self):
+        return iter(self.value())
+
+    def __contains__(self, item) -> bool:
+        return item in self.value()
+
+    def __str__(self) -> str:
+        return str(self.value())
+
+
+def add_report_options(parser) -> None:
+    """--plots and --tree; without --plots, `write_report`'s own default applies."""
+    plots = parser.add_argument(
+        "--plots", choices=_ReportConstant("PLOT_MODES"), default=None, metavar="MODE",
+        help="scenario pictures to draw (%(choices)s): none, failures (any planner not solved, colliding or "
+        "touching), all, or auto, the default (all up to %(auto_limit)s scenarios, else failures)",
+    )
+    plots.auto_limit = _ReportConstant("AUTO_ALL_LIMIT")  # for %(auto_limit)s in the help
+    parser.add_argument("--tree", action="store_true",
+                        help="draw bintree's tree of candidate waypoints in light grey")
 
 
 def register(subparsers) -> None:
@@ -25,6 +58,7 @@ def run(args) -> int:
     from archie_sim.sweep.folder import SweepDir
 
     sweep = SweepDir(args.dir)
-    write_report(sweep, plots=args.plots, tree=args.tree)
+    options = {} if args.plots is None else {"plots": args.plots}
+    write_report(sweep, tree=args.tree, **options)
     print(f"report: {sweep.index}", file=sys.stderr)
     return 0

@@ -20,6 +20,7 @@ COVERAGE = 0.2
 """Fraction of the field the planning disks would cover without overlap, used to size the
 default field: ``W = sqrt(n * mean planning-disk area / COVERAGE)``."""
 
+DEFAULT_RADIUS = (0.2, 0.6)  # range of the physical obstacle radii, metres
 MIN_FIELD = 3.0  # metres
 CORNER_INSET = 0.06  # start/goal lie this fraction of W in from their corners, before jitter
 ENDPOINT_SLACK = 0.05  # metres beyond the planning radius kept free around start and goal
@@ -62,7 +63,7 @@ def generate_scenarios(
     obstacles,
     *,
     field: float | None = None,
-    radius: tuple[float, float] = (0.2, 0.6),
+    radius: tuple[float, float] = DEFAULT_RADIUS,
     clusters: int = 0,
     seed: int = 0,
     hip_length: float = DEFAULT_HIP_LENGTH,
