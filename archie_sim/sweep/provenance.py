@@ -34,11 +34,19 @@ def package_versions() -> dict[str, str | None]:
     return versions
 
 
-def git_commit(where: Path | None = None) -> dict[str, object] | None:
-    """The commit of the source tree archie_sim runs from, and whether tracked files differ
-    from it; None outside a git checkout or without git."""
-    where = where or Path(__file__).resolve().parents[2]
+def git_commit(package: Path | None = None) -> dict[str, object] | None:
+    """The commit of the git checkout whose tracked files archie_sim runs from, and whether
+    tracked files differ from it. None when the package directory (default: archie_sim's own)
+    is not tracked by a git work tree: an installed copy, even one in a virtual environment
+    inside a checkout, whose code need not match the checkout's; also None without git."""
+    package = (package or Path(__file__).resolve().parents[1]).resolve()
+    where = package.parent
     try:
+        tracked = subprocess.run(
+            ["git", "ls-files", "--error-unmatch", "--", package.name], cwd=where, capture_output=True, timeout=10
+        )
+        if tracked.returncode != 0:
+            return None
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10)
         if commit.returncode != 0:
             return None
