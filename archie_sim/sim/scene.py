@@ -36,8 +36,8 @@ from archie_sim.sim import bullet, robot
 OBSTACLE_HEIGHT = 1.0
 DEFAULT_TIMESTEP = 1.0 / 60.0
 """Physics step and control tick (s). At walking speed (0.2 m/s) the robot moves 3.3 mm per
-tick, at the turn-rate limit (0.8 rad/s) it turns 0.013 rad (`docs/design-notes.md`: why
-not finer)."""
+tick, at the turn-rate limit (0.8 rad/s) it turns 0.013 rad (`docs/design-notes.md` compares
+it with a finer step)."""
 GROUND_THICKNESS = 0.1
 OBSTACLE_RGBA = (0.75, 0.3, 0.25, 1.0)
 OBSTACLES_PER_BODY = 16
