@@ -12,9 +12,9 @@ import csv
 import dataclasses
 import json
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 from archie_sim.errors import ResultsError
 from archie_sim.sim.status import SimStatus
@@ -60,7 +60,7 @@ class RunResult:
         return {name: format_cell(getattr(self, name)) for name in COLUMNS}
 
     @classmethod
-    def from_row(cls, row: dict[str, str], source: str = "results.csv") -> "RunResult":
+    def from_row(cls, row: dict[str, str], source: str = "results.csv") -> RunResult:
         values = {}
         for f in dataclasses.fields(cls):
             text = row.get(f.name)

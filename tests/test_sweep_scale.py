@@ -29,10 +29,10 @@ def _peak(fn):
 
 @pytest.mark.slow
 def test_sweep_memory_grows_by_bytes_per_scenario_from_500_to_2000(tmp_path):
-    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.report import write_report
-    from archie_sim.scenario import save_scenario
     from archie_sim.report.strata import sweep_difficulty
+    from archie_sim.scenario import save_scenario
+    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.sweep import SweepOptions, run_sweep
 
     scenarios = generate_scenarios(2000, "5-60", seed=21)
@@ -43,12 +43,12 @@ def test_sweep_memory_grows_by_bytes_per_scenario_from_500_to_2000(tmp_path):
             save_scenario(scenario, folder / f"{scenario.name}.yaml")
         out = tmp_path / f"out-{n}"
         options = SweepOptions(paths=(str(folder),), planners=PLANNERS, out=out, simulate=False, repeats=1, jobs=2)
-        outcome, sweeps[n] = _peak(lambda: run_sweep(options, stream=open(os.devnull, "w")))
+        outcome, sweeps[n] = _peak(lambda: run_sweep(options, stream=open(os.devnull, "w")))  # noqa: B023 - called at once
         assert outcome.rows == 2 * n
         with open(out / "results.csv", newline="") as handle:
             keys = [(r["scenario"], r["planner"]) for r in csv.DictReader(handle)]
         assert len(set(keys)) == len(keys) == 2 * n
-        _, reports[n] = _peak(lambda: write_report(out, plots="none", stream=io.StringIO()))
+        _, reports[n] = _peak(lambda: write_report(out, plots="none", stream=io.StringIO()))  # noqa: B023 - called at once
     difficulties, missing = sweep_difficulty(tmp_path / "out-2000", write=False)
     assert len(difficulties) == 2000 and missing == 0
     sweep_growth = (sweeps[2000] - sweeps[500]) / 1500

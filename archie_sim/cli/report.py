@@ -38,7 +38,9 @@ def add_report_options(parser) -> None:
     )
     plots.auto_limit = _ReportConstant("AUTO_ALL_LIMIT")  # for %(auto_limit)s in the help
     parser.add_argument("--tree", action="store_true",
-                        help="draw bintree's tree of candidate waypoints in light grey")
+                        help="draw bintree's tree of candidate waypoints in light grey; the sweep does not "
+                        "store it: the report regrows it by running bintree again (default parameters, "
+                        "at most 5000 nodes)")
 
 
 def register(subparsers) -> None:

@@ -91,7 +91,7 @@ def read_difficulty(path) -> list[Difficulty]:
                 continue
 
             def num(name):
-                text = row.get(name, "")
+                text = row.get(name, "")  # noqa: B023 - called at once, within this iteration
                 return None if text == "" else float(text)
 
             rows[row["scenario"]] = Difficulty(

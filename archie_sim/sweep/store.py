@@ -11,8 +11,8 @@ from __future__ import annotations
 import csv
 import os
 from array import array
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Iterable, Iterator, Mapping
 
 import numpy as np
 
