@@ -26,8 +26,8 @@ class _Sources(html.parser.HTMLParser):
 
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory, repo_root):
-    from archie_sim.scenario.generate import generate_scenarios
     from archie_sim.scenario import save_scenario
+    from archie_sim.scenario.generate import generate_scenarios
     root = tmp_path_factory.mktemp("report")
     for scenario in generate_scenarios(2, 6, clusters=1, seed=11):
         save_scenario(scenario, root / "maps" / f"{scenario.name}.yaml")

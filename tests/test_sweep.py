@@ -6,11 +6,11 @@ import json
 
 import pytest
 
+from archie_sim.errors import ArchieError
 from archie_sim.results import TIMING_COLUMNS, read_results
 from archie_sim.scenario import save_scenario
 from archie_sim.sweep import SweepOptions, parse_budgets, resolve_planners, run_sweep
 from archie_sim.sweep.progress import Progress
-from archie_sim.errors import ArchieError
 
 
 @pytest.fixture
@@ -66,7 +66,7 @@ def test_raising_sleeping_and_crashing_planners_become_rows(tmp_path, two_scenar
     outcome = _sweep(two_scenarios, tmp_path / "out", planners, time_limit=2.0)  # ample for the others
     rows = {(r.scenario, r.planner): r for r in read_results(outcome.sweep.results)}
     assert len(rows) == 6
-    for (scenario, planner), row in rows.items():
+    for (_scenario, planner), row in rows.items():
         if planner == "testing-raise":
             assert row.status == "error" and "RuntimeError: testing-raise always raises" in row.error
         elif planner.startswith("testing-sleep"):
