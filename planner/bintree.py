@@ -35,8 +35,9 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
-from typing import ClassVar, Iterator
+from typing import ClassVar
 
 import numpy as np
 
@@ -430,5 +431,5 @@ class BintreePlanner:
             leaf = path[-1]
             waypoints = np.array([node.waypoint for node in path] + [tuple(growth.tree.goal)], dtype=float)
             return Plan(status=PlanStatus.SOLVED, waypoints=waypoints, length=leaf.total, stats=growth.stats)
-        except Exception as exc:  # a bug: keep the message, never raise
+        except Exception as exc:  # noqa: BLE001 - a bug: keep the message, never raise
             return Plan(status=PlanStatus.ERROR, message=f"{type(exc).__name__}: {exc}")

@@ -13,8 +13,8 @@ import hashlib
 import math
 import threading
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping, Union
 
 import numpy as np
 
@@ -235,7 +235,7 @@ class Problem:
         object.__setattr__(self, "query", query)
 
     @classmethod
-    def from_disks(cls, start, goal, disks) -> "Problem":
+    def from_disks(cls, start, goal, disks) -> Problem:
         """Build from an ``(N, 3)`` array-like of ``[x, y, R]`` rows."""
         query = Query(start, goal)
         return cls(world=World.from_disks(disks), query=query)
@@ -356,7 +356,7 @@ class Arc:
         return self.point_at(self.start_angle + self.sweep)
 
 
-Piece = Union[Segment, Arc]
+Piece = Segment | Arc
 
 
 def _moved_piece(piece: Piece, offset: np.ndarray) -> Piece:
@@ -448,5 +448,5 @@ class Plan:
         return Plan(self.status, waypoints, self.length, pieces, self.stats, self.message)
 
     @classmethod
-    def failed(cls, status: PlanStatus, message: str = "", **stats) -> "Plan":
+    def failed(cls, status: PlanStatus, message: str = "", **stats) -> Plan:
         return cls(status=status, message=message, stats=stats)

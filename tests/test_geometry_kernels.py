@@ -58,7 +58,7 @@ def test_the_kernel_is_the_distance_test(a, b, centre, radius):
 
 def test_kernel_worked_examples():
     # the segment (0, 0) -> (4, 0) against disks of radius 1 (limit 1 - TOL)
-    enters = lambda cx, cy, r: segment_enters_disk(0.0, 0.0, 4.0, 0.0, 16.0, cx, cy, r - TOL)
+    enters = lambda cx, cy, r: segment_enters_disk(0.0, 0.0, 4.0, 0.0, 16.0, cx, cy, r - TOL)  # noqa: E731
     assert enters(2.0, 0.5, 1.0)  # crosses it
     assert not enters(2.0, 1.0, 1.0)  # touches it: allowed
     assert not enters(5.5, 0.0, 1.0)  # beyond the end point
