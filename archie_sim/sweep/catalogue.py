@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 from archie_sim.scenario import load_scenario, scenario_paths
 from archie_sim.scenario.schema import ScenarioNames, read_scenario_file
