@@ -36,7 +36,7 @@ def test_readme_example_runs_and_prints_what_the_readme_says(repo_root, tmp_path
     code, printed = _readme_blocks(repo_root)
     assert len(code.strip().splitlines()) <= 14
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md (Python API)", "exec"), {"__name__": "__main__"})  # noqa: S102
+    exec(compile(code, "README.md (Python API)", "exec"), {"__name__": "__main__"})
     assert capsys.readouterr().out == printed
     assert (tmp_path / "sweep" / "results.csv").is_file()
 
@@ -192,7 +192,7 @@ def test_read_results_types(swept):
     again = archie_sim.read_results(out / "results.csv")
     assert again.equals(frame) and again.attrs["folder"] == str(out)
     assert frame.dtypes["ratio"] == np.float64 and frame.dtypes["repeats"] == np.int64
-    assert frame.dtypes["collides"] == np.bool_ and frame.dtypes["status"] == object
+    assert frame.dtypes["collides"] == np.bool_ and frame.dtypes["status"] == object  # noqa: E721 - a numpy dtype
     assert np.isnan(frame.ratio[2]) and frame.ratio[1] == 1.0
     assert all(type(s) is str for s in frame.status)  # plain text, not the enum
     assert frame.sim_path_length_m.isna().all() and frame.dtypes["sim_path_length_m"] == np.float64
