@@ -31,8 +31,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import statistics
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 from xml.etree import ElementTree as ET
 
 from archie_sim.errors import ResultsError

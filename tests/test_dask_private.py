@@ -13,7 +13,7 @@ import pytest
 distributed = pytest.importorskip("distributed")
 pytest.importorskip("cryptography")
 
-from archie_sim.sweep.executors.dask import (
+from archie_sim.sweep.executors.dask import (  # noqa: E402 - after the importorskip above
     DaskExecutor,
     DaskExecutorError,
     start_private_cluster,
