@@ -6,18 +6,7 @@ import sys
 from pathlib import Path
 
 from archie_sim.cli._args import positive_float, positive_int
-
-
-def add_report_options(parser) -> None:
-    from archie_sim.report.build import PLOT_MODES
-
-    parser.add_argument("--plots", choices=PLOT_MODES, default="auto",
-                        help="scenario pictures to draw: none, failures (any planner not solved, "
-                        "colliding or touching), all, or auto (all up to 200 scenarios, else failures)")
-    parser.add_argument("--tree", action="store_true",
-                        help="draw bintree's tree of candidate waypoints in light grey; the sweep does not "
-                        "store it: the report regrows it by running bintree again (default parameters, "
-                        "at most 5000 nodes)")
+from archie_sim.cli.report import add_report_options
 
 
 def register(subparsers) -> None:
@@ -100,7 +89,7 @@ def run(args) -> int:
         follower=args.follower,
         executor=args.executor,
         scheduler=args.scheduler,
-        plots=args.plots,
+        **({} if args.plots is None else {"plots": args.plots}),  # else the report's default
         tree=args.tree,
         argv=tuple(sys.argv[1:]),
     )
