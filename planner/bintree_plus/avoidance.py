@@ -353,7 +353,7 @@ class Avoidance:
         base = self.p.tight_step
         pieces = [max(1, math.ceil(sweep / base)) if sweep > 1e-12 else 0 for _a, sweep in spans]
         while True:
-            corners = []
+            corners: list[tuple[float, float]] = []
             for (a, sweep), n in zip(spans, pieces):
                 if n:
                     h = sweep / n

@@ -154,7 +154,7 @@ class Tightener:
         # tangent breakpoints: the ends, and the direction of every narrow gap to a neighbour
         # within the sweep (a corner there would enter the neighbour)
         cuts = sorted({0.0, sweep, *(t for t in ((s * (g - arrive)) % TWO_PI for g in self.gaps(disk)) if t < sweep)})
-        out = []
+        out: list = []
         for lo, hi in itertools.pairwise(cuts):
             pieces = max(1, math.ceil((hi - lo) / self.tight_step))
             h = (hi - lo) / pieces
