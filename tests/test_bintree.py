@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from archie_sim.scenario import load_scenario
@@ -308,6 +308,15 @@ def test_read_back_beyond_64_bit_ids():
     assert_tree_consistent(growth)
 
 
+def on_tangent(point, touch, centre):
+    """A second point of the tangent line from `point` through its tangent point `touch`; for a
+    point on the circle (its own tangent point) the line is the tangent at the point."""
+    if np.hypot(*(touch - point)) > 1e-9:
+        return touch
+    radial = point - centre
+    return point + np.array([-radial[1], radial[0]])
+
+
 def reference_plan(problem, max_nodes):
     """The seed's steps, one leaf at a time, with planner.geometry's scalar helpers and
     parent pointers: (status, waypoints, nodes)."""
@@ -330,7 +339,7 @@ def reference_plan(problem, max_nodes):
             if tx is None or tg is None:
                 continue
             for k, (a, b) in enumerate([(tx[0], tg[1]), (tx[1], tg[0])]):
-                p = line_intersection(x, a, problem.goal, b)
+                p = line_intersection(x, on_tangent(x, a, c), problem.goal, on_tangent(problem.goal, b, c))
                 if p is None or problem.inside(p):
                     continue
                 children.append(((key[0] * key[1] + k, key[1] + 1), (p, length + np.hypot(*(p - x)), key)))
@@ -371,6 +380,8 @@ def random_problem(draw):
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_problem())
+@example(Problem.from_disks([0.0, 1.0], [0.5, 3.0], [[0.0, 0.0, 1.0]]))  # a start on a boundary
+@example(Problem.from_disks([0.0, 1.0], [0.0, -3.0], [[0.0, 0.0, 1.0]]))
 def test_random_problems_match_the_reference(problem):
     status, waypoints, nodes = reference_plan(problem, 300)
     plan = BintreePlanner(max_nodes=300).plan(problem)
