@@ -23,10 +23,10 @@ from planner.problem import Arc, Problem, Segment, local_origin
 
 DETERMINISTIC = ["bintree", "bintree-plus", "optimal", "grid-astar"]
 OFFSETS = [1e6, 1e7]
-RELATIVE = {"bintree": 1e-9, "bintree-plus": 1e-9, "optimal": 1e-9, "grid-astar": 0.02}
-"""grid-astar chooses among grid paths of equal cost by the last bits of its cell coordinates,
-which a local frame shifted by a power of two changes: its smoothed length agrees within its
-resolution only (its status and the checker's verdict agree exactly)."""
+RELATIVE = {"bintree": 1e-9, "bintree-plus": 1e-9, "optimal": 1e-9, "grid-astar": 1e-9}
+"""The local map at an offset is the map at 0 shifted by up to half a power of two and rounded
+to about 1e-9 m: grid-astar builds its grid from its own low corner and decides among grid paths
+by integers only (`planner.peers.grid_astar`), so it agrees as closely as the exact planners."""
 
 
 def moved(scenario: Scenario, offset: float, name: str | None = None) -> Scenario:

@@ -34,6 +34,23 @@ from planner.geometry import segments_points_distance
 from planner.problem import Plan, PlanStatus, Problem, in_local_frame, polyline_length
 
 _SQRT2 = math.sqrt(2.0)
+GRID_SNAP = 1e-6
+"""Cells: a grid span, an end point's place or a square's distance to a disk within this of a
+whole cell or of touching counts as that whole cell or as touching. The input is known only up
+to its rounding (about 1e-9 m at 1e7 m, 2e-8 cells at the default resolution), and maps with
+round coordinates put such values on exact ties, which that rounding would otherwise decide."""
+COST_QUANTUM = 2.0**-10
+"""The unit (cells) to which a start or goal link's length is rounded before the search: the
+point's place in its cell is known only up to the rounding of the input (about 1e-10 m at
+1e6 m), so links of equal length must compare equal, not by that noise."""
+
+
+def cell_of(x: float, h: float) -> int:
+    """The index of the cell of side `h` holding coordinate `x` (both metres, `x` relative to
+    the grid's low corner); a coordinate within ``GRID_SNAP`` cells below a cell's edge counts
+    as on it, so an end point on an edge up to rounding falls in the same cell wherever the
+    map lies."""
+    return int(math.floor(x / h + GRID_SNAP))
 
 
 def segment_free(a, b, centres, radii) -> bool:
@@ -46,7 +63,9 @@ def segment_free(a, b, centres, radii) -> bool:
 
 def free_cells(x0: float, y0: float, resolution: float, shape: tuple[int, int], centres, radii) -> np.ndarray:
     """Boolean ``(nx, ny)`` grid: True where the cell's closed square is wholly outside every
-    disk (distance from the centre to the nearest point of the square greater than R).
+    disk (distance from the centre to the nearest point of the square greater than
+    ``R + GRID_SNAP h``: a square that touches a disk up to rounding is blocked, whatever the
+    rounding).
 
     Vectorised per disk over the cells of the disk's bounding box only."""
     nx, ny = shape
@@ -64,7 +83,7 @@ def free_cells(x0: float, y0: float, resolution: float, shape: tuple[int, int], 
         # nearest point of each square to the centre, per axis
         dx = np.clip(cx, xs_lo, xs_lo + h) - cx
         dy = np.clip(cy, ys_lo, ys_lo + h) - cy
-        blocked = np.hypot(dx[:, None], dy[None, :]) <= radius
+        blocked = np.hypot(dx[:, None], dy[None, :]) <= radius + GRID_SNAP * h
         free[i_lo:i_hi, j_lo:j_hi] &= ~blocked
     return free
 
@@ -124,8 +143,8 @@ class GridAStarPlanner:
             high = np.maximum(high, (centres + problem.radii[:, None]).max(axis=0))
         low = low - pad
         high = high + pad
-        nx = int(math.ceil((high[0] - low[0]) / h))
-        ny = int(math.ceil((high[1] - low[1]) / h))
+        nx = int(math.ceil((high[0] - low[0]) / h - GRID_SNAP))
+        ny = int(math.ceil((high[1] - low[1]) / h - GRID_SNAP))
         stats: dict[str, object] = {"resolution": h, "grid": [nx, ny], "cells": nx * ny, "direct": False}
         if nx * ny > self.max_cells:
             return Plan.failed(
@@ -133,16 +152,17 @@ class GridAStarPlanner:
                 f"grid of {nx} x {ny} = {nx * ny} cells exceeds max_cells={self.max_cells}; use a coarser resolution",
                 **stats,
             )
-        x0, y0 = float(low[0]), float(low[1])
-        free = free_cells(x0, y0, h, (nx, ny), centres, problem.radii)
+        # all grid arithmetic relative to the grid's own low corner: the same map moved by any
+        # offset gives the same relative coordinates (up to the rounding of its input)
+        start_rel, goal_rel, centres_rel = start - low, goal - low, centres - low
+        if problem.n_disks:  # the end points' own distances, as rounded in this frame
+            own = np.minimum(np.hypot(*(centres_rel - start_rel).T), np.hypot(*(centres_rel - goal_rel).T))
+            radii = np.minimum(radii, own)
+        free = free_cells(0.0, 0.0, h, (nx, ny), centres_rel, problem.radii)
         stats["free_cells"] = int(free.sum())
 
-        def centre_of(index: int) -> np.ndarray:
-            i, j = divmod(index, ny)
-            return np.array([x0 + (i + 0.5) * h, y0 + (j + 0.5) * h])
-
-        sources = self._connections(start, x0, y0, free, centres, radii)
-        targets = self._connections(goal, x0, y0, free, centres, radii)
+        sources = self._connections(start_rel, free, centres_rel, radii)
+        targets = self._connections(goal_rel, free, centres_rel, radii)
         stats["start_links"] = len(sources)
         stats["goal_links"] = len(targets)
         if not sources or not targets:
@@ -155,7 +175,8 @@ class GridAStarPlanner:
                 **stats,
             )
 
-        cells, expanded = self._search(free, sources, targets, goal, x0, y0)
+        goal_cell = (cell_of(goal_rel[0], h), cell_of(goal_rel[1], h))
+        cells, expanded = self._search(free, sources, targets, goal_cell)
         stats["expanded"] = expanded
         if cells is None:
             return Plan.failed(
@@ -164,64 +185,74 @@ class GridAStarPlanner:
                 proof=False,
                 **stats,
             )
-        path = np.vstack([start[None, :], np.array([centre_of(c) for c in cells]), goal[None, :]])
-        stats["raw_waypoints"] = len(path)
-        stats["raw_length"] = polyline_length(path)
+        ij = np.array([divmod(c, ny) for c in cells], dtype=float)
+        path = np.vstack([start_rel[None, :], (ij + 0.5) * h, goal_rel[None, :]])
         if self.smooth:
-            path = shortcut(path, centres, radii)
+            path = shortcut(path, centres_rel, radii)
+        path = path + low
+        path[0], path[-1] = start, goal
+        stats["raw_waypoints"] = len(cells) + 2
+        stats["raw_length"] = polyline_length(np.vstack([start[None, :], (ij + 0.5) * h + low, goal[None, :]]))
         return Plan(PlanStatus.SOLVED, path, stats=stats)
 
-    def _connections(self, point, x0, y0, free, centres, radii) -> dict[int, float]:
-        """Free cells near `point` joined to it by an exact free segment: cell index -> cost
-        (metres). The nearest ring that yields any connection wins."""
+    def _connections(self, point, free, centres, radii) -> dict[int, int]:
+        """Free cells near `point` (metres, relative to the grid's low corner) joined to it by an
+        exact free segment: cell index -> cost in units of `COST_QUANTUM` cells (the distance
+        from the point to the cell's centre, rounded). The nearest ring that yields any
+        connection wins."""
         nx, ny = free.shape
         h = self.resolution
-        ci = int(math.floor((point[0] - x0) / h))
-        cj = int(math.floor((point[1] - y0) / h))
+        ci, cj = cell_of(point[0], h), cell_of(point[1], h)
         for ring in range(self.connect_rings + 1):
-            found: dict[int, float] = {}
+            found: dict[int, int] = {}
             for i in range(ci - ring, ci + ring + 1):
                 for j in range(cj - ring, cj + ring + 1):
                     if max(abs(i - ci), abs(j - cj)) != ring or not (0 <= i < nx and 0 <= j < ny):
                         continue
                     if not free[i, j]:
                         continue
-                    centre = np.array([x0 + (i + 0.5) * h, y0 + (j + 0.5) * h])
+                    centre = np.array([(i + 0.5) * h, (j + 0.5) * h])
                     if segment_free(point, centre, centres, radii):
-                        found[i * ny + j] = float(math.hypot(*(centre - point)))
+                        found[i * ny + j] = round(math.hypot(*(centre - point)) / h / COST_QUANTUM)
             if found:
                 return found
         return {}
 
-    def _search(self, free, sources, targets, goal, x0, y0):
-        """A* over flat cell indices ``i * ny + j`` with the Euclidean distance to the goal as
-        heuristic (consistent for unit and diagonal moves). Returns (cells from start to goal
-        or None, number of expansions)."""
+    def _search(self, free, sources, targets, goal_cell):
+        """A* over flat cell indices ``i * ny + j``, in cell units and frame-free: a cost is
+        ``q * COST_QUANTUM + a + b sqrt(2)`` for the (rounded) start link ``q`` and ``a``
+        straight and ``b`` diagonal moves, computed from those integers only; the heuristic
+        is the distance between the centres of the cell and the goal's cell less the largest such
+        distance of a goal link's cell (consistent and admissible); ties break by the smaller
+        cost so far, then the cell index. Every decision is thus a function of integers, the same wherever
+        the map lies. Returns (cells from start to goal or None, number of expansions)."""
         nx, ny = free.shape
-        h = self.resolution
         free_flat = free.ravel().tolist()
-        gx = (goal[0] - x0) / h - 0.5  # goal in cell-index units
-        gy = (goal[1] - y0) / h - 0.5
-        moves = [(di, dj, h * (_SQRT2 if di and dj else 1.0)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+        gi, gj = goal_cell
+        moves = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+
+        slack = max(math.hypot(i - gi, j - gj) for i, j in (divmod(cell, ny) for cell in targets))
+
+        def heuristic(i: int, j: int) -> float:
+            return max(0.0, math.hypot(i - gi, j - gj) - slack)
+
         GOAL = -1
         best: dict[int, float] = {}
+        state: dict[int, tuple[float, int, int]] = {}  # cell -> (start link, straight, diagonal)
         parent: dict[int, int] = {}
         heap: list[tuple[float, float, int]] = []
-
-        def heuristic(index: int) -> float:
-            i, j = divmod(index, ny)
-            return h * math.hypot(i - gx, j - gy)
-
-        for cell, cost in sources.items():
-            best[cell] = cost
+        for cell, link in sources.items():
+            g = link * COST_QUANTUM
+            best[cell] = g
+            state[cell] = (g, 0, 0)
             parent[cell] = -2
-            heapq.heappush(heap, (cost + heuristic(cell), cost, cell))
+            heapq.heappush(heap, (g + heuristic(*divmod(cell, ny)), g, cell))
         closed = set()
         goal_cost = math.inf
         goal_parent = None
         expanded = 0
         while heap:
-            f, g, cell = heapq.heappop(heap)
+            _, g, cell = heapq.heappop(heap)
             if cell == GOAL:
                 break
             if cell in closed or g > best.get(cell, math.inf):
@@ -229,24 +260,27 @@ class GridAStarPlanner:
             closed.add(cell)
             expanded += 1
             if cell in targets:
-                total = g + targets[cell]
+                total = g + targets[cell] * COST_QUANTUM
                 if total < goal_cost:
                     goal_cost = total
                     goal_parent = cell
                     heapq.heappush(heap, (total, total, GOAL))
             i, j = divmod(cell, ny)
-            for di, dj, step in moves:
+            link, a, b = state[cell]
+            for di, dj in moves:
                 ni, nj = i + di, j + dj
                 if not (0 <= ni < nx and 0 <= nj < ny):
                     continue
                 neighbour = ni * ny + nj
                 if not free_flat[neighbour] or neighbour in closed:
                     continue
-                candidate = g + step
+                counts = (link, a, b + 1) if di and dj else (link, a + 1, b)
+                candidate = counts[0] + counts[1] + counts[2] * _SQRT2
                 if candidate < best.get(neighbour, math.inf):
                     best[neighbour] = candidate
+                    state[neighbour] = counts
                     parent[neighbour] = cell
-                    heapq.heappush(heap, (candidate + heuristic(neighbour), candidate, neighbour))
+                    heapq.heappush(heap, (candidate + heuristic(ni, nj), candidate, neighbour))
         if goal_parent is None:
             return None, expanded
         cells = [goal_parent]
