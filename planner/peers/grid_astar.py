@@ -50,7 +50,7 @@ def cell_of(x: float, h: float) -> int:
     the grid's low corner); a coordinate within ``GRID_SNAP`` cells below a cell's edge counts
     as on it, so an end point on an edge up to rounding falls in the same cell wherever the
     map lies."""
-    return int(math.floor(x / h + GRID_SNAP))
+    return math.floor(x / h + GRID_SNAP)
 
 
 def segment_free(a, b, centres, radii) -> bool:
@@ -175,8 +175,8 @@ class GridAStarPlanner:
                 **stats,
             )
 
-        goal_cell = (cell_of(goal_rel[0], h), cell_of(goal_rel[1], h))
-        cells, expanded = self._search(free, sources, targets, goal_cell)
+        goal_quanta = (round(goal_rel[0] / h / COST_QUANTUM), round(goal_rel[1] / h / COST_QUANTUM))
+        cells, expanded = self._search(free, sources, targets, goal_quanta)
         stats["expanded"] = expanded
         if cells is None:
             return Plan.failed(
@@ -218,23 +218,24 @@ class GridAStarPlanner:
                 return found
         return {}
 
-    def _search(self, free, sources, targets, goal_cell):
+    def _search(self, free, sources, targets, goal_quanta):
         """A* over flat cell indices ``i * ny + j``, in cell units and frame-free: a cost is
         ``q * COST_QUANTUM + a + b sqrt(2)`` for the (rounded) start link ``q`` and ``a``
         straight and ``b`` diagonal moves, computed from those integers only; the heuristic
-        is the distance between the centres of the cell and the goal's cell less the largest such
-        distance of a goal link's cell (consistent and admissible); ties break by the smaller
-        cost so far, then the cell index. Every decision is thus a function of integers, the same wherever
+        is the distance from the cell's centre to the goal rounded to ``COST_QUANTUM`` cells
+        (``goal_quanta``, in those units from the grid's low corner), less one quantum
+        (consistent, and admissible against the rounded link costs); ties break by the smaller
+        cost so far, then the cell index, and a cell reached again at an equal cost takes the
+        later parent. Every decision is thus a function of integers, the same wherever
         the map lies. Returns (cells from start to goal or None, number of expansions)."""
         nx, ny = free.shape
         free_flat = free.ravel().tolist()
-        gi, gj = goal_cell
         moves = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
 
-        slack = max(math.hypot(i - gi, j - gj) for i, j in (divmod(cell, ny) for cell in targets))
+        gx, gy = goal_quanta[0] * COST_QUANTUM - 0.5, goal_quanta[1] * COST_QUANTUM - 0.5  # cell-index units
 
         def heuristic(i: int, j: int) -> float:
-            return max(0.0, math.hypot(i - gi, j - gj) - slack)
+            return max(0.0, math.hypot(i - gx, j - gy) - COST_QUANTUM)
 
         GOAL = -1
         best: dict[int, float] = {}
@@ -276,7 +277,7 @@ class GridAStarPlanner:
                     continue
                 counts = (link, a, b + 1) if di and dj else (link, a + 1, b)
                 candidate = counts[0] + counts[1] + counts[2] * _SQRT2
-                if candidate < best.get(neighbour, math.inf):
+                if candidate <= best.get(neighbour, math.inf):
                     best[neighbour] = candidate
                     state[neighbour] = counts
                     parent[neighbour] = cell
