@@ -225,14 +225,23 @@ class GridAStarPlanner:
         is the distance from the cell's centre to the goal rounded to ``COST_QUANTUM`` cells
         (``goal_quanta``, in those units from the grid's low corner), less one quantum
         (consistent, and admissible against the rounded link costs); ties break by the smaller
-        cost so far, then the cell index, and a cell reached again at an equal cost takes the
-        later parent. Every decision is thus a function of integers, the same wherever
-        the map lies. Returns (cells from start to goal or None, number of expansions)."""
+        cost so far, then by `off_line` (the cell's distance, in integer units, from the line
+        between the cheapest start link's cell and the cheapest goal link's cell), then the cell
+        index, and a cell reached again at an equal cost takes the parent nearer that line
+        (straighter grid paths, which the smoothing shortens further). Every decision is thus a
+        function of integers, the same wherever the map lies. Returns (cells from start to goal or None, number of expansions)."""
         nx, ny = free.shape
         free_flat = free.ravel().tolist()
         moves = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
 
-        gx, gy = goal_quanta[0] * COST_QUANTUM - 0.5, goal_quanta[1] * COST_QUANTUM - 0.5  # cell-index units
+        # the goal in cell-index units
+        gx, gy = goal_quanta[0] * COST_QUANTUM - 0.5, goal_quanta[1] * COST_QUANTUM - 0.5
+
+        si, sj = divmod(min(sources, key=lambda cell: (sources[cell], cell)), ny)
+        ti, tj = divmod(min(targets, key=lambda cell: (targets[cell], cell)), ny)
+
+        def off_line(i: int, j: int) -> int:
+            return abs((i - si) * (tj - sj) - (j - sj) * (ti - si))
 
         def heuristic(i: int, j: int) -> float:
             return max(0.0, math.hypot(i - gx, j - gy) - COST_QUANTUM)
@@ -241,19 +250,19 @@ class GridAStarPlanner:
         best: dict[int, float] = {}
         state: dict[int, tuple[float, int, int]] = {}  # cell -> (start link, straight, diagonal)
         parent: dict[int, int] = {}
-        heap: list[tuple[float, float, int]] = []
+        heap: list[tuple[float, float, int, int]] = []
         for cell, link in sources.items():
             g = link * COST_QUANTUM
             best[cell] = g
             state[cell] = (g, 0, 0)
             parent[cell] = -2
-            heapq.heappush(heap, (g + heuristic(*divmod(cell, ny)), g, cell))
+            heapq.heappush(heap, (g + heuristic(*divmod(cell, ny)), g, off_line(*divmod(cell, ny)), cell))
         closed = set()
         goal_cost = math.inf
         goal_parent = None
         expanded = 0
         while heap:
-            _, g, cell = heapq.heappop(heap)
+            _, g, _, cell = heapq.heappop(heap)
             if cell == GOAL:
                 break
             if cell in closed or g > best.get(cell, math.inf):
@@ -265,7 +274,7 @@ class GridAStarPlanner:
                 if total < goal_cost:
                     goal_cost = total
                     goal_parent = cell
-                    heapq.heappush(heap, (total, total, GOAL))
+                    heapq.heappush(heap, (total, total, -1, GOAL))
             i, j = divmod(cell, ny)
             link, a, b = state[cell]
             for di, dj in moves:
@@ -277,11 +286,17 @@ class GridAStarPlanner:
                     continue
                 counts = (link, a, b + 1) if di and dj else (link, a + 1, b)
                 candidate = counts[0] + counts[1] + counts[2] * _SQRT2
-                if candidate <= best.get(neighbour, math.inf):
+                known = best.get(neighbour, math.inf)
+                nearer = (
+                    candidate == known
+                    and parent[neighbour] >= 0
+                    and off_line(i, j) < off_line(*divmod(parent[neighbour], ny))
+                )
+                if candidate < known or nearer:
                     best[neighbour] = candidate
                     state[neighbour] = counts
                     parent[neighbour] = cell
-                    heapq.heappush(heap, (candidate + heuristic(ni, nj), candidate, neighbour))
+                    heapq.heappush(heap, (candidate + heuristic(ni, nj), candidate, off_line(ni, nj), neighbour))
         if goal_parent is None:
             return None, expanded
         cells = [goal_parent]
