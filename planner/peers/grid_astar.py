@@ -232,7 +232,7 @@ class GridAStarPlanner:
         function of integers, the same wherever the map lies. Returns (cells from start to goal or None, number of expansions)."""
         nx, ny = free.shape
         free_flat = free.ravel().tolist()
-        moves = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+        moves = [(di, dj, int(di != 0 and dj != 0)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
 
         # the goal in cell-index units
         gx, gy = goal_quanta[0] * COST_QUANTUM - 0.5, goal_quanta[1] * COST_QUANTUM - 0.5
@@ -277,26 +277,27 @@ class GridAStarPlanner:
                     heapq.heappush(heap, (total, total, -1, GOAL))
             i, j = divmod(cell, ny)
             link, a, b = state[cell]
-            for di, dj in moves:
+            costs = (link + (a + 1) + b * _SQRT2, link + a + (b + 1) * _SQRT2)  # straight, diagonal
+            for di, dj, diagonal in moves:
                 ni, nj = i + di, j + dj
                 if not (0 <= ni < nx and 0 <= nj < ny):
                     continue
                 neighbour = ni * ny + nj
                 if not free_flat[neighbour] or neighbour in closed:
                     continue
-                counts = (link, a, b + 1) if di and dj else (link, a + 1, b)
-                candidate = counts[0] + counts[1] + counts[2] * _SQRT2
+                candidate = costs[diagonal]
                 known = best.get(neighbour, math.inf)
-                nearer = (
-                    candidate == known
-                    and parent[neighbour] >= 0
-                    and off_line(i, j) < off_line(*divmod(parent[neighbour], ny))
-                )
-                if candidate < known or nearer:
-                    best[neighbour] = candidate
-                    state[neighbour] = counts
-                    parent[neighbour] = cell
-                    heapq.heappush(heap, (candidate + heuristic(ni, nj), candidate, off_line(ni, nj), neighbour))
+                if candidate > known:
+                    continue
+                if candidate == known and not (
+                    parent[neighbour] >= 0 and off_line(i, j) < off_line(*divmod(parent[neighbour], ny))
+                ):
+                    continue
+                best[neighbour] = candidate
+                state[neighbour] = (link, a, b + 1) if diagonal else (link, a + 1, b)
+                parent[neighbour] = cell
+                f = candidate + max(0.0, math.hypot(ni - gx, nj - gy) - COST_QUANTUM)
+                heapq.heappush(heap, (f, candidate, abs((ni - si) * (tj - sj) - (nj - sj) * (ti - si)), neighbour))
         if goal_parent is None:
             return None, expanded
         cells = [goal_parent]
