@@ -229,7 +229,8 @@ class GridAStarPlanner:
         between the cheapest start link's cell and the cheapest goal link's cell), then the cell
         index, and a cell reached again at an equal cost takes the parent nearer that line
         (straighter grid paths, which the smoothing shortens further). Every decision is thus a
-        function of integers, the same wherever the map lies. Returns (cells from start to goal or None, number of expansions)."""
+        function of integers, the same wherever the map lies. Returns (cells from start to goal
+        or None, number of expansions)."""
         nx, ny = free.shape
         free_flat = free.ravel().tolist()
         moves = [(di, dj, int(di != 0 and dj != 0)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
