@@ -68,19 +68,22 @@ def _scenario(scenario_or_world, query=None, physical: bool = False) -> Scenario
     elif isinstance(scenario_or_world, (World, Problem)):
         kind = type(scenario_or_world).__name__
         if physical:
-            raise ArchieError(f"expected a Scenario or a scenario file (the physical obstacles and the robot's size), "
-                              f"got a {kind}")
+            raise ArchieError(
+                f"expected a Scenario or a scenario file (the physical obstacles and the robot's size), got a {kind}"
+            )
         if isinstance(scenario_or_world, Problem):
             query = scenario_or_world.query if query is None else query
             scenario_or_world = scenario_or_world.world
         if query is None:
             raise ArchieError("a World has no start and goal: give a query")
         obstacles = tuple((float(x), float(y), float(r)) for x, y, r in scenario_or_world.disks)
-        scenario = Scenario(name="world", start=(0.0, 0.0), goal=(0.0, 0.0), obstacles=obstacles,
-                            hip_length=0.0, margin=0.0)
+        scenario = Scenario(
+            name="world", start=(0.0, 0.0), goal=(0.0, 0.0), obstacles=obstacles, hip_length=0.0, margin=0.0
+        )
     else:
-        raise ArchieError(f"expected a Scenario, a scenario file, a World or a Problem, "
-                          f"got {type(scenario_or_world).__name__}")
+        raise ArchieError(
+            f"expected a Scenario, a scenario file, a World or a Problem, got {type(scenario_or_world).__name__}"
+        )
     if query is None:
         return scenario
     if hasattr(query, "start") and hasattr(query, "goal"):
@@ -90,7 +93,8 @@ def _scenario(scenario_or_world, query=None, physical: bool = False) -> Scenario
             start, goal = query
         except (TypeError, ValueError):
             raise ArchieError(
-                f"query: expected (start, goal) or an object with start and goal, got {query!r}") from None
+                f"query: expected (start, goal) or an object with start and goal, got {query!r}"
+            ) from None
     start, goal = _point(start, "start"), _point(goal, "goal")
     if scenario.map is not None:
         from archie_sim.scenario.map_ref import check_inside
@@ -178,16 +182,28 @@ def _sweep_argv(options) -> tuple[str, ...]:
 
     default = SweepOptions()
     argv = ["sweep", *options.paths]
-    flags = {"planners": "--planners", "out": "--out", "repeats": "--repeats", "jobs": "--jobs",
-             "budgets": "--budgets", "time_limit": "--time-limit", "follower": "--follower",
-             "executor": "--executor", "scheduler": "--scheduler", "plots": "--plots"}
+    flags = {
+        "planners": "--planners",
+        "out": "--out",
+        "repeats": "--repeats",
+        "jobs": "--jobs",
+        "budgets": "--budgets",
+        "time_limit": "--time-limit",
+        "follower": "--follower",
+        "executor": "--executor",
+        "scheduler": "--scheduler",
+        "plots": "--plots",
+    }
     for name, flag in flags.items():
         value = getattr(options, name)
         if value != getattr(default, name) and value is not None:
             text = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
             argv += [flag, text]
-    argv += [flag for name, flag in (("resume", "--resume"), ("force", "--force"), ("tree", "--tree"))
-             if getattr(options, name)]
+    argv += [
+        flag
+        for name, flag in (("resume", "--resume"), ("force", "--force"), ("tree", "--tree"))
+        if getattr(options, name)
+    ]
     if not options.simulate:
         argv.append("--no-sim")
     return tuple(argv)
@@ -239,8 +255,13 @@ def sweep(
     folder = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="archie-sim-sweep-"))
     if "budgets" in options:
         options["budgets"] = tuple(options["budgets"])
-    sweep_options = SweepOptions(paths=tuple(str(p) for p in paths), planners=tuple(planners) if planners else None,
-                                 out=folder, simulate=simulate, **options)
+    sweep_options = SweepOptions(
+        paths=tuple(str(p) for p in paths),
+        planners=tuple(planners) if planners else None,
+        out=folder,
+        simulate=simulate,
+        **options,
+    )
     sweep_options = dataclasses.replace(sweep_options, argv=_sweep_argv(sweep_options))
     write = None
     if report:

@@ -142,8 +142,9 @@ def recomputed(row: RunResult) -> tuple[RunResult, list[str]]:
     collides = row.collides or (clearance is not None and clearance < -TOL)
     if collides and not row.collides:
         notes.append(f"collides: min clearance {_fmt(clearance)} m < 0 (stored collides: false)")
-    fixed = dataclasses.replace(row, path_length_m=length, optimal_length_m=optimum, ratio=ratio,
-                                min_clearance_m=clearance, collides=collides)
+    fixed = dataclasses.replace(
+        row, path_length_m=length, optimal_length_m=optimum, ratio=ratio, min_clearance_m=clearance, collides=collides
+    )
     return fixed, notes
 
 
@@ -163,8 +164,11 @@ def _missing_on_solved(base: RunResult, new: RunResult) -> list[str]:
 
 
 def check_row(
-    base: RunResult, new: RunResult, ratio_tol: float = DEFAULT_RATIO_TOL,
-    time_factor: float | None = None, time_floor_ms: float = DEFAULT_TIME_FLOOR_MS,
+    base: RunResult,
+    new: RunResult,
+    ratio_tol: float = DEFAULT_RATIO_TOL,
+    time_factor: float | None = None,
+    time_floor_ms: float = DEFAULT_TIME_FLOOR_MS,
 ) -> RowCheck:
     """The verdict of one row. Planning time is not judged per row (`compare` gates it per
     planner); `time_factor` and `time_floor_ms` are accepted for callers of old."""
@@ -175,8 +179,9 @@ def check_row(
     if base.status != new.status:
         error = PlanStatus.ERROR
         worse = (base.solved and not new.solved) or (new.status is error and base.status is not error)
-        (reasons if worse else notes).append(f"status {base.status} -> {new.status}"
-                                             + (f" ({new.error})" if new.error and worse else ""))
+        (reasons if worse else notes).append(
+            f"status {base.status} -> {new.status}" + (f" ({new.error})" if new.error and worse else "")
+        )
     if new.collides and not base.collides:
         reasons.append(f"path now collides (min clearance {_fmt(new.min_clearance_m)} m)")
     elif base.collides and not new.collides:
@@ -192,8 +197,10 @@ def check_row(
         notes.append("no longer touches in simulation")
     if base.ratio is not None and new.ratio is not None:
         if new.ratio > base.ratio * (1 + ratio_tol):
-            reasons.append(f"ratio {_fmt(base.ratio)} -> {_fmt(new.ratio)} "
-                           f"(+{100 * (new.ratio / base.ratio - 1):.2f} %, tolerance {100 * ratio_tol:g} %)")
+            reasons.append(
+                f"ratio {_fmt(base.ratio)} -> {_fmt(new.ratio)} "
+                f"(+{100 * (new.ratio / base.ratio - 1):.2f} %, tolerance {100 * ratio_tol:g} %)"
+            )
         elif new.ratio < base.ratio * (1 - ratio_tol):
             notes.append(f"ratio improved {_fmt(base.ratio)} -> {_fmt(new.ratio)}")
     elif base.ratio is None and new.ratio is not None and new.solved and base.solved:
@@ -202,8 +209,11 @@ def check_row(
 
 
 def compare(
-    baseline: Iterable[RunResult], results: Iterable[RunResult], ratio_tol: float = DEFAULT_RATIO_TOL,
-    time_factor: float | None = None, time_floor_ms: float = DEFAULT_TIME_FLOOR_MS,
+    baseline: Iterable[RunResult],
+    results: Iterable[RunResult],
+    ratio_tol: float = DEFAULT_RATIO_TOL,
+    time_factor: float | None = None,
+    time_floor_ms: float = DEFAULT_TIME_FLOOR_MS,
     names: tuple[str, str] = ("baseline", "results"),
 ) -> GateResult:
     """Check every baseline row against the new results (rows keyed by (scenario, planner);
@@ -229,8 +239,10 @@ def _by_key(rows: Iterable[RunResult], what: str) -> dict[tuple[str, str], RunRe
     first: dict[tuple[str, str], int] = {}
     for line, row in enumerate(rows, start=2):  # line numbers as in a results.csv
         if row.key in found:
-            raise GateInputError(f"{what}: rows {first[row.key]} and {line}: two rows for scenario "
-                                 f"'{row.scenario}', planner '{row.planner}' (one would hide the other)")
+            raise GateInputError(
+                f"{what}: rows {first[row.key]} and {line}: two rows for scenario "
+                f"'{row.scenario}', planner '{row.planner}' (one would hide the other)"
+            )
         found[row.key] = row
         first[row.key] = line
     return found
@@ -266,8 +278,11 @@ def format_report(result: GateResult, show_all: bool = False) -> str:
     body = []
     for r in shown:
         b, n = r.base, r.new
-        status = f"{b.status if b else '-'} -> {n.status if n else '-'}" if (b and n and b.status != n.status) or not (b and n) \
+        status = (
+            f"{b.status if b else '-'} -> {n.status if n else '-'}"
+            if (b and n and b.status != n.status) or not (b and n)
             else (n or b).status
+        )
         ratio = f"{_fmt(b.ratio if b else None)} -> {_fmt(n.ratio if n else None)}"
         factor = r.time_factor
         time = "-" if factor is None else f"{b.plan_ms_median:.3g} -> {n.plan_ms_median:.3g} (x{factor:.2f})"
@@ -277,11 +292,15 @@ def format_report(result: GateResult, show_all: bool = False) -> str:
     if body:
         lines += [text_table(header, body, free_last=True), ""]
     if new_by_planner:
-        lines.append("new rows (not in the baseline, not gated): "
-                     + ", ".join(f"{planner} x{count}" for planner, count in new_by_planner.items()))
+        lines.append(
+            "new rows (not in the baseline, not gated): "
+            + ", ".join(f"{planner} x{count}" for planner, count in new_by_planner.items())
+        )
     for t in result.slower:
-        lines.append(f"SLOWER  {t.planner}: median planning time x{t.median_factor:.2f} over {t.rows} rows "
-                     f"(+{t.median_rise_ms:.3g} ms; limit x{result.time_factor:g})")
+        lines.append(
+            f"SLOWER  {t.planner}: median planning time x{t.median_factor:.2f} over {t.rows} rows "
+            f"(+{t.median_rise_ms:.3g} ms; limit x{result.time_factor:g})"
+        )
     factors = sorted(f for f in (r.time_factor for r in result.rows) if f is not None)
     compared = sum(1 for r in result.rows if r.base is not None and r.new is not None)
     lines.append(
@@ -291,7 +310,9 @@ def format_report(result: GateResult, show_all: bool = False) -> str:
     )
     if factors:
         median = factors[len(factors) // 2]
-        lines.append(f"planning time against baseline: median x{median:.2f}, min x{factors[0]:.2f}, max x{factors[-1]:.2f}")
+        lines.append(
+            f"planning time against baseline: median x{median:.2f}, min x{factors[0]:.2f}, max x{factors[-1]:.2f}"
+        )
     lines.append("check: FAILED" if result.failed else "check: passed")
     return "\n".join(lines)
 
@@ -299,9 +320,14 @@ def format_report(result: GateResult, show_all: bool = False) -> str:
 def junit_xml(result: GateResult, suite: str = "archie-sim check") -> str:
     """JUnit XML: one testcase per (scenario, planner); classname = scenario, name = planner."""
     timed = result.planner_times if result.time_factor is not None else ()
-    cases = ET.Element("testsuite", name=suite, tests=str(len(result.rows) + len(timed)),
-                       failures=str(len(result.failures) + len(result.slower)), errors="0",
-                       skipped=str(result.count("new")))
+    cases = ET.Element(
+        "testsuite",
+        name=suite,
+        tests=str(len(result.rows) + len(timed)),
+        failures=str(len(result.failures) + len(result.slower)),
+        errors="0",
+        skipped=str(result.count("new")),
+    )
     for r in result.rows:
         case = ET.SubElement(cases, "testcase", classname=r.scenario, name=r.planner)
         if r.new is not None and r.new.plan_ms_median is not None:

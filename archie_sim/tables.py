@@ -45,9 +45,13 @@ def html_table(header: Sequence[str], rows: Sequence[Sequence[str]], bad: Sequen
     parts = ["<table><tr>" + "".join(f"<th>{esc(title)}</th>" for title in header) + "</tr>"]
     for k, row in enumerate(rows):
         marked = bad[k] if k < len(bad) else ()
-        parts.append("<tr>" + "".join(
-            f"<td class='bad'>{esc(cell)}</td>" if title in marked else f"<td>{esc(cell)}</td>"
-            for title, cell in zip(header, row)
-        ) + "</tr>")
+        parts.append(
+            "<tr>"
+            + "".join(
+                f"<td class='bad'>{esc(cell)}</td>" if title in marked else f"<td>{esc(cell)}</td>"
+                for title, cell in zip(header, row)
+            )
+            + "</tr>"
+        )
     parts.append("</table>")
     return "\n".join(parts)

@@ -71,8 +71,10 @@ def percentile(values, q: float) -> float:
 
 def evaluate(problems, named: dict, repeats: int) -> dict[str, dict]:
     """Per planner: counts, ratios, times over `problems` (optimal is the reference)."""
-    rows = {name: {"solved": 0, "collide": 0, "ok": 0, "ratios": [], "ms": [], "fallback": 0, "status": {}}
-            for name in named}
+    rows = {
+        name: {"solved": 0, "collide": 0, "ok": 0, "ratios": [], "ms": [], "fallback": 0, "status": {}}
+        for name in named
+    }
     reference = OptimalPlanner()
     solvable = 0
     worst = {name: (0.0, None) for name in named}
@@ -117,7 +119,9 @@ def print_table(title: str, rows: dict, n_cases: int) -> None:
         ms = statistics.median(row["ms"]) if row["ms"] else math.nan
         fallback = str(row["fallback"]) if name.startswith("bintree-plus") else "-"
         statuses = " ".join(f"{k}={v}" for k, v in sorted(row["status"].items()))
-        print(f"{name:<28} {collide:>8.1%} {success:>8.1%} {med:>10.5f} {p95:>10.5f} {ms:>8.2f} {fallback:>8}  {statuses}")
+        print(
+            f"{name:<28} {collide:>8.1%} {success:>8.1%} {med:>10.5f} {p95:>10.5f} {ms:>8.2f} {fallback:>8}  {statuses}"
+        )
 
 
 def main(argv=None) -> int:
@@ -128,7 +132,9 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-ablation", action="store_true")
-    parser.add_argument("--sizes", default="120,1000", help="comma-separated disk counts for the timing table ('' for none)")
+    parser.add_argument(
+        "--sizes", default="120,1000", help="comma-separated disk counts for the timing table ('' for none)"
+    )
     parser.add_argument("--size-cases", type=int, default=20)
     args = parser.parse_args(argv)
 
@@ -160,7 +166,9 @@ def main(argv=None) -> int:
             for name, row in rows.items():
                 med = statistics.median(row["ratios"]) if row["ratios"] else math.nan
                 fallback = str(row["fallback"]) if name == "bintree-plus" else "-"
-                print(f"{n:>6} {name:<14} {statistics.median(row['ms']):>8.2f} {percentile(row['ms'], 95):>8.2f} {med:>10.5f} {fallback:>8}")
+                print(
+                    f"{n:>6} {name:<14} {statistics.median(row['ms']):>8.2f} {percentile(row['ms'], 95):>8.2f} {med:>10.5f} {fallback:>8}"
+                )
     return 0
 
 

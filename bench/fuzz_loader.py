@@ -51,12 +51,58 @@ obstacles:
 _NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
 _PALETTE = "[]{}:,-#&*!|>'\"\n\t ?%@`0123456789.eE+abcxyz_\\"
 _VALUES = (
-    "null", "true", "no", "~", "''", "text", "[]", "{}", "[1]", "[1, 2, 3, 4]", "{a: 1}", "1e6", "1E-3", ".5e1",
-    "1e309", "-1e309", "1.7e+308", "-1.7e308", "4.9e-324", ".nan", ".inf", "-.inf", "0x1F", "0o17", "1_000",
-    "1:30", "2020-01-01", "2020-13-45", "2001-12-14t21:59:43.10-05:00", "!!binary aGVsbG8=", "!!str 3",
-    "!!float 1", "!!int x", "!!python/object:os.system {}", "!!set {a, b}", "!!omap [a: 1]", "&a 1", "*a",
-    "*nope", "'1e6'", '"\\x00"', '"\\ud800"', "\"abc\\n\"", "-0", "0", "-1", "1" + "0" * 400, "9" * 5000,
-    "[" + ", ".join(["0"] * 3000) + "]", "x" * 5000, "|\n  block\n  text", ">\n  folded",
+    "null",
+    "true",
+    "no",
+    "~",
+    "''",
+    "text",
+    "[]",
+    "{}",
+    "[1]",
+    "[1, 2, 3, 4]",
+    "{a: 1}",
+    "1e6",
+    "1E-3",
+    ".5e1",
+    "1e309",
+    "-1e309",
+    "1.7e+308",
+    "-1.7e308",
+    "4.9e-324",
+    ".nan",
+    ".inf",
+    "-.inf",
+    "0x1F",
+    "0o17",
+    "1_000",
+    "1:30",
+    "2020-01-01",
+    "2020-13-45",
+    "2001-12-14t21:59:43.10-05:00",
+    "!!binary aGVsbG8=",
+    "!!str 3",
+    "!!float 1",
+    "!!int x",
+    "!!python/object:os.system {}",
+    "!!set {a, b}",
+    "!!omap [a: 1]",
+    "&a 1",
+    "*a",
+    "*nope",
+    "'1e6'",
+    '"\\x00"',
+    '"\\ud800"',
+    '"abc\\n"',
+    "-0",
+    "0",
+    "-1",
+    "1" + "0" * 400,
+    "9" * 5000,
+    "[" + ", ".join(["0"] * 3000) + "]",
+    "x" * 5000,
+    "|\n  block\n  text",
+    ">\n  folded",
 )
 
 
@@ -94,7 +140,7 @@ def _mutate_once(rng: random.Random, text: str) -> str:
         numbers = list(_NUMBER.finditer(text))
         if numbers:
             m = rng.choice(numbers)
-            return text[: m.start()] + rng.choice(_VALUES) + text[m.end():]
+            return text[: m.start()] + rng.choice(_VALUES) + text[m.end() :]
     if kind == 3:  # a whole value swapped
         lines = text.splitlines(keepends=True)
         keyed = [i for i, s in enumerate(lines) if re.match(r"\s*[a-z_]+:", s)]
@@ -107,15 +153,22 @@ def _mutate_once(rng: random.Random, text: str) -> str:
         numbers = list(_NUMBER.finditer(text))
         if numbers:
             m = rng.choice(numbers)
-            value = rng.choice(["1" + "0" * rng.randint(300, 5000), f"1e{rng.randint(300, 400)}",
-                                f"-{rng.random()}e308", "1e-400", f"{rng.random() * 10.0 ** rng.randint(0, 308)!r}"])
-            return text[: m.start()] + value + text[m.end():]
+            value = rng.choice(
+                [
+                    "1" + "0" * rng.randint(300, 5000),
+                    f"1e{rng.randint(300, 400)}",
+                    f"-{rng.random()}e308",
+                    "1e-400",
+                    f"{rng.random() * 10.0 ** rng.randint(0, 308)!r}",
+                ]
+            )
+            return text[: m.start()] + value + text[m.end() :]
     if kind == 5:  # deep nesting
         depth = rng.choice([15, 16, 17, 100, 999, 1000, 1001, 3000])
         numbers = list(_NUMBER.finditer(text))
         if numbers:
             m = rng.choice(numbers)
-            return text[: m.start()] + _nest(depth, rng) + text[m.end():]
+            return text[: m.start()] + _nest(depth, rng) + text[m.end() :]
     if kind == 6:  # a bomb
         return text + _bomb(rng)
     if kind == 7:  # key typos, duplicates, losses
@@ -138,11 +191,21 @@ def _mutate_once(rng: random.Random, text: str) -> str:
         row = rng.choice(["[1, 2, -1]", "[1, 2]", "[x, 2, 1]", "[5.0, 5.0, 0.1]"])
         return text + "".join(f"  - {row}\n" for _ in range(count)) if text.rstrip().endswith("]") else text
     if kind == 10:  # YAML oddities
-        return rng.choice([
-            "---\n" + text + "---\n" + text, "\ufeff" + text, text.replace("  ", "\t", 1), text + "\n...\n",
-            "%YAML 1.1\n---\n" + text, "%TAG ! tag:x,2000:\n---\n" + text, "&top " + text, text + "? [a]\n: 1\n",
-            text.replace("\n", "\r\n"), text + "\x00", "- " + text.replace("\n", "\n  "),
-        ])
+        return rng.choice(
+            [
+                "---\n" + text + "---\n" + text,
+                "\ufeff" + text,
+                text.replace("  ", "\t", 1),
+                text + "\n...\n",
+                "%YAML 1.1\n---\n" + text,
+                "%TAG ! tag:x,2000:\n---\n" + text,
+                "&top " + text,
+                text + "? [a]\n: 1\n",
+                text.replace("\n", "\r\n"),
+                text + "\x00",
+                "- " + text.replace("\n", "\n  "),
+            ]
+        )
     return text  # kind 11, or a mutation that found nothing to change: a valid file now and then
 
 
@@ -214,9 +277,9 @@ def check_lines(stderr: str, files, command: str = "") -> list[str]:
     prefix = f"archie-sim {command}: " if command else ""
     bad = []
     for text in stderr.splitlines():
-        body = text[len(prefix):] if prefix and text.startswith(prefix) else text
+        body = text[len(prefix) :] if prefix and text.startswith(prefix) else text
         ok = len(text) <= MAX_LINE and any(
-            body.startswith(name + ": ") and re.match(r"\S.*?: \S", body[len(name) + 2:]) for name in names
+            body.startswith(name + ": ") and re.match(r"\S.*?: \S", body[len(name) + 2 :]) for name in names
         )
         if not ok:
             bad.append(text)
@@ -261,7 +324,7 @@ def main(argv=None) -> int:
             return
         if "Traceback" in stderr or code not in (0, 2):
             counts["crashes"] += 1
-            examples["crashes"].append(f"{kind} exit {code}: {stderr.strip().splitlines()[-1:] }")
+            examples["crashes"].append(f"{kind} exit {code}: {stderr.strip().splitlines()[-1:]}")
         bad = check_lines(stderr, batch, command)
         warned = [text for text in bad if "Warning: " in text]  # a Python warning (its source line follows)
         if warned:
@@ -273,7 +336,7 @@ def main(argv=None) -> int:
 
     accepted, refused = [], []
     for k in range(0, len(paths), args.batch):
-        batch = paths[k: k + args.batch]
+        batch = paths[k : k + args.batch]
         code, out, err, _ = _run([args.cli, "validate", *map(str, batch)], args.timeout)
         judge("validate", batch, code, err, "validate")
         ok = {line.split(": ok: ")[0] for line in out.splitlines() if ": ok: " in line}
@@ -283,7 +346,7 @@ def main(argv=None) -> int:
     counts["accepted"], counts["refused"] = len(accepted), len(refused)
 
     for k in range(0, len(accepted), args.plan_batch):
-        batch = accepted[k: k + args.plan_batch]
+        batch = accepted[k : k + args.plan_batch]
         code, _, err, _ = _run([args.cli, "plan", "--planner", "optimal", *map(str, batch)], args.timeout)
         judge("plan", batch, code, err, "plan")
     sample = random.Random(args.seed).sample(refused, min(args.plan_refused, len(refused)))
@@ -295,10 +358,14 @@ def main(argv=None) -> int:
             examples["crashes"].append(f"plan accepted {path}, which validate refused")
 
     print(f"fuzz_loader: seed {args.seed}, folder {folder}, {time.perf_counter() - began:.0f} s")
-    print(f"  files {counts['files']}: validate accepted {counts['accepted']}, refused {counts['refused']} "
-          f"({counts['problems']} problem lines)")
-    print(f"  CLI calls {counts['calls']} (validate in batches of {args.batch}, plan --planner optimal on the "
-          f"accepted in batches of {args.plan_batch} and on {len(sample)} refused files one by one)")
+    print(
+        f"  files {counts['files']}: validate accepted {counts['accepted']}, refused {counts['refused']} "
+        f"({counts['problems']} problem lines)"
+    )
+    print(
+        f"  CLI calls {counts['calls']} (validate in batches of {args.batch}, plan --planner optimal on the "
+        f"accepted in batches of {args.plan_batch} and on {len(sample)} refused files one by one)"
+    )
     for key in ("crashes", "hangs", "unclear", "warnings"):
         print(f"  {key}: {counts[key]}")
         for example in examples[key][:5]:

@@ -21,8 +21,10 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_MAPS = [REPO / "tests" / "data" / "ros_maps" / "tb3_sandbox.yaml",
-                REPO / "tests" / "data" / "ros_maps" / "depot.yaml"]
+DEFAULT_MAPS = [
+    REPO / "tests" / "data" / "ros_maps" / "tb3_sandbox.yaml",
+    REPO / "tests" / "data" / "ros_maps" / "depot.yaml",
+]
 SHARED_CANDIDATES = [REPO.parent / "shared", REPO.parent.parent / "shared"]
 
 
@@ -55,10 +57,14 @@ def main(argv=None) -> int:
     parser.add_argument("--unknown", choices=("occupied", "free"), default="occupied")
     args = parser.parse_args(argv)
     maps = args.maps or default_maps()
-    print(f"tolerance {args.tolerance} m, max radius {args.max_radius} m, unknown {args.unknown}, "
-          f"area on {args.samples}x{args.samples} points per cell")
-    header = f"{'map':<14} {'cells':>11} {'free m^2':>10} {'model':<7} {'circles':>8} {'covered m^2':>12} " \
-             f"{'% free':>7} {'max r m':>8} {'time s':>7}"
+    print(
+        f"tolerance {args.tolerance} m, max radius {args.max_radius} m, unknown {args.unknown}, "
+        f"area on {args.samples}x{args.samples} points per cell"
+    )
+    header = (
+        f"{'map':<14} {'cells':>11} {'free m^2':>10} {'model':<7} {'circles':>8} {'covered m^2':>12} "
+        f"{'% free':>7} {'max r m':>8} {'time s':>7}"
+    )
     print(header)
     print("-" * len(header))
     for path in maps:
@@ -69,16 +75,20 @@ def main(argv=None) -> int:
         for model in ("greedy", "naive"):
             t0 = time.perf_counter()
             if model == "greedy":
-                circles = cover_occupancy(occupied, m.resolution, m.origin, tolerance=args.tolerance,
-                                          max_radius=args.max_radius)
+                circles = cover_occupancy(
+                    occupied, m.resolution, m.origin, tolerance=args.tolerance, max_radius=args.max_radius
+                )
             else:
                 circles = naive_cover(occupied, m.resolution, m.origin)
             elapsed = time.perf_counter() - t0
             area = covered_free_area(circles, occupied, m.resolution, m.origin, samples=args.samples)
             share = 100.0 * area / free_area if free_area else 0.0
             max_r = float(circles[:, 2].max()) if len(circles) else 0.0
-            print(f"{path.stem:<14} {shape:>11} {free_area:>10.2f} {model:<7} {len(circles):>8} {area:>12.3f} "
-                  f"{share:>7.2f} {max_r:>8.3f} {elapsed:>7.2f}", flush=True)
+            print(
+                f"{path.stem:<14} {shape:>11} {free_area:>10.2f} {model:<7} {len(circles):>8} {area:>12.3f} "
+                f"{share:>7.2f} {max_r:>8.3f} {elapsed:>7.2f}",
+                flush=True,
+            )
     return 0
 
 

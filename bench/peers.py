@@ -76,8 +76,10 @@ def main() -> None:
             )
             lines.append(line)
             print(line if len(lines) > 1 else header + "\n" + line, flush=True)
-    print(f"(success: solved / runs; collide: solved paths entering a disk by more than 1e-9 m; "
-          f"ratio over solved paths; {time.perf_counter() - began:.0f} s in all)")
+    print(
+        f"(success: solved / runs; collide: solved paths entering a disk by more than 1e-9 m; "
+        f"ratio over solved paths; {time.perf_counter() - began:.0f} s in all)"
+    )
 
 
 if __name__ == "__main__":

@@ -20,15 +20,16 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 
 PLANNERS = ("bintree", "bintree-plus", "optimal", "grid-astar")
-KEYS = ("scenario", "planner", "status", "length", "optimal_length", "ratio", "waypoints",
-        "min_clearance", "collides")
+KEYS = ("scenario", "planner", "status", "length", "optimal_length", "ratio", "waypoints", "min_clearance", "collides")
 
 
 def digest(planner: str, paths: list[str]) -> tuple[str, int, str]:
     """(planner, number of records, hex digest) of `plan --json` over `paths`."""
     out = subprocess.run(
         [sys.executable, "-m", "archie_sim", "plan", *paths, "--planner", planner, "--json"],
-        check=True, capture_output=True, text=True,
+        check=True,
+        capture_output=True,
+        text=True,
     ).stdout
     records = [json.loads(line) for line in out.splitlines() if line.strip()]
     records.sort(key=lambda r: r["scenario"])

@@ -79,8 +79,11 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the random maps")
     parser.add_argument("--budget", type=float, default=15.0, help="seconds per planner and map size")
     parser.add_argument("--no-seed-maps", action="store_true", help="leave out the seed maps")
-    parser.add_argument("--warm", action="store_true",
-                        help="repeated calls share one world (per-query time once the world's structures exist)")
+    parser.add_argument(
+        "--warm",
+        action="store_true",
+        help="repeated calls share one world (per-query time once the world's structures exist)",
+    )
     args = parser.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
     names = args.planners.split(",") if args.planners else registry.available()

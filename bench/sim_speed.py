@@ -42,7 +42,9 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="runs per map; the fastest wall time counts")
     args = parser.parse_args(argv)
     total_sim = total_wall = total_cpu = 0.0
-    print(f"{'map':<8} {'path':<9} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'ticks/s':>8} {'rtf':>6} {'cpu_s':>6} {'cpu_rtf':>7}")
+    print(
+        f"{'map':<8} {'path':<9} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'ticks/s':>8} {'rtf':>6} {'cpu_s':>6} {'cpu_rtf':>7}"
+    )
     for scenario in load_scenarios([args.maps]):
         waypoints, source = reference_waypoints(scenario)
         if waypoints is None:
@@ -59,12 +61,17 @@ def main(argv=None) -> int:
         total_sim += best.duration_s
         total_wall += best.wall_s
         total_cpu += cpu
-        print(f"{scenario.name:<8} {source:<9} {best.status:<8} {best.duration_s:7.2f} {best.wall_s:7.3f} "
-              f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x {cpu:6.3f} {best.duration_s / cpu:6.0f}x", flush=True)
+        print(
+            f"{scenario.name:<8} {source:<9} {best.status:<8} {best.duration_s:7.2f} {best.wall_s:7.3f} "
+            f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x {cpu:6.3f} {best.duration_s / cpu:6.0f}x",
+            flush=True,
+        )
     if total_wall:
         mode = "clearance every tick" if args.exact else "clearance where it can lower the minimum"
-        print(f"overall real-time factor: {total_sim / total_wall:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
-              f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s); contacts every tick, {mode}")
+        print(
+            f"overall real-time factor: {total_sim / total_wall:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
+            f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s); contacts every tick, {mode}"
+        )
     return 0
 
 

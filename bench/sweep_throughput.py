@@ -58,16 +58,42 @@ def _tree_rss(proc) -> tuple[int, int]:
 
 
 # Runs the CLI with the test-only planners of planner/testing.py registered (as the tests do).
-CLI = ("import sys; from planner import testing; testing.install(); "
-       "from archie_sim.cli import main; sys.exit(main(sys.argv[1:]))")
+CLI = (
+    "import sys; from planner import testing; testing.install(); "
+    "from archie_sim.cli import main; sys.exit(main(sys.argv[1:]))"
+)
 
 
-def run_sweep(folder: Path, out: Path, executor: str, jobs: int, simulate: bool, repeats: int, time_limit: float,
-              planners: str = PLANNERS) -> dict:
+def run_sweep(
+    folder: Path,
+    out: Path,
+    executor: str,
+    jobs: int,
+    simulate: bool,
+    repeats: int,
+    time_limit: float,
+    planners: str = PLANNERS,
+) -> dict:
     command = [
-        sys.executable, "-c", CLI, "sweep", str(folder), "--planners", planners,
-        "--jobs", str(jobs), "--repeats", str(repeats), "--out", str(out), "--plots", "none",
-        "--executor", executor, "--time-limit", str(time_limit),
+        sys.executable,
+        "-c",
+        CLI,
+        "sweep",
+        str(folder),
+        "--planners",
+        planners,
+        "--jobs",
+        str(jobs),
+        "--repeats",
+        str(repeats),
+        "--out",
+        str(out),
+        "--plots",
+        "none",
+        "--executor",
+        executor,
+        "--time-limit",
+        str(time_limit),
     ]
     if not simulate:
         command.append("--no-sim")
@@ -117,10 +143,14 @@ def _measure(command: list[str]) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=1000, help="scenarios without simulation")
-    parser.add_argument("--counts", default=None,
-                        help="several scenario counts without simulation, e.g. 1000,10000 (overrides --count)")
-    parser.add_argument("--planners", default=PLANNERS, help=f"planner configs (default {PLANNERS}); "
-                        "the testing-* planners of planner/testing.py are available too")
+    parser.add_argument(
+        "--counts", default=None, help="several scenario counts without simulation, e.g. 1000,10000 (overrides --count)"
+    )
+    parser.add_argument(
+        "--planners",
+        default=PLANNERS,
+        help=f"planner configs (default {PLANNERS}); the testing-* planners of planner/testing.py are available too",
+    )
     parser.add_argument("--sim-count", type=int, default=20, help="scenarios with simulation (0: skip)")
     parser.add_argument("--obstacles", default="5-60", help="obstacles per scenario, N or MIN-MAX")
     parser.add_argument("--seed", type=int, default=7)
@@ -152,11 +182,15 @@ def main() -> None:
                 save_scenario(scenario, folder / f"{scenario.name}.yaml")
             folders[n] = folder
         del scenarios
-        print(f"sweep throughput: {args.planners}, obstacles {args.obstacles}, seed {args.seed}, --jobs {args.jobs}, "
-              f"--repeats {args.repeats}, --time-limit {args.time_limit:g} s, --plots none")
-        header = f"{'mode':<8} {'executor':<11} {'scenarios':>9} {'runs':>6} {'wall s':>8} {'sweep s':>8} " \
-                 f"{'scen/s':>7} {'runs/s':>7} {'peak MB (sweep)':>16} {'peak MB (tree)':>15} " \
-                 f"{'report s':>9} {'peak MB (report)':>17}"
+        print(
+            f"sweep throughput: {args.planners}, obstacles {args.obstacles}, seed {args.seed}, --jobs {args.jobs}, "
+            f"--repeats {args.repeats}, --time-limit {args.time_limit:g} s, --plots none"
+        )
+        header = (
+            f"{'mode':<8} {'executor':<11} {'scenarios':>9} {'runs':>6} {'wall s':>8} {'sweep s':>8} "
+            f"{'scen/s':>7} {'runs/s':>7} {'peak MB (sweep)':>16} {'peak MB (tree)':>15} "
+            f"{'report s':>9} {'peak MB (report)':>17}"
+        )
         print(header)
         print("-" * len(header))
         runs = [(False, n) for n in counts] + [(True, args.sim_count)]
@@ -165,17 +199,22 @@ def main() -> None:
                 continue
             for executor in executors:
                 out = work / f"out-{executor}-{'sim' if simulate else 'nosim'}-{n}"
-                r = run_sweep(folders[n], out, executor, args.jobs, simulate, args.repeats, args.time_limit,
-                              args.planners)
+                r = run_sweep(
+                    folders[n], out, executor, args.jobs, simulate, args.repeats, args.time_limit, args.planners
+                )
                 rep = run_report(out)
                 rate = n / r["sweep_wall"]
-                print(f"{'sim' if simulate else 'no-sim':<8} {executor:<11} {n:>9} {r['rows']:>6} {r['wall']:>8.1f} "
-                      f"{r['sweep_wall']:>8.1f} {rate:>7.2f} {r['rows'] / r['sweep_wall']:>7.2f} "
-                      f"{r['own_mb']:>16.0f} {r['tree_mb']:>15.0f} {rep['wall']:>9.1f} {rep['own_mb']:>17.0f}",
-                      flush=True)
+                print(
+                    f"{'sim' if simulate else 'no-sim':<8} {executor:<11} {n:>9} {r['rows']:>6} {r['wall']:>8.1f} "
+                    f"{r['sweep_wall']:>8.1f} {rate:>7.2f} {r['rows'] / r['sweep_wall']:>7.2f} "
+                    f"{r['own_mb']:>16.0f} {r['tree_mb']:>15.0f} {rep['wall']:>9.1f} {rep['own_mb']:>17.0f}",
+                    flush=True,
+                )
                 if simulate and n < max(counts):
-                    print(f"{'':<8} {'':<11} extrapolated, NOT measured: {max(counts)} scenarios with simulation "
-                          f"~ {max(counts) / rate / 60:.1f} min at this rate")
+                    print(
+                        f"{'':<8} {'':<11} extrapolated, NOT measured: {max(counts)} scenarios with simulation "
+                        f"~ {max(counts) / rate / 60:.1f} min at this rate"
+                    )
                 shutil.rmtree(out, ignore_errors=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -8,5 +8,15 @@ from planner.errors import ArchieError, PlannerError, ProblemError
 from planner.problem import TOL, Arc, Plan, PlanStatus, Problem, Query, Segment, World
 
 __all__ = [
-    "ArchieError", "PlannerError", "ProblemError", "TOL", "Arc", "Plan", "PlanStatus", "Problem", "Query", "Segment", "World",
+    "ArchieError",
+    "PlannerError",
+    "ProblemError",
+    "TOL",
+    "Arc",
+    "Plan",
+    "PlanStatus",
+    "Problem",
+    "Query",
+    "Segment",
+    "World",
 ]

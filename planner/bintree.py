@@ -401,11 +401,22 @@ class BintreePlanner:
             n_nodes += n_new
 
         for level in levels:
-            _freeze(level.waypoints, level.avoided, level.lengths, level.ids, level.sides, level.parents, level.states, level.totals)
+            _freeze(
+                level.waypoints,
+                level.avoided,
+                level.lengths,
+                level.ids,
+                level.sides,
+                level.parents,
+                level.states,
+                level.totals,
+            )
         tree = Tree(levels=tuple(levels), goal=goal, centres=centres)
         stats["nodes"] = n_nodes
         stats["depth"] = len(levels)
-        stats["leaves_complete"] = int(sum(int(np.count_nonzero(level.states == NodeState.COMPLETE)) for level in levels))
+        stats["leaves_complete"] = int(
+            sum(int(np.count_nonzero(level.states == NodeState.COMPLETE)) for level in levels)
+        )
         best = None
         if status is PlanStatus.SOLVED:
             best = tree.best_leaf()

@@ -106,4 +106,3 @@ def pieces_clearance(pieces, centres, radii) -> Clearance:
         if gaps[disk] < best.value:
             best = Clearance(float(gaps[disk]), disk, index)
     return Clearance(best.value, best.disk, best.element, slack)
-

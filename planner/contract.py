@@ -52,7 +52,9 @@ def check_plan(spec: PlannerSpec, problem: Problem, plan: Plan, optimum: Plan | 
     if optimum is not None and optimum.solved and not clearance.collides:
         assert optimum.length is not None  # a solved plan has a length
         floor = optimum.length * (1 - 1e-9) - TOL
-        _require(plan.length >= floor, f"{spec.name}: collision-free length {plan.length} below the optimum {optimum.length}")
+        _require(
+            plan.length >= floor, f"{spec.name}: collision-free length {plan.length} below the optimum {optimum.length}"
+        )
         _require(polyline_length(waypoints) >= floor, f"{spec.name}: collision-free polyline shorter than the optimum")
 
 

@@ -60,7 +60,9 @@ def segments_points_distance(a, b, points) -> np.ndarray:
     return np.hypot(diff[..., 0], diff[..., 1])
 
 
-def segment_enters_disk(ax: float, ay: float, dx: float, dy: float, dd: float, cx: float, cy: float, limit: float) -> bool:
+def segment_enters_disk(
+    ax: float, ay: float, dx: float, dy: float, dd: float, cx: float, cy: float, limit: float
+) -> bool:
     """The segment-enters-disk kernel, scalar form (plain Python floats, for the hot loops
     that test a few disks): True when the segment from ``(ax, ay)`` to ``(ax + dx, ay + dy)``
     (``dd = dx^2 + dy^2``) comes closer to ``(cx, cy)`` than `limit` (metres; a disk's

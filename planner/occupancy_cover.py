@@ -63,16 +63,16 @@ def edt_sq(mask: np.ndarray, chunk: int = 1024) -> np.ndarray:
     f_all = np.empty((h, w), dtype=np.float64)
     idx = np.arange(h, dtype=np.int64)[:, None]
     for c0 in range(0, w, chunk):
-        m = mask[:, c0:c0 + chunk]
+        m = mask[:, c0 : c0 + chunk]
         last = np.where(m, idx, -_BIG)
         np.maximum.accumulate(last, axis=0, out=last)
         nxt = np.where(m, idx, _BIG + h)
         nxt = np.minimum.accumulate(nxt[::-1], axis=0)[::-1]
-        f_all[:, c0:c0 + chunk] = np.minimum(idx - last, nxt - idx).astype(np.float64) ** 2
+        f_all[:, c0 : c0 + chunk] = np.minimum(idx - last, nxt - idx).astype(np.float64) ** 2
     out = np.empty((h, w), dtype=np.int64)
     xs = np.arange(w)
     for start in range(0, h, chunk):
-        out[start:start + chunk] = _envelope(f_all[start:start + chunk], xs)
+        out[start : start + chunk] = _envelope(f_all[start : start + chunk], xs)
     return out
 
 
@@ -179,7 +179,8 @@ def subdivision(resolution: float, tolerance: float, limit: int = 51) -> int:
             return s
     raise ValueError(
         f"tolerance {tolerance} m is too small for cells of {resolution} m: the circle round a cell "
-        f"bulges {_BULGE * resolution:.4g} m past its edges")
+        f"bulges {_BULGE * resolution:.4g} m past its edges"
+    )
 
 
 def cover_occupancy(
@@ -212,7 +213,8 @@ def cover_occupancy(
     if fine_cells > MAX_FINE_CELLS:
         raise ValueError(
             f"tolerance {tolerance} m is too small for a {height} x {width} grid at {resolution} m "
-            f"({s} x {s} sub-cells per cell would be needed)")
+            f"({s} x {s} sub-cells per cell would be needed)"
+        )
     grid = closed_grid(occ, pad)
     bnd = boundary_cells(grid)
     if not bnd.any():

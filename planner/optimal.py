@@ -190,7 +190,13 @@ class _Search:
         self.goal = np.array(ends[1], dtype=float)
         prepared: _Prepared = _Prepared.of(problem.world) if shared is None else shared.prepared
         self.prepared: _Prepared = prepared
-        self.index, self.c, self.r, self.n, self.rmax = prepared.index, prepared.c, prepared.r, prepared.n, prepared.rmax
+        self.index, self.c, self.r, self.n, self.rmax = (
+            prepared.index,
+            prepared.c,
+            prepared.r,
+            prepared.n,
+            prepared.rmax,
+        )
         self.cx, self.cy, self.rl = prepared.cx, prepared.cy, prepared.rl
         self._neighbours = prepared.neighbours
         self.eager = self.n <= planner.eager_disks
@@ -421,7 +427,10 @@ class _Search:
                         best[key2] = g2
                         x, y = circle.x1[k2], circle.y1[k2]
                         counter += 1
-                        push(heap, (g2 + math.hypot(x - gx, y - gy), counter, g2, 1, key2, (record, ("arc", i, a, s * sweep))))
+                        push(
+                            heap,
+                            (g2 + math.hypot(x - gx, y - gy), counter, g2, 1, key2, (record, ("arc", i, a, s * sweep))),
+                        )
                 x1, y1 = circle.x1[k], circle.y1[k]
                 x2, y2 = circle.x2[k], circle.y2[k]
                 g2 = g + circle.length[k]

@@ -70,7 +70,9 @@ class PlannerSpec:
 # OMPL's sampling planners: optional extra; paths may enter a disk between OMPL's discrete
 # motion checks (re-checked exactly by the runner); probabilistically complete only; the result
 # depends on how many iterations fit into the time budget.
-_OMPL: dict[str, Any] = dict(requires=("ompl",), install_hint='pip install -e ".[ompl]"', safe=False, complete=False, deterministic=False)
+_OMPL: dict[str, Any] = dict(
+    requires=("ompl",), install_hint='pip install -e ".[ompl]"', safe=False, complete=False, deterministic=False
+)
 
 SPECS: dict[str, PlannerSpec] = {
     spec.name: spec
@@ -82,7 +84,11 @@ SPECS: dict[str, PlannerSpec] = {
             safe=False,
             complete=False,
         ),
-        PlannerSpec("bintree-plus", "planner.bintree_plus:BintreePlusPlanner", "the seed's tree planner made safe, complete and near-optimal"),
+        PlannerSpec(
+            "bintree-plus",
+            "planner.bintree_plus:BintreePlusPlanner",
+            "the seed's tree planner made safe, complete and near-optimal",
+        ),
         PlannerSpec(
             "optimal",
             "planner.optimal:OptimalPlanner",
@@ -94,9 +100,15 @@ SPECS: dict[str, PlannerSpec] = {
             "8-connected A* on an exact occupancy grid, line-of-sight smoothing (resolution-limited)",
             complete=False,
         ),
-        PlannerSpec("ompl-rrtstar", "planner.peers.ompl_planners:OmplRRTstarPlanner", "OMPL's RRT* (time budget)", **_OMPL),
-        PlannerSpec("ompl-prmstar", "planner.peers.ompl_planners:OmplPRMstarPlanner", "OMPL's PRM* (time budget)", **_OMPL),
-        PlannerSpec("ompl-bitstar", "planner.peers.ompl_planners:OmplBITstarPlanner", "OMPL's BIT* (time budget)", **_OMPL),
+        PlannerSpec(
+            "ompl-rrtstar", "planner.peers.ompl_planners:OmplRRTstarPlanner", "OMPL's RRT* (time budget)", **_OMPL
+        ),
+        PlannerSpec(
+            "ompl-prmstar", "planner.peers.ompl_planners:OmplPRMstarPlanner", "OMPL's PRM* (time budget)", **_OMPL
+        ),
+        PlannerSpec(
+            "ompl-bitstar", "planner.peers.ompl_planners:OmplBITstarPlanner", "OMPL's BIT* (time budget)", **_OMPL
+        ),
         PlannerSpec(
             "ompl-informedrrtstar",
             "planner.peers.ompl_planners:OmplInformedRRTstarPlanner",
@@ -124,8 +136,9 @@ def _validate(spec) -> PlannerSpec:
         raise PlannerError(f"a planner spec must be a PlannerSpec, got {type(spec).__name__}")
     label = f"planner spec '{spec.name}'" if isinstance(spec.name, str) else "planner spec"
     if not isinstance(spec.name, str) or not _NAME.fullmatch(spec.name):
-        raise PlannerError(f"{label}: name: expected letters, digits and '-_.+' (no ':', ',', '=' or spaces), "
-                           f"got {spec.name!r}")
+        raise PlannerError(
+            f"{label}: name: expected letters, digits and '-_.+' (no ':', ',', '=' or spaces), got {spec.name!r}"
+        )
     if not isinstance(spec.target, str) or not _TARGET.fullmatch(spec.target):
         raise PlannerError(f"{label}: target: expected 'module:Class', got {spec.target!r}")
     for field in ("summary", "install_hint"):
@@ -149,8 +162,10 @@ def register(spec: PlannerSpec, *, replace: bool = False) -> PlannerSpec:
     spec = _validate(spec)
     specs = _specs()
     if spec.name in specs and not replace:
-        raise PlannerError(f"planner '{spec.name}' is already registered (target {specs[spec.name].target}); "
-                           "pass replace=True to replace it")
+        raise PlannerError(
+            f"planner '{spec.name}' is already registered (target {specs[spec.name].target}); "
+            "pass replace=True to replace it"
+        )
     specs[spec.name] = spec
     return spec
 

@@ -44,7 +44,9 @@ class DiskGrid:
                 cell = max(2.0 * float(radii.max()), spacing, 1e-6)
             else:
                 cell = 1.0
-        origin = (float(centres[:, 0].min() - radii.max()), float(centres[:, 1].min() - radii.max())) if n else (0.0, 0.0)
+        origin = (
+            (float(centres[:, 0].min() - radii.max()), float(centres[:, 1].min() - radii.max())) if n else (0.0, 0.0)
+        )
         cells: dict[tuple[int, int], list[int]] = {}
         lo = np.floor((centres - radii[:, None] - origin) / cell).astype(int)
         hi = np.floor((centres + radii[:, None] - origin) / cell).astype(int)

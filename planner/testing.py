@@ -106,11 +106,22 @@ class BlockingPlanner:
 
 
 SPECS: dict[str, PlannerSpec] = {
-    "testing-straight": PlannerSpec("testing-straight", "planner.testing:StraightPlanner", "test: straight line", safe=False, complete=False),
-    "testing-raise": PlannerSpec("testing-raise", "planner.testing:RaisingPlanner", "test: always raises", safe=False, complete=False),
-    "testing-sleep": PlannerSpec("testing-sleep", "planner.testing:SleepingPlanner", "test: sleeps or crashes", safe=False, complete=False),
-    "testing-block": PlannerSpec("testing-block", "planner.testing:BlockingPlanner", "test: blocks after N calls until released",
-                                 safe=False, complete=False),
+    "testing-straight": PlannerSpec(
+        "testing-straight", "planner.testing:StraightPlanner", "test: straight line", safe=False, complete=False
+    ),
+    "testing-raise": PlannerSpec(
+        "testing-raise", "planner.testing:RaisingPlanner", "test: always raises", safe=False, complete=False
+    ),
+    "testing-sleep": PlannerSpec(
+        "testing-sleep", "planner.testing:SleepingPlanner", "test: sleeps or crashes", safe=False, complete=False
+    ),
+    "testing-block": PlannerSpec(
+        "testing-block",
+        "planner.testing:BlockingPlanner",
+        "test: blocks after N calls until released",
+        safe=False,
+        complete=False,
+    ),
 }
 
 

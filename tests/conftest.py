@@ -46,8 +46,12 @@ def _kill_blocked_sweep(args, results, gate, rows: int, deadline_s: float) -> No
     import sys
     import time
 
-    process = subprocess.Popen([sys.executable, "-c", SWEEP_SCRIPT, *args], stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, start_new_session=True)
+    process = subprocess.Popen(
+        [sys.executable, "-c", SWEEP_SCRIPT, *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + deadline_s
     try:
         while time.monotonic() < deadline:

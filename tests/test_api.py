@@ -24,7 +24,7 @@ from archie_sim.results import COLUMNS, format_cell
 def _readme_blocks(repo_root):
     """The ``python`` block of the README's "Python API" section and the ``text`` block after it."""
     text = (repo_root / "README.md").read_text()
-    section = text[text.index("\n## Python API\n"):]
+    section = text[text.index("\n## Python API\n") :]
     section = section[: section.index("\n## ", 1)]
     code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
     printed = re.search(r"```text\n(.*?)```", section, re.DOTALL).group(1)
@@ -43,10 +43,11 @@ def test_readme_example_runs_and_prints_what_the_readme_says(repo_root, tmp_path
 
 def test_import_archie_sim_is_light(repo_root):
     heavy = "[m for m in ('pybullet', 'matplotlib', 'pandas', 'archie_sim.api') if m in sys.modules]"
-    script = (f"import sys, archie_sim; print({heavy}); print(sorted(set(archie_sim.__all__) - set(dir(archie_sim)))); "
-              f"archie_sim.plan, archie_sim.simulate, archie_sim.read_results; print({heavy})")
-    process = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=repo_root,
-                             check=True)
+    script = (
+        f"import sys, archie_sim; print({heavy}); print(sorted(set(archie_sim.__all__) - set(dir(archie_sim)))); "
+        f"archie_sim.plan, archie_sim.simulate, archie_sim.read_results; print({heavy})"
+    )
+    process = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=repo_root, check=True)
     # nothing heavy on import, every name listed by dir(), and only the API module once its names are used
     assert process.stdout.splitlines() == ["[]", "[]", "['archie_sim.api']"]
 
@@ -166,8 +167,14 @@ def _csv_rows(folder):
 def swept(repo_root, tmp_path_factory):
     out = tmp_path_factory.mktemp("api") / "sweep"
     seed = repo_root / "scenarios" / "seed"
-    frame = archie_sim.api.sweep([seed / "fig93.yaml", seed / "fig86a.yaml"], planners=["bintree", "optimal"], out=out,
-                             repeats=2, jobs=1, progress=False)
+    frame = archie_sim.api.sweep(
+        [seed / "fig93.yaml", seed / "fig86a.yaml"],
+        planners=["bintree", "optimal"],
+        out=out,
+        repeats=2,
+        jobs=1,
+        progress=False,
+    )
     return frame, out
 
 
@@ -179,12 +186,27 @@ def test_sweep_gives_the_rows_of_results_csv(swept):
         assert {k: format_cell(v) for k, v in record.items()} == row
     assert frame.attrs["folder"] == str(out)
     assert list(zip(frame.scenario, frame.planner, frame.status)) == [
-        ("fig93", "bintree", "solved"), ("fig93", "optimal", "solved"),
-        ("fig86a", "bintree", "aborted"), ("fig86a", "optimal", "solved")]
+        ("fig93", "bintree", "solved"),
+        ("fig93", "optimal", "solved"),
+        ("fig86a", "bintree", "aborted"),
+        ("fig86a", "optimal", "solved"),
+    ]
     assert set(frame.sim_status) == {"skipped"} and set(frame.repeats) == {2}  # no simulation by default
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["command"] == ["archie-sim", "sweep", *meta["scenario_paths"], "--planners", "bintree,optimal",
-                               "--out", str(out), "--repeats", "2", "--jobs", "1", "--no-sim"]
+    assert meta["command"] == [
+        "archie-sim",
+        "sweep",
+        *meta["scenario_paths"],
+        "--planners",
+        "bintree,optimal",
+        "--out",
+        str(out),
+        "--repeats",
+        "2",
+        "--jobs",
+        "1",
+        "--no-sim",
+    ]
 
 
 def test_read_results_types(swept):
@@ -231,11 +253,14 @@ def test_a_query_on_a_map_must_lie_inside_it(tmp_path):
 
     (tmp_path / "maps").mkdir()
     Image.fromarray(np.full((40, 40), 254, dtype=np.uint8)).save(tmp_path / "maps" / "room.pgm")
-    (tmp_path / "maps" / "room.yaml").write_text("image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
-                                                 "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    (tmp_path / "maps" / "room.yaml").write_text(
+        "image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n"
+        "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
     path = tmp_path / "q1.yaml"
-    path.write_text("schema: 2\nname: q1\nstart: [0.5, 0.5]\ngoal: [1.5, 1.5]\nmap:\n  file: maps/room.yaml\n"
-                    "obstacles: []\n")
+    path.write_text(
+        "schema: 2\nname: q1\nstart: [0.5, 0.5]\ngoal: [1.5, 1.5]\nmap:\n  file: maps/room.yaml\nobstacles: []\n"
+    )
     assert archie_sim.plan(path, ((0.2, 0.2), (1.8, 1.0)), planner="optimal").plan.solved
     with pytest.raises(ArchieError, match=r"q1.yaml: goal: \(3, 1\) lies outside the map's extent"):
         archie_sim.plan(path, ((0.2, 0.2), (3.0, 1.0)))

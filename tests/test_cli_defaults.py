@@ -31,6 +31,8 @@ def test_report_rejects_other_plot_modes_and_leaves_the_default_to_the_report(ca
 
 
 def test_building_the_parser_does_not_import_the_report():
-    code = "import sys; from archie_sim.cli import build_parser; build_parser(); print('archie_sim.report' in sys.modules)"
+    code = (
+        "import sys; from archie_sim.cli import build_parser; build_parser(); print('archie_sim.report' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"

@@ -35,8 +35,12 @@ def cluster():
     import logging
 
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=logging.ERROR,
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
     ) as local:
         yield local
 
@@ -70,7 +74,9 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(scenarios, tmp_path, 
     done = {}
 
     def sweep():
-        done["outcome"] = _sweep(scenarios, out, planners=planners, executor="dask", scheduler=cluster.scheduler_address)
+        done["outcome"] = _sweep(
+            scenarios, out, planners=planners, executor="dask", scheduler=cluster.scheduler_address
+        )
 
     runner = threading.Thread(target=sweep)
     runner.start()
@@ -174,8 +180,14 @@ def test_the_per_run_time_limit_holds_in_dask_worker_threads(scenarios, tmp_path
     shutil.copy(first, folder / first.name)
     rows = {}
     for executor in ("local", "dask-local"):
-        _sweep(folder, tmp_path / executor, planners=("testing-sleep:busy=true,seconds=30", "optimal"),
-               executor=executor, time_limit=1.0, jobs=1)
+        _sweep(
+            folder,
+            tmp_path / executor,
+            planners=("testing-sleep:busy=true,seconds=30", "optimal"),
+            executor=executor,
+            time_limit=1.0,
+            jobs=1,
+        )
         rows[executor] = _rows(tmp_path / executor / "results.csv")
     assert rows["local"] == rows["dask-local"]
     slow, fast = rows["local"]

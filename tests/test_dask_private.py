@@ -72,8 +72,9 @@ def test_a_client_without_the_run_s_credentials_cannot_connect(private, how):
     if how == "plain tcp":
         address = address.replace("tls://", "tcp://")
     kind = "other" if how == "tls, other credentials" else "none"  # other: a valid identity, not the run's
-    attempt = subprocess.run([sys.executable, "-c", CONNECT, address, kind], capture_output=True, text=True,
-                             check=False, timeout=300)
+    attempt = subprocess.run(
+        [sys.executable, "-c", CONNECT, address, kind], capture_output=True, text=True, check=False, timeout=300
+    )
     assert attempt.stdout.startswith("refused"), (attempt.stdout, attempt.stderr[-2000:])
 
 
@@ -99,14 +100,19 @@ def test_an_external_tls_cluster_with_dask_s_configuration(tmp_path):
     cluster, security = start_private_cluster(1)
     try:
         files = {}
-        for name, pem in [("ca", security.tls_ca_file), ("cert", security.tls_client_cert),
-                          ("key", security.tls_client_key)]:
+        for name, pem in [
+            ("ca", security.tls_ca_file),
+            ("cert", security.tls_client_cert),
+            ("key", security.tls_client_key),
+        ]:
             files[name] = tmp_path / f"{name}.pem"
             files[name].write_text(pem)
-        config = {"distributed.comm.tls.ca-file": str(files["ca"]),
-                  "distributed.comm.tls.client.cert": str(files["cert"]),
-                  "distributed.comm.tls.client.key": str(files["key"]),
-                  "distributed.comm.require-encryption": True}
+        config = {
+            "distributed.comm.tls.ca-file": str(files["ca"]),
+            "distributed.comm.tls.client.cert": str(files["cert"]),
+            "distributed.comm.tls.client.key": str(files["key"]),
+            "distributed.comm.require-encryption": True,
+        }
         with dask.config.set(config):
             executor = DaskExecutor(scheduler=cluster.scheduler_address, connect_timeout=20)
             (done,) = list(executor.map_unordered(_add, [41]))

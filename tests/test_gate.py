@@ -11,10 +11,30 @@ from archie_sim.results import RunResult
 from archie_sim.sweep.store import append_rows, write_header
 
 BASE = [
-    RunResult("fig87", "bintree", "solved", 5, path_length_m=4.6, optimal_length_m=4.4, ratio=4.6 / 4.4,
-              plan_ms_median=2.0, min_clearance_m=0.01, sim_status="reached"),
-    RunResult("fig87", "optimal", "solved", 5, path_length_m=4.4, optimal_length_m=4.4, ratio=1.0,
-              plan_ms_median=5.0, min_clearance_m=0.0, sim_status="reached"),
+    RunResult(
+        "fig87",
+        "bintree",
+        "solved",
+        5,
+        path_length_m=4.6,
+        optimal_length_m=4.4,
+        ratio=4.6 / 4.4,
+        plan_ms_median=2.0,
+        min_clearance_m=0.01,
+        sim_status="reached",
+    ),
+    RunResult(
+        "fig87",
+        "optimal",
+        "solved",
+        5,
+        path_length_m=4.4,
+        optimal_length_m=4.4,
+        ratio=1.0,
+        plan_ms_median=5.0,
+        min_clearance_m=0.0,
+        sim_status="reached",
+    ),
     RunResult("fig95", "bintree", "aborted", 11, optimal_length_m=6.0, plan_ms_median=3.0),
 ]
 

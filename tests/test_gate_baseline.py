@@ -20,8 +20,14 @@ def test_seed_maps_against_the_baseline(repo_root, tmp_path):
     planners = [p for p in dict.fromkeys(r.planner for r in baseline) if p.split(":")[0] in available()]
     assert planners, "no planner of the baseline is available"
     baseline = [r for r in baseline if r.planner in planners]
-    options = SweepOptions(paths=(str(repo_root / "scenarios" / "seed"),), planners=tuple(planners),
-                           out=tmp_path / "now", simulate=False, repeats=1, plots="none")
+    options = SweepOptions(
+        paths=(str(repo_root / "scenarios" / "seed"),),
+        planners=tuple(planners),
+        out=tmp_path / "now",
+        simulate=False,
+        repeats=1,
+        plots="none",
+    )
     run_sweep(options, report=None, stream=io.StringIO())
     result = compare(baseline, read_results(tmp_path / "now"))
     assert not result.failed, "\n" + format_report(result)

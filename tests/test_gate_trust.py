@@ -13,10 +13,29 @@ from archie_sim.gate import GateInputError, compare, format_report, junit_xml
 from archie_sim.results import RunResult
 from archie_sim.sweep.store import append_rows, write_header
 
-GOOD = RunResult("fig87", "bintree", "solved", 5, path_length_m=4.6, optimal_length_m=4.4, ratio=4.6 / 4.4,
-                 plan_ms_median=2.0, min_clearance_m=0.01, sim_status="reached")
-OTHER = RunResult("fig93", "bintree", "solved", 4, path_length_m=5.0, optimal_length_m=5.0, ratio=1.0,
-                  plan_ms_median=2.0, min_clearance_m=0.02)
+GOOD = RunResult(
+    "fig87",
+    "bintree",
+    "solved",
+    5,
+    path_length_m=4.6,
+    optimal_length_m=4.4,
+    ratio=4.6 / 4.4,
+    plan_ms_median=2.0,
+    min_clearance_m=0.01,
+    sim_status="reached",
+)
+OTHER = RunResult(
+    "fig93",
+    "bintree",
+    "solved",
+    4,
+    path_length_m=5.0,
+    optimal_length_m=5.0,
+    ratio=1.0,
+    plan_ms_median=2.0,
+    min_clearance_m=0.02,
+)
 
 
 def _write(path, rows):
@@ -26,15 +45,18 @@ def _write(path, rows):
     return path
 
 
-@pytest.mark.parametrize("changes, reason", [
-    (dict(ratio=None), "solved but no ratio"),
-    (dict(ratio=float("nan")), "solved but no ratio"),
-    (dict(ratio=float("nan"), path_length_m=None), "solved but no path_length_m"),
-    (dict(min_clearance_m=None), "solved but no min_clearance_m"),
-    (dict(min_clearance_m=float("nan")), "solved but no min_clearance_m"),
-    (dict(min_clearance_m=-0.05, collides=False), "path now collides"),
-    (dict(path_length_m=5.5), "ratio 1.0455 -> 1.2500"),  # the stored ratio is the old one
-])
+@pytest.mark.parametrize(
+    "changes, reason",
+    [
+        (dict(ratio=None), "solved but no ratio"),
+        (dict(ratio=float("nan")), "solved but no ratio"),
+        (dict(ratio=float("nan"), path_length_m=None), "solved but no path_length_m"),
+        (dict(min_clearance_m=None), "solved but no min_clearance_m"),
+        (dict(min_clearance_m=float("nan")), "solved but no min_clearance_m"),
+        (dict(min_clearance_m=-0.05, collides=False), "path now collides"),
+        (dict(path_length_m=5.5), "ratio 1.0455 -> 1.2500"),  # the stored ratio is the old one
+    ],
+)
 def test_blind_spots_fail(changes, reason):
     result = compare([GOOD, OTHER], [dataclasses.replace(GOOD, **changes), OTHER])
     assert result.failed, format_report(result)
@@ -67,8 +89,11 @@ def test_duplicate_rows_are_refused(tmp_path, capsys, where):
     twice = _write(tmp_path / "twice.csv", [bad, OTHER, GOOD])  # the failing copy first
     with pytest.raises(GateInputError, match="rows 2 and 4"):
         compare([GOOD, OTHER], [bad, OTHER, GOOD]) if where == "results" else compare([bad, OTHER, GOOD], [GOOD])
-    args = ["check", str(twice), "--baseline", str(base)] if where == "results" else \
-        ["check", str(base), "--baseline", str(twice)]
+    args = (
+        ["check", str(twice), "--baseline", str(base)]
+        if where == "results"
+        else ["check", str(base), "--baseline", str(twice)]
+    )
     capsys.readouterr()
     assert main(args) == 2
     err = capsys.readouterr().err.strip()
@@ -96,8 +121,14 @@ def test_time_gate_ignores_noise_and_catches_a_slower_planner():
     assert sum(1 for r in noisy.rows if r.time_factor > 1.5) >= 10  # rows past the factor: noise
     assert not noisy.failed, format_report(noisy)
     base, new = _timed_rows(400, rng, factor=2.0)
-    slower = compare(base, [r if r.planner == "bintree" else dataclasses.replace(r, plan_ms_median=b.plan_ms_median)
-                            for r, b in zip(new, base)], time_factor=1.5)
+    slower = compare(
+        base,
+        [
+            r if r.planner == "bintree" else dataclasses.replace(r, plan_ms_median=b.plan_ms_median)
+            for r, b in zip(new, base)
+        ],
+        time_factor=1.5,
+    )
     assert slower.failed and [t.planner for t in slower.slower] == ["bintree"]
     assert not slower.failures  # no row fails on its own
     text = format_report(slower)

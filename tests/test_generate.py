@@ -60,8 +60,24 @@ def test_bad_arguments():
 
 def test_command_writes_identical_files(tmp_path):
     for out in ("a", "b"):
-        assert main(["generate", "--count", "3", "--obstacles", "5-20", "--clusters", "1",
-                     "--seed", "4", "--out", str(tmp_path / out)]) == 0
+        assert (
+            main(
+                [
+                    "generate",
+                    "--count",
+                    "3",
+                    "--obstacles",
+                    "5-20",
+                    "--clusters",
+                    "1",
+                    "--seed",
+                    "4",
+                    "--out",
+                    str(tmp_path / out),
+                ]
+            )
+            == 0
+        )
     files_a = sorted(p.name for p in (tmp_path / "a").iterdir())
     assert len(files_a) == 3
     for name in files_a:

@@ -23,7 +23,9 @@ limit = st.one_of(st.floats(-1.0, 8.0, allow_nan=False), st.just(0.0))
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.tuples(point, point), min_size=1, max_size=6), st.lists(st.tuples(point, limit), min_size=1, max_size=6))
+@given(
+    st.lists(st.tuples(point, point), min_size=1, max_size=6), st.lists(st.tuples(point, limit), min_size=1, max_size=6)
+)
 def test_scalar_and_vector_kernels_agree(segments, disks):
     a = np.array([s[0] for s in segments])
     b = np.array([s[1] for s in segments])
@@ -34,8 +36,16 @@ def test_scalar_and_vector_kernels_agree(segments, disks):
     for k in range(len(a)):
         dx, dy = float(b[k, 0] - a[k, 0]), float(b[k, 1] - a[k, 1])
         for n in range(len(centres)):
-            scalar = segment_enters_disk(float(a[k, 0]), float(a[k, 1]), dx, dy, dx * dx + dy * dy,
-                                         float(centres[n, 0]), float(centres[n, 1]), float(limits[n]))
+            scalar = segment_enters_disk(
+                float(a[k, 0]),
+                float(a[k, 1]),
+                dx,
+                dy,
+                dx * dx + dy * dy,
+                float(centres[n, 0]),
+                float(centres[n, 1]),
+                float(limits[n]),
+            )
             assert scalar == bool(mask[k, n])
 
 

@@ -44,10 +44,22 @@ def test_small_input_round_trips(tmp_path, capsys):
     [
         (SMALL_OBSTACLES + "3\t1\t1\n", SMALL_QUERIES, r"circle_obstacles.txt: line 5: expected 'id x y r'"),
         (SMALL_OBSTACLES + "3\t1\tx\t1\n", SMALL_QUERIES, r"circle_obstacles.txt: line 5: y: expected a number"),
-        (SMALL_OBSTACLES + "3\t1\t1\t-1\n", SMALL_QUERIES, r"circle_obstacles.txt: line 5: r: radius must not be negative"),
+        (
+            SMALL_OBSTACLES + "3\t1\t1\t-1\n",
+            SMALL_QUERIES,
+            r"circle_obstacles.txt: line 5: r: radius must not be negative",
+        ),
         (SMALL_OBSTACLES + "3\t1\t1\tnan\n", SMALL_QUERIES, r"circle_obstacles.txt: line 5: r: must be finite"),
-        (SMALL_OBSTACLES, SMALL_QUERIES + "2\tstart:\t1\t1\n", r"circle_queries.txt: line 5: query 2 has a start but no goal"),
-        (SMALL_OBSTACLES, SMALL_QUERIES + "1\tgoal:\t1\t1\n", r"circle_queries.txt: line 5: query 1 has a second goal \(first on line 4\)"),
+        (
+            SMALL_OBSTACLES,
+            SMALL_QUERIES + "2\tstart:\t1\t1\n",
+            r"circle_queries.txt: line 5: query 2 has a start but no goal",
+        ),
+        (
+            SMALL_OBSTACLES,
+            SMALL_QUERIES + "1\tgoal:\t1\t1\n",
+            r"circle_queries.txt: line 5: query 1 has a second goal \(first on line 4\)",
+        ),
         (SMALL_OBSTACLES, SMALL_QUERIES + "2\tbegin:\t1\t1\n", r"circle_queries.txt: line 5: expected 'id start: x y'"),
         (SMALL_OBSTACLES, "", r"circle_queries.txt: \(file\): no queries found"),
     ],

@@ -24,15 +24,18 @@ from archie_sim.scenario.import_ros_map import (
 DATA = Path(__file__).resolve().parent / "data" / "ros_maps"
 
 
-def write_map(folder: Path, occupied: np.ndarray, name: str = "room", resolution: float = 0.05,
-              origin=(0.0, 0.0)) -> Path:
+def write_map(
+    folder: Path, occupied: np.ndarray, name: str = "room", resolution: float = 0.05, origin=(0.0, 0.0)
+) -> Path:
     """A PGM (occupied black, free white, row 0 on top) and its map_server YAML."""
     folder.mkdir(parents=True, exist_ok=True)
     pixels = np.where(occupied, 0, 254).astype(np.uint8)
     Image.fromarray(pixels).save(folder / f"{name}.pgm")
     path = folder / f"{name}.yaml"
-    path.write_text(f"image: {name}.pgm\nresolution: {resolution}\norigin: [{origin[0]}, {origin[1]}, 0.0]\n"
-                    "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    path.write_text(
+        f"image: {name}.pgm\nresolution: {resolution}\norigin: [{origin[0]}, {origin[1]}, 0.0]\n"
+        "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
     return path
 
 
@@ -95,8 +98,11 @@ def test_schema_1_files_are_unchanged(tmp_path):
         (lambda t: t.replace("  file: maps/room.yaml", "  file: maps/none.yaml"), "map.file", "no such map file"),
         (lambda t: t.replace("  file: maps/room.yaml", "  path: maps/room.yaml"), "map.path", "unknown key"),
         (lambda t: t.replace("  file: maps/room.yaml", "  unknown: free"), "map.file", "missing required key"),
-        (lambda t: t.replace("  file: maps/room.yaml", "  file: maps/room.yaml\n  unknown: maybe"), "map.unknown",
-         "expected occupied or free"),
+        (
+            lambda t: t.replace("  file: maps/room.yaml", "  file: maps/room.yaml\n  unknown: maybe"),
+            "map.unknown",
+            "expected occupied or free",
+        ),
         (lambda t: t.replace("map:\n  file: maps/room.yaml", "map: maps/room.yaml"), "map", "expected a mapping"),
         (lambda t: t.replace("start: [1.0, 1.0]", "start: [-0.5, 1.0]"), "start", "outside the map's extent"),
         (lambda t: t.replace("goal: [4.0, 4.0]", "goal: [4.0, 5.01]"), "goal", "outside the map's extent"),
@@ -115,8 +121,9 @@ def test_a_broken_map_is_named_with_the_scenario(mapped):
     yaml_path.write_text(yaml_path.read_text().replace("resolution: 0.05", "resolution: 0"))
     with pytest.raises(ScenarioError) as info:
         load_scenario(mapped)
-    assert str(info.value) == (f"{mapped}: map.file: {yaml_path}: resolution: must be positive (metres per pixel), "
-                               "got 0.0")
+    assert str(info.value) == (
+        f"{mapped}: map.file: {yaml_path}: resolution: must be positive (metres per pixel), got 0.0"
+    )
 
 
 def test_many_scenarios_on_one_map_read_it_once(tmp_path, monkeypatch):
@@ -218,13 +225,27 @@ def test_start_and_goal_are_drawn_in_one_room(tmp_path):
 def test_given_queries_are_checked_with_a_reason(tmp_path, capsys):
     map_path = write_map(tmp_path / "maps", room(split=True, pillar=False))
     out = tmp_path / "out"
-    args = ["import", "ros-map", str(map_path), "--out", str(out), "--min-distance", "1",
-            "--query", "1,1,1,4",        # valid: both in the left room
-            "--query", "1,1,4,4",        # across the wall
-            "--query", "0.1,1,1,4",      # start 0.05 m from the outer wall
-            "--query", "1,1,1,1.5",      # too close together
-            "--query", "1,1,1,7",        # goal outside the map
-            "--query", "0.27,1,1,4"]     # start 0.22 m from the wall: beyond the inflation, not its margin
+    args = [
+        "import",
+        "ros-map",
+        str(map_path),
+        "--out",
+        str(out),
+        "--min-distance",
+        "1",
+        "--query",
+        "1,1,1,4",  # valid: both in the left room
+        "--query",
+        "1,1,4,4",  # across the wall
+        "--query",
+        "0.1,1,1,4",  # start 0.05 m from the outer wall
+        "--query",
+        "1,1,1,1.5",  # too close together
+        "--query",
+        "1,1,1,7",  # goal outside the map
+        "--query",
+        "0.27,1,1,4",
+    ]  # start 0.22 m from the wall: beyond the inflation, not its margin
     assert main(args) == 0
     captured = capsys.readouterr()
     assert "wrote 1 scenarios" in captured.out
@@ -234,8 +255,10 @@ def test_given_queries_are_checked_with_a_reason(tmp_path, capsys):
     assert "--query 3 (0.1,1,1,4): start (0.1, 1) lies 0.050 m from an occupied cell" in lines[1]
     assert "--query 4 (1,1,1,1.5): start and goal are 0.500 m apart (at least 1 m needed)" in lines[2]
     assert "--query 5 (1,1,1,7): goal (1, 7) lies outside the map's extent" in lines[3]
-    assert "--query 6 (0.27,1,1,4): start (0.27, 1) lies 0.220 m from an occupied cell or the map's edge " \
-           "(at least 0.250 m needed)" in lines[4]
+    assert (
+        "--query 6 (0.27,1,1,4): start (0.27, 1) lies 0.220 m from an occupied cell or the map's edge "
+        "(at least 0.250 m needed)" in lines[4]
+    )
     assert load_scenario(out / "room-q000.yaml").goal == (1.0, 4.0)
 
 
@@ -245,8 +268,14 @@ def test_a_query_inside_a_planning_disk_of_the_circle_model_is_refused(tmp_path)
     map_path = write_map(tmp_path / "maps", room(pillar=False))
     rejected = []
     with pytest.raises(ScenarioError, match="no valid start/goal pair"):
-        import_ros_map(map_path, tmp_path / "out", queries_given=[(0.36, 2.5, 2.5, 2.5), (0.31, 2.0, 3.0, 3.0)],
-                       tolerance=0.3, min_distance=0.5, on_reject=rejected.append)
+        import_ros_map(
+            map_path,
+            tmp_path / "out",
+            queries_given=[(0.36, 2.5, 2.5, 2.5), (0.31, 2.0, 3.0, 3.0)],
+            tolerance=0.3,
+            min_distance=0.5,
+            on_reject=rejected.append,
+        )
     assert len(rejected) == 2
     assert all("lies inside the planning disk of circle" in line for line in rejected), rejected
 
@@ -294,8 +323,10 @@ def test_ros_map_options_do_not_apply_to_ompl_circles(tmp_path, capsys):
 
 def test_tb3_sandbox_imports_and_plans(tmp_path, capsys):
     out = tmp_path / "tb3"
-    assert main(["import", "ros-map", str(DATA / "tb3_sandbox.yaml"), "--out", str(out), "--queries", "4",
-                 "--seed", "1"]) == 0
+    assert (
+        main(["import", "ros-map", str(DATA / "tb3_sandbox.yaml"), "--out", str(out), "--queries", "4", "--seed", "1"])
+        == 0
+    )
     assert "wrote 4 scenarios" in capsys.readouterr().out
     assert main(["plan", str(out), "--planner", "optimal", "--json"]) == 0
     import json

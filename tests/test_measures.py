@@ -29,9 +29,12 @@ def test_narrowest_of_several_gaps_and_far_pairs_do_not_count():
     # a wide gate at x=2 (gap 2.2), a narrow one at x=5 (gap 0.6), and a tight pair at x=8
     # that lies entirely above the path (not passed between)
     obstacles = [
-        (2.0, 1.5, 0.4), (2.0, -1.5, 0.4),
-        (5.0, 0.6, 0.3), (5.0, -0.6, 0.3),
-        (8.0, 1.0, 0.3), (8.0, 1.7, 0.3),
+        (2.0, 1.5, 0.4),
+        (2.0, -1.5, 0.4),
+        (5.0, 0.6, 0.3),
+        (5.0, -0.6, 0.3),
+        (8.0, 1.0, 0.3),
+        (8.0, 1.7, 0.3),
     ]
     gap, pair = narrowest_gap([Segment((0, 0), (10, 0))], obstacles)
     assert gap == pytest.approx(1.2 - 0.6)
@@ -62,9 +65,7 @@ def test_arc_that_wraps_past_a_neighbour():
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.lists(
-        st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(0.05, 0.5)), min_size=2, max_size=8
-    ),
+    st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(0.05, 0.5)), min_size=2, max_size=8),
     st.lists(st.tuples(st.floats(-6, 6), st.floats(-6, 6)), min_size=2, max_size=6),
 )
 def test_polyline_gap_matches_shapely(obstacles, points):

@@ -45,8 +45,14 @@ def squares_to_cover(occupied, resolution, origin):
                 for r, c in ((row - 1, col), (row + 1, col), (row, col - 1), (row, col + 1))
             )
             if free_neighbour:
-                out.append((ox + col * resolution, oy + (h - 1 - row) * resolution,
-                            ox + (col + 1) * resolution, oy + (h - row) * resolution))
+                out.append(
+                    (
+                        ox + col * resolution,
+                        oy + (h - 1 - row) * resolution,
+                        ox + (col + 1) * resolution,
+                        oy + (h - row) * resolution,
+                    )
+                )
     return np.array(out).reshape(-1, 4)
 
 
@@ -96,7 +102,7 @@ def boundary_like(occ):
     near = np.zeros_like(occ)
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):
-            near |= free[1 + dr:1 + dr + h, 1 + dc:1 + dc + w]
+            near |= free[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
     return occ & near
 
 
@@ -139,11 +145,11 @@ def grids(draw):
             if draw(st.booleans()):
                 r = draw(st.integers(0, h - 1))
                 c0 = draw(st.integers(0, w - 1))
-                occ[r, c0:draw(st.integers(c0 + 1, w))] = True
+                occ[r, c0 : draw(st.integers(c0 + 1, w))] = True
             else:
                 c = draw(st.integers(0, w - 1))
                 r0 = draw(st.integers(0, h - 1))
-                occ[r0:draw(st.integers(r0 + 1, h)), c] = True
+                occ[r0 : draw(st.integers(r0 + 1, h)), c] = True
     elif kind == "cells":
         for _ in range(draw(st.integers(1, 4))):
             occ[draw(st.integers(0, h - 1)), draw(st.integers(0, w - 1))] = True
@@ -189,7 +195,7 @@ def test_naive_cover_is_safe_and_has_one_circle_per_boundary_cell(grid, resoluti
 )
 def test_distance_transforms_match_brute_force(shape, density, seed, t_sq):
     mask = np.random.default_rng(seed).random(shape) < density
-    ii, jj = np.mgrid[0:shape[0], 0:shape[1]]
+    ii, jj = np.mgrid[0 : shape[0], 0 : shape[1]]
     sites = np.argwhere(mask)
     if sites.size:
         brute = ((ii[..., None] - sites[:, 0]) ** 2 + (jj[..., None] - sites[:, 1]) ** 2).min(axis=-1)

@@ -21,8 +21,22 @@ def _results(folder):
             RunResult("a", "optimal", "solved", 2, 5.0, 5.0, 1.0, 2.0, 1.5, 3, 4, 0.0, False),
             RunResult("a", "ompl-rrtstar:time_limit=0.05", "solved", 2, 5.5, 5.0, 1.1, 60.0, 55.0, 1, 6, -0.01, True),
             RunResult("b", "optimal", "solved", 1, 3.0, 3.0, 1.0, 1.0, 1.0, 1, 3, 0.2, False),
-            RunResult("b", "ompl-rrtstar:time_limit=0.05", "limit", 1, None, 3.0, None, 50.0, 50.0, 1, 0, None, False,
-                      error="no exact solution"),
+            RunResult(
+                "b",
+                "ompl-rrtstar:time_limit=0.05",
+                "limit",
+                1,
+                None,
+                3.0,
+                None,
+                50.0,
+                50.0,
+                1,
+                0,
+                None,
+                False,
+                error="no exact solution",
+            ),
         ],
     )
     return path
@@ -36,12 +50,21 @@ def test_one_experiment_per_results_file(tmp_path):
     out = export_ompl_db(_results(tmp_path / "sweep"), tmp_path / "r.db")
     db = sqlite3.connect(out)
     tables = {name for (name,) in _rows(db, "SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
-    assert {"experiments", "plannerConfigs", "enums", "runs", "progress", "bestPlannerConfigs",
-            "bestPlannerConfigsPerExperiment"} <= tables
+    assert {
+        "experiments",
+        "plannerConfigs",
+        "enums",
+        "runs",
+        "progress",
+        "bestPlannerConfigs",
+        "bestPlannerConfigsPerExperiment",
+    } <= tables
     experiments = _rows(db, "SELECT name, runcount, timelimit, version FROM experiments")
     assert experiments == [("sweep", 2, 0.05, f"archie-sim {archie_sim.__version__}")]
     assert _rows(db, "SELECT name, settings FROM plannerConfigs ORDER BY id") == [
-        ("optimal", ""), ("ompl-rrtstar:time_limit=0.05", "time_limit = 0.05;")]
+        ("optimal", ""),
+        ("ompl-rrtstar:time_limit=0.05", "time_limit = 0.05;"),
+    ]
     runs = _rows(
         db,
         "SELECT plannerConfigs.name, e.description, time, solved, solution_length, solution_clearance, "
@@ -110,5 +133,12 @@ def test_schema_matches_what_ompls_script_builds_from_a_log(tmp_path):
     for table in ("experiments", "plannerConfigs", "enums", "progress"):
         assert columns(ours, table) == columns(reference, table), table
     reference_runs = columns(reference, "runs")
-    assert [name for name, _ in reference_runs] == ["id", "experimentid", "plannerid", "time", "solved", "solution_length"]
+    assert [name for name, _ in reference_runs] == [
+        "id",
+        "experimentid",
+        "plannerid",
+        "time",
+        "solved",
+        "solution_length",
+    ]
     assert set(reference_runs) <= set(columns(ours, "runs"))  # same names, same types

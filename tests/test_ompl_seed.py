@@ -43,8 +43,9 @@ def test_counted_iterations_are_reproducible_in_and_across_processes(repo_root):
         _solve(name, seed=7)  # other solves in between: the seed is set again before every solve
     again = {name: _solve(name) for name in COUNTED}
     assert again == first
-    fresh = subprocess.run([sys.executable, "-c", SCRIPT, *COUNTED], cwd=repo_root, capture_output=True,
-                           text=True, timeout=600, check=True)
+    fresh = subprocess.run(
+        [sys.executable, "-c", SCRIPT, *COUNTED], cwd=repo_root, capture_output=True, text=True, timeout=600, check=True
+    )
     assert json.loads(fresh.stdout) == first
     assert any(_solve(name, seed=7) != first[name] for name in COUNTED)  # the seed is used
 

@@ -92,8 +92,10 @@ def pyvisgraph_length(problem: Problem, rings):
 
 
 def extremitypathfinder_length(problem: Problem, rings):
-    epf = pytest.importorskip("extremitypathfinder", reason="extremitypathfinder is not installed (it needs "
-                              "numpy < 2): run tests/crosscheck_epf.sh")
+    epf = pytest.importorskip(
+        "extremitypathfinder",
+        reason="extremitypathfinder is not installed (it needs numpy < 2): run tests/crosscheck_epf.sh",
+    )
     env = epf.PolygonEnvironment()
     box = 20.0
     env.store([(-box, -box), (box, -box), (box, box), (-box, box)], rings, validate=True)

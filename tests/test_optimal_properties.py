@@ -131,7 +131,7 @@ def grid_path_length(problem: Problem, spacing: float = 0.35) -> float | None:
         vis = near[free(np.repeat(end[None, :], len(near), axis=0), nodes[near])]
         pairs = np.vstack([pairs, np.column_stack([np.full(len(vis), end_id), vis])])
         ok = np.concatenate([ok, np.ones(len(vis), dtype=bool)])
-    for (a, b) in pairs[ok].tolist():
+    for a, b in pairs[ok].tolist():
         w = float(np.hypot(*(points[a] - points[b])))
         edges.setdefault(a, []).append((b, w))
         edges.setdefault(b, []).append((a, w))

@@ -43,7 +43,12 @@ def test_cell_is_free_only_when_its_whole_square_is_outside():
     # the four cells touching the origin are blocked; so are the edge-adjacent ones whose
     # nearest point is at distance exactly 1 (not farther than R); corners are free
     expected = np.array(
-        [[True, False, False, True], [False, False, False, False], [False, False, False, False], [True, False, False, True]]
+        [
+            [True, False, False, True],
+            [False, False, False, False],
+            [False, False, False, False],
+            [True, False, False, True],
+        ]
     )
     np.testing.assert_array_equal(free, expected)
 

@@ -84,15 +84,24 @@ def test_unknown_planner_and_parameter_messages():
     with pytest.raises(PlannerError, match=r"^unknown planner 'bintre'; did you mean 'bintree'\?"):
         registry.make("bintre")
     if "bintree" in PLANNERS:
-        with pytest.raises(PlannerError, match=r"^planner 'bintree' has no parameter 'max_node'; did you mean 'max_nodes'\?"):
+        with pytest.raises(
+            PlannerError, match=r"^planner 'bintree' has no parameter 'max_node'; did you mean 'max_nodes'\?"
+        ):
             registry.make("bintree", max_node=3)
 
 
 def test_missing_dependency_says_how_to_install(monkeypatch):
-    spec = registry.PlannerSpec("needs-x", "planner.optimal:OptimalPlanner", "test", requires=("no_such_module_x",),
-                                install_hint='pip install -e ".[x]"')
+    spec = registry.PlannerSpec(
+        "needs-x",
+        "planner.optimal:OptimalPlanner",
+        "test",
+        requires=("no_such_module_x",),
+        install_hint='pip install -e ".[x]"',
+    )
     monkeypatch.setitem(registry.SPECS, "needs-x", spec)
-    with pytest.raises(PlannerError, match=r"needs no_such_module_x, which is not installed: pip install -e \"\.\[x\]\""):
+    with pytest.raises(
+        PlannerError, match=r"needs no_such_module_x, which is not installed: pip install -e \"\.\[x\]\""
+    ):
         registry.make("needs-x")
     assert "needs-x" not in registry.available()
 

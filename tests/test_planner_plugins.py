@@ -34,7 +34,7 @@ BROKEN = {
     "dup": "archie_tiny_planner_broken:DUPLICATE",  # takes the name of a built-in planner
     "badname": "archie_tiny_planner_broken:BAD_NAME",  # a spec that fails validation
 }
-BROKEN_MODULE = '''
+BROKEN_MODULE = """
 from planner.registry import PlannerSpec
 
 DUPLICATE = PlannerSpec("optimal", "archie_tiny_planner:TinyPlanner", "takes a built-in's name")
@@ -43,7 +43,7 @@ BAD_NAME = PlannerSpec("bad name", "archie_tiny_planner:TinyPlanner", "a space i
 
 def make_raising():
     raise RuntimeError("this plug-in is broken")
-'''
+"""
 
 
 def _write_dist(site: Path, name: str, version: str, entry_points: dict[str, str]) -> None:
@@ -98,8 +98,15 @@ def _env(site: Path) -> dict[str, str]:
 
 
 def _archie_sim(site: Path, *args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "archie_sim", *args], check=False, env=_env(site), cwd=cwd,
-                          capture_output=True, text=True, timeout=240)
+    return subprocess.run(
+        [sys.executable, "-m", "archie_sim", *args],
+        check=False,
+        env=_env(site),
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
 
 
 # ---------------------------------------------------------------- discovery
@@ -151,8 +158,10 @@ def test_broken_plugins_warn_one_line_each_and_are_skipped(broken_site, capsys):
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == len(BROKEN), lines
     for line, (name, value) in zip(lines, sorted(BROKEN.items())):
-        assert line.startswith(f"archie-sim: warning: planner plug-in entry point '{name} = {value}' "
-                               "(package archie-broken-plugins 0.2) skipped: "), line
+        assert line.startswith(
+            f"archie-sim: warning: planner plug-in entry point '{name} = {value}' "
+            "(package archie-broken-plugins 0.2) skipped: "
+        ), line
     by_name = dict(zip(sorted(BROKEN), lines))
     assert by_name["gone"].endswith("ModuleNotFoundError: No module named 'no_such_plugin_module_x'")
     assert by_name["text"].endswith("loads to str, not a PlannerSpec or a callable returning one")
@@ -203,9 +212,26 @@ def test_the_plugin_meets_the_contract(tiny_site, seed_scenarios):
 def test_the_contract_test_runs_over_plugins(tmp_path):
     site = install_tiny(tmp_path / "site")
     process = subprocess.run(
-        [sys.executable, "-m", "pytest", str(REPO / "tests" / "test_planner_contract.py"), "-v", "-k", "tiny",
-         "-p", "no:cacheprovider", "-o", "addopts="],
-        check=False, env=_env(site), cwd=REPO, capture_output=True, text=True, timeout=240)
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            str(REPO / "tests" / "test_planner_contract.py"),
+            "-v",
+            "-k",
+            "tiny",
+            "-p",
+            "no:cacheprovider",
+            "-o",
+            "addopts=",
+        ],
+        check=False,
+        env=_env(site),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert process.returncode == 0, process.stdout[-3000:] + process.stderr[-2000:]
     for name in PLUGIN_NAMES:
         passed = [line for line in process.stdout.splitlines() if f"[{name}] PASSED" in line]
@@ -234,15 +260,30 @@ def test_archie_sim_plan_with_a_plugin(tmp_path, repo_root):
     process = _archie_sim(site, "plan", fig93, "--planner", "tiny-mad")
     assert process.returncode == 2
     assert process.stderr.splitlines()[-1].startswith(
-        "archie-sim plan: unknown planner 'tiny-mad'; did you mean 'tiny-made'?")
+        "archie-sim plan: unknown planner 'tiny-mad'; did you mean 'tiny-made'?"
+    )
 
 
 def test_a_sweep_row_from_a_plugin(tmp_path, repo_root):
     site = install_tiny(tmp_path / "site")
     out = tmp_path / "sweep"
     fig93 = str(repo_root / "scenarios" / "seed" / "fig93.yaml")
-    process = _archie_sim(site, "sweep", fig93, "--planners", "tiny,optimal", "--no-sim", "--repeats", "1",
-                          "--jobs", "1", "--plots", "none", "--out", str(out))
+    process = _archie_sim(
+        site,
+        "sweep",
+        fig93,
+        "--planners",
+        "tiny,optimal",
+        "--no-sim",
+        "--repeats",
+        "1",
+        "--jobs",
+        "1",
+        "--plots",
+        "none",
+        "--out",
+        str(out),
+    )
     assert process.returncode == 0, process.stderr[-3000:]
     with open(out / "results.csv", newline="") as handle:
         rows = {row["planner"]: row for row in csv.DictReader(handle)}
@@ -309,8 +350,15 @@ def test_a_registered_planner_runs_in_a_sweep(monkeypatch, repo_root, tmp_path):
     from archie_sim.api import sweep
 
     monkeypatch.setattr(registry, "SPECS", dict(registry.SPECS))
-    registry.register(PlannerSpec("mine-straight", "planner.testing:StraightPlanner", "test", safe=False,
-                                  complete=False))
-    frame = sweep(repo_root / "scenarios" / "seed" / "fig93.yaml", planners="mine-straight",
-                  out=tmp_path / "sweep", repeats=1, jobs=1, progress=False)  # a spawned worker
+    registry.register(
+        PlannerSpec("mine-straight", "planner.testing:StraightPlanner", "test", safe=False, complete=False)
+    )
+    frame = sweep(
+        repo_root / "scenarios" / "seed" / "fig93.yaml",
+        planners="mine-straight",
+        out=tmp_path / "sweep",
+        repeats=1,
+        jobs=1,
+        progress=False,
+    )  # a spawned worker
     assert list(zip(frame.planner, frame.status, frame.collides)) == [("mine-straight", "solved", True)]

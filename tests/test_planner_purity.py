@@ -27,6 +27,7 @@ def test_importing_every_planner_module_loads_only_allowed_packages():
 
 def _imports(tree: ast.AST):
     """(top-level module name, line, inside a function) of every absolute import in `tree`."""
+
     def walk(node, in_function):
         for child in ast.iter_child_nodes(node):
             inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))

@@ -28,12 +28,21 @@ class _Sources(html.parser.HTMLParser):
 def swept(tmp_path_factory, repo_root):
     from archie_sim.scenario import save_scenario
     from archie_sim.scenario.generate import generate_scenarios
+
     root = tmp_path_factory.mktemp("report")
     for scenario in generate_scenarios(2, 6, clusters=1, seed=11):
         save_scenario(scenario, root / "maps" / f"{scenario.name}.yaml")
     shutil.copy(repo_root / "scenarios" / "seed" / "fig87.yaml", root / "maps" / "fig87.yaml")
-    options = SweepOptions(paths=(str(root / "maps"),), planners=("bintree", "optimal"), out=root / "out",
-                           simulate=False, repeats=1, jobs=2, tree=True, plots="all")
+    options = SweepOptions(
+        paths=(str(root / "maps"),),
+        planners=("bintree", "optimal"),
+        out=root / "out",
+        simulate=False,
+        repeats=1,
+        jobs=2,
+        tree=True,
+        plots="all",
+    )
     run_sweep(options, report=lambda s, **k: write_report(s, stream=io.StringIO(), **k), stream=io.StringIO())
     return root / "out"
 
@@ -68,11 +77,24 @@ def test_report_command_redraws_from_files(swept, capsys):
 
 
 def test_summary_counts_failures_honestly():
-    rows = [RunResult(f"s{i}", "p", "solved", 3, optimal_length_m=1.0, ratio=1.0 + i / 100, plan_ms_median=1.0)
-            for i in range(9)]
+    rows = [
+        RunResult(f"s{i}", "p", "solved", 3, optimal_length_m=1.0, ratio=1.0 + i / 100, plan_ms_median=1.0)
+        for i in range(9)
+    ]
     rows.append(RunResult("s9", "p", "aborted", 3, optimal_length_m=1.0, plan_ms_median=1.0))
-    rows.append(RunResult("s10", "p", "solved", 3, optimal_length_m=1.0, ratio=1.2, collides=True,
-                          sim_status="contact", sim_contacts=3))
+    rows.append(
+        RunResult(
+            "s10",
+            "p",
+            "solved",
+            3,
+            optimal_length_m=1.0,
+            ratio=1.2,
+            collides=True,
+            sim_status="contact",
+            sim_contacts=3,
+        )
+    )
     (summary,) = summarize(rows)
     assert summary.runs == 11 and summary.solved == 10 and summary.failures == "aborted=1"
     assert summary.collision_rate == pytest.approx(1 / 11) and summary.contact_rate == 1.0
@@ -83,8 +105,10 @@ def test_summary_counts_failures_honestly():
 def test_html_summary_marks_the_alarming_cells_by_column():
     from archie_sim.report.summary import html_summary
 
-    rows = [RunResult("s", "p", "aborted", 3, optimal_length_m=1.0),
-            RunResult("s", "q", "solved", 3, ratio=1.0, optimal_length_m=1.0, collides=True)]
+    rows = [
+        RunResult("s", "p", "aborted", 3, optimal_length_m=1.0),
+        RunResult("s", "q", "solved", 3, ratio=1.0, optimal_length_m=1.0, collides=True),
+    ]
     p_row, q_row = html_summary(summarize(rows)).splitlines()[1:3]
     assert p_row.count("class='bad'") == 1 and "<td class='bad'>0.0%</td><td>aborted=1</td>" in p_row
     assert q_row.count("class='bad'") == 1 and "<td>-</td><td class='bad'>100.0%</td>" in q_row

@@ -13,8 +13,10 @@ from archie_sim.scenario.ros_map import Cell, load_ros_map
 DATA = Path(__file__).resolve().parent / "data" / "ros_maps"
 # ../shared beside the checkout (/work/main), or beside the worktrees' folder (/work/wt/NAME)
 _HERE = Path(__file__).resolve()
-SHARED = next((p / "shared" / "data" / "ros_maps" for p in _HERE.parents[2:4] if (p / "shared").is_dir()),
-              _HERE.parents[2] / "shared" / "data" / "ros_maps")
+SHARED = next(
+    (p / "shared" / "data" / "ros_maps" for p in _HERE.parents[2:4] if (p / "shared").is_dir()),
+    _HERE.parents[2] / "shared" / "data" / "ros_maps",
+)
 F, O, U = Cell.FREE, Cell.OCCUPIED, Cell.UNKNOWN  # noqa: E741 - one letter each draws the test grids
 
 BASE = {"resolution": 0.05, "origin": [0.0, 0.0, 0.0], "negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196}

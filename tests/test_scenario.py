@@ -57,17 +57,47 @@ def test_round_trip_through_yaml():
         (lambda t: t.replace("margin:", "margn:"), "bad.yaml: robot.margn: unknown key; did you mean 'margin'?"),
         (lambda t: t.replace("[4.0, 0.0]", "[4.0]"), "bad.yaml: goal: expected a list [x, y] of 2 numbers, got [4.0]"),
         (lambda t: t.replace("[4.0, 0.0]", "[4.0, .nan]"), "bad.yaml: goal[1]: must be finite, got nan"),
-        (lambda t: t.replace("[1.0, 1.0, 0.5]", "[1.0, 1.0, -0.5]"), "bad.yaml: obstacles[0][2]: radius must not be negative, got -0.5"),
-        (lambda t: t.replace("[3.0, 0.0, 0.5]", "[3.0, inf, 0.5]"), "bad.yaml: obstacles[1][1]: expected a number, got str 'inf'"),
-        (lambda t: t.replace("[3.0, 0.0, 0.5]", "[3.0, .inf, 0.5]"), "bad.yaml: obstacles[1][1]: must be finite, got inf"),
-        (lambda t: t.replace("[3.0, 0.0, 0.5]", "[3.0, 0.0]"), "bad.yaml: obstacles[1]: expected a list [x, y, r] of 3 numbers, got [3.0, 0.0]"),
-        (lambda t: t.replace("hip_length: 0.3", "hip_length: wide"), "bad.yaml: robot.hip_length: expected a number, got str 'wide'"),
-        (lambda t: t.replace("hip_length: 0.3", "hip_length: -0.3"), "bad.yaml: robot.hip_length: must not be negative, got -0.3"),
-        (lambda t: t.replace("schema: 1", "schema: 3"), "bad.yaml: schema: unsupported schema 3 (this archie-sim reads schemas 1 and 2)"),
-        (lambda t: t.replace("name: fig87", "name: fig 87"), "bad.yaml: name: expected letters, digits, '-' or '_', got 'fig 87'"),
-        (lambda t: t.replace("start: [0.0, 0.0]", "start: [true, 0.0]"), "bad.yaml: start[0]: expected a number, got bool True"),
+        (
+            lambda t: t.replace("[1.0, 1.0, 0.5]", "[1.0, 1.0, -0.5]"),
+            "bad.yaml: obstacles[0][2]: radius must not be negative, got -0.5",
+        ),
+        (
+            lambda t: t.replace("[3.0, 0.0, 0.5]", "[3.0, inf, 0.5]"),
+            "bad.yaml: obstacles[1][1]: expected a number, got str 'inf'",
+        ),
+        (
+            lambda t: t.replace("[3.0, 0.0, 0.5]", "[3.0, .inf, 0.5]"),
+            "bad.yaml: obstacles[1][1]: must be finite, got inf",
+        ),
+        (
+            lambda t: t.replace("[3.0, 0.0, 0.5]", "[3.0, 0.0]"),
+            "bad.yaml: obstacles[1]: expected a list [x, y, r] of 3 numbers, got [3.0, 0.0]",
+        ),
+        (
+            lambda t: t.replace("hip_length: 0.3", "hip_length: wide"),
+            "bad.yaml: robot.hip_length: expected a number, got str 'wide'",
+        ),
+        (
+            lambda t: t.replace("hip_length: 0.3", "hip_length: -0.3"),
+            "bad.yaml: robot.hip_length: must not be negative, got -0.3",
+        ),
+        (
+            lambda t: t.replace("schema: 1", "schema: 3"),
+            "bad.yaml: schema: unsupported schema 3 (this archie-sim reads schemas 1 and 2)",
+        ),
+        (
+            lambda t: t.replace("name: fig87", "name: fig 87"),
+            "bad.yaml: name: expected letters, digits, '-' or '_', got 'fig 87'",
+        ),
+        (
+            lambda t: t.replace("start: [0.0, 0.0]", "start: [true, 0.0]"),
+            "bad.yaml: start[0]: expected a number, got bool True",
+        ),
         (lambda t: "- just\n- a list\n", "bad.yaml: (top level): expected a mapping of keys, got list"),
-        (lambda t: t.replace("goal: [4.0, 0.0]", "goal: [4.0, 0.0"), "bad.yaml: line 6: not valid YAML: expected ',' or ']', but got ':'"),
+        (
+            lambda t: t.replace("goal: [4.0, 0.0]", "goal: [4.0, 0.0"),
+            "bad.yaml: line 6: not valid YAML: expected ',' or ']', but got ':'",
+        ),
     ],
 )
 def test_bad_files_give_one_exact_line(edit, message):

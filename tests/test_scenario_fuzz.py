@@ -71,20 +71,29 @@ def test_every_special_file_kind(capsys, fuzz, tmp_path, kind):
 # hypothesis: documents of any shape, dumped to YAML
 
 _leaf = st.one_of(
-    st.none(), st.booleans(), st.integers(min_value=-(10**400), max_value=10**400),
-    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=120),
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(10**400), max_value=10**400),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=120),
 )
-_value = st.recursive(_leaf, lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=12), inner,
-                                                                                           max_size=4), max_leaves=30)
+_value = st.recursive(
+    _leaf,
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=12), inner, max_size=4),
+    max_leaves=30,
+)
 _point = st.lists(st.one_of(st.floats(allow_nan=False, min_value=-1e6, max_value=1e6), _leaf), min_size=0, max_size=4)
 _document = st.fixed_dictionaries(
     {},
     optional={
-        "schema": st.one_of(st.just(1), _leaf), "name": st.one_of(st.from_regex(r"[A-Za-z0-9_-]{1,20}", fullmatch=True),
-                                                                  _value),
-        "description": _value, "start": st.one_of(_point, _value), "goal": st.one_of(_point, _value),
+        "schema": st.one_of(st.just(1), _leaf),
+        "name": st.one_of(st.from_regex(r"[A-Za-z0-9_-]{1,20}", fullmatch=True), _value),
+        "description": _value,
+        "start": st.one_of(_point, _value),
+        "goal": st.one_of(_point, _value),
         "robot": st.one_of(st.fixed_dictionaries({}, optional={"hip_length": _leaf, "margin": _leaf}), _value),
-        "obstacles": st.one_of(st.lists(_point, max_size=6), _value), "extra": _value,
+        "obstacles": st.one_of(st.lists(_point, max_size=6), _value),
+        "extra": _value,
     },
 )
 

@@ -84,7 +84,8 @@ def test_a_long_name_and_a_long_key_are_bounded():
     message = one_problem("name: a\n" + "k" * 1000 + ": 1\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n")
     assert message.startswith("bad.yaml: " + "k" * 80 + "...: unknown key (allowed: ") and len(message) < 300
     assert one_problem("n:ame: a\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n").startswith(
-        "bad.yaml: 'n:ame': unknown key; did you mean 'name'?")
+        "bad.yaml: 'n:ame': unknown key; did you mean 'name'?"
+    )
 
 
 def test_an_impossible_date_is_one_line():
@@ -157,21 +158,28 @@ def test_file_larger_than_the_limit_is_not_read(tmp_path, capsys):
 
 
 def test_radii_that_overflow_once_inflated_name_the_file_and_validate_goes_on(tmp_path, capsys):
-    bad = write(tmp_path / "a.yaml", GOOD.format(name="a").replace("0.5]", "1.0e+308]")
-                + "robot: {hip_length: 1.7e+308, margin: 0}\n")
+    bad = write(
+        tmp_path / "a.yaml",
+        GOOD.format(name="a").replace("0.5]", "1.0e+308]") + "robot: {hip_length: 1.7e+308, margin: 0}\n",
+    )
     good = write(tmp_path / "b.yaml", GOOD.format(name="b"))
     code, out, err = validate(capsys, bad, good)
     assert code == 2
     # beyond the supported range (+-1e12 m) already as numbers
-    assert err == [f"{bad}: robot.hip_length: must be within +-1e+12 m, got 1.7e+308",
-                   f"{bad}: obstacles[0][2]: must be within +-1e+12 m, got 1e+308"]
+    assert err == [
+        f"{bad}: robot.hip_length: must be within +-1e+12 m, got 1.7e+308",
+        f"{bad}: obstacles[0][2]: must be within +-1e+12 m, got 1e+308",
+    ]
     assert out == f"{good}: ok: b, 1 obstacles\n"
-    wide = write(tmp_path / "c.yaml", GOOD.format(name="c").replace("0.5]", "9.0e+11]")
-                 + "robot: {hip_length: 4.0e+11, margin: 0}\n")
+    wide = write(
+        tmp_path / "c.yaml",
+        GOOD.format(name="c").replace("0.5]", "9.0e+11]") + "robot: {hip_length: 4.0e+11, margin: 0}\n",
+    )
     code, out, err = validate(capsys, wide, good)
     assert code == 2
-    assert err == [f"{wide}: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m "
-                   "exceeds 1e+12 m"]
+    assert err == [
+        f"{wide}: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m exceeds 1e+12 m"
+    ]
     assert out == f"{good}: ok: b, 1 obstacles\n"
 
 
@@ -223,8 +231,10 @@ def test_unreadable_folder(tmp_path, capsys, monkeypatch):
 # item 6: what users mean
 
 
-@pytest.mark.parametrize("text, value", [("1e6", 1e6), ("-2E+3", -2000.0), ("1.5e-3", 1.5e-3), ("1_0e1", 100.0),
-                                         (".5e1", 5.0), ("3", 3), ("1.0e+6", 1e6)])
+@pytest.mark.parametrize(
+    "text, value",
+    [("1e6", 1e6), ("-2E+3", -2000.0), ("1.5e-3", 1.5e-3), ("1_0e1", 100.0), (".5e1", 5.0), ("3", 3), ("1.0e+6", 1e6)],
+)
 @pytest.mark.parametrize("loader", ["FastLoader", "WordyLoader"])
 def test_exponent_without_dot_is_a_number(text, value, loader):
     data = yaml.load(f"x: {text}\ny: 1e6x\n", Loader=getattr(schema, loader))
@@ -298,8 +308,10 @@ def test_validate_reports_every_problem_one_line_each(tmp_path, capsys):
 
 
 def test_problems_beyond_the_cap_are_counted_on_one_line(tmp_path, capsys):
-    bad = write(tmp_path / "many.yaml", "name: a\nstart: [0, 0]\ngoal: [1, 0]\nobstacles:\n"
-                + "".join(f"  - [{i}, 0, -1]\n" for i in range(1000)))
+    bad = write(
+        tmp_path / "many.yaml",
+        "name: a\nstart: [0, 0]\ngoal: [1, 0]\nobstacles:\n" + "".join(f"  - [{i}, 0, -1]\n" for i in range(1000)),
+    )
     code, _, err = validate(capsys, bad)
     assert code == 2 and len(err) == schema.MAX_PROBLEMS + 1
     assert err[-1] == f"{bad}: (file): {1000 - schema.MAX_PROBLEMS} more problems not shown"
@@ -332,10 +344,12 @@ def test_a_map_yaml_bomb_or_fifo_is_one_line(tmp_path, capsys):
     bomb = write(tmp_path / "bomb-map.yaml", 'a: &a ["x","x","x"]\nb: &b [*a,*a,*a]\nimage: *b\n')
     os.mkfifo(tmp_path / "pipe-map.yaml")
     lines = []
-    for i, (map_file, expected) in enumerate([
-        ("bomb-map.yaml", f"map.file: {bomb}: line 2: not a scenario: YAML aliases (*a) are not allowed"),
-        ("pipe-map.yaml", "map.file: pipe-map.yaml: no such map file"),
-    ]):
+    for i, (map_file, expected) in enumerate(
+        [
+            ("bomb-map.yaml", f"map.file: {bomb}: line 2: not a scenario: YAML aliases (*a) are not allowed"),
+            ("pipe-map.yaml", "map.file: pipe-map.yaml: no such map file"),
+        ]
+    ):
         text = "schema: 2\n" + GOOD.format(name=f"s{i}") + f"map: {{file: {map_file}}}\n"
         scenario = write(tmp_path / f"s{i}.yaml", text)
         code, _, err = validate(capsys, scenario)

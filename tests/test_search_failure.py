@@ -14,7 +14,9 @@ from planner.problem import PlanStatus, Problem
 
 BLOCKED = Problem.from_disks([0.0, 0.0], [6.0, 0.3], [(3.0, 0.0, 1.0), (4.5, 1.5, 0.5)])
 ANGLES = np.linspace(0.0, 2 * math.pi, 12, endpoint=False)
-ENCLOSED = Problem.from_disks([0.0, 0.0], [6.0, 0.0], [(6.0 + 2.0 * math.cos(a), 2.0 * math.sin(a), 0.7) for a in ANGLES])
+ENCLOSED = Problem.from_disks(
+    [0.0, 0.0], [6.0, 0.0], [(6.0 + 2.0 * math.cos(a), 2.0 * math.sin(a), 0.7) for a in ANGLES]
+)
 
 
 def test_the_search_returns_typed_failures():

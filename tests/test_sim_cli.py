@@ -13,7 +13,6 @@ from archie_sim.sweep.folder import TRAJECTORY_DT
 pytestmark = pytest.mark.sim
 
 
-
 @pytest.fixture
 def short_scenario(tmp_path):
     """A 0.8 m walk past one obstacle: a few simulated seconds."""

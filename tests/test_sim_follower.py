@@ -44,9 +44,9 @@ def unicycle(follower, start, yaw, max_steps=200_000):
     return np.array(points), False
 
 
-polylines = st.lists(
-    st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=2, max_size=5
-).filter(lambda pts: all(math.dist(a, b) > 0.05 for a, b in zip(pts, pts[1:])))
+polylines = st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=2, max_size=5).filter(
+    lambda pts: all(math.dist(a, b) > 0.05 for a, b in zip(pts, pts[1:]))
+)
 
 
 @settings(max_examples=15, deadline=None)

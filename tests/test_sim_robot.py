@@ -55,12 +55,17 @@ def test_body_is_a_teenager():
 @given(st.floats(0.1, 10.0), st.floats(0.01, 1.0), st.floats(0.01, 2.0))
 def test_inertia_formulas_limits(mass, radius, length):
     # A capsule without its cylinder is a sphere.
-    assert astuple(robot.capsule_inertia(mass, radius, 0.0)) == pytest.approx(astuple(robot.sphere_inertia(mass, radius)))
+    assert astuple(robot.capsule_inertia(mass, radius, 0.0)) == pytest.approx(
+        astuple(robot.sphere_inertia(mass, radius))
+    )
     # A cube's moments are equal; a box's satisfy the triangle inequality.
     cube = robot.box_inertia(mass, length, length, length)
     assert cube.ixx == pytest.approx(cube.iyy) == pytest.approx(cube.izz) == pytest.approx(mass * length**2 / 6)
-    for inertia in (robot.box_inertia(mass, radius, length, 0.3), robot.capsule_inertia(mass, radius, length),
-                    robot.cylinder_inertia(mass, radius, length)):
+    for inertia in (
+        robot.box_inertia(mass, radius, length, 0.3),
+        robot.capsule_inertia(mass, radius, length),
+        robot.cylinder_inertia(mass, radius, length),
+    ):
         assert inertia.ixx + inertia.iyy >= inertia.izz - 1e-12
         assert inertia.ixx + inertia.izz >= inertia.iyy - 1e-12
     # A capsule holds more mass far from its centre than the cylinder of its length minus caps.

@@ -14,7 +14,9 @@ from archie_sim.sim.simulate import SimOutcome, simulate_plan
 
 pytestmark = pytest.mark.sim
 
-SEED_FILES = sorted(__import__("pathlib").Path(__file__).resolve().parents[1].joinpath("scenarios", "seed").glob("*.yaml"))
+SEED_FILES = sorted(
+    __import__("pathlib").Path(__file__).resolve().parents[1].joinpath("scenarios", "seed").glob("*.yaml")
+)
 
 
 def forward_reach(hip_length: float) -> float:
@@ -33,8 +35,16 @@ def test_outcome_has_exactly_the_fields_the_runner_reads():
     import dataclasses
 
     assert [f.name for f in dataclasses.fields(SimOutcome)] == [
-        "status", "contact_ticks", "first_contact_s", "min_clearance_m", "path_length_m",
-        "duration_s", "wall_s", "tracking_error_max_m", "trajectory", "message",
+        "status",
+        "contact_ticks",
+        "first_contact_s",
+        "min_clearance_m",
+        "path_length_m",
+        "duration_s",
+        "wall_s",
+        "tracking_error_max_m",
+        "trajectory",
+        "message",
     ]
 
 
@@ -89,11 +99,17 @@ def test_same_run_twice_gives_the_identical_trajectory():
         first = simulate_plan(scenario, path, follower=follower)
         second = simulate_plan(scenario, path, follower=follower)
         assert np.array_equal(first.trajectory, second.trajectory)
-        assert (first.status, first.contact_ticks, first.min_clearance_m) == (second.status, second.contact_ticks, second.min_clearance_m)
+        assert (first.status, first.contact_ticks, first.min_clearance_m) == (
+            second.status,
+            second.contact_ticks,
+            second.min_clearance_m,
+        )
 
 
 def test_culled_clearance_equals_the_every_tick_clearance():
-    scenario = Scenario(name="near", start=(0.0, 0.0), goal=(3.0, 0.0), obstacles=((1.0, 0.55, 0.3), (2.0, -0.6, 0.3), (5.0, 5.0, 1.0)))
+    scenario = Scenario(
+        name="near", start=(0.0, 0.0), goal=(3.0, 0.0), obstacles=((1.0, 0.55, 0.3), (2.0, -0.6, 0.3), (5.0, 5.0, 1.0))
+    )
     path = [(0.0, 0.0), (3.0, 0.0)]
     culled = simulate_plan(scenario, path)
     exact = simulate_plan(scenario, path, exact_every_tick=True)
@@ -166,7 +182,9 @@ def test_pure_pursuit_cuts_the_corner_and_says_so():
 
 
 def test_point_robot_loads_with_its_minimum_size():
-    scenario = Scenario(name="point", start=(0.0, 0.0), goal=(1.0, 0.0), hip_length=0.0, margin=0.0, obstacles=((1.0, 1.0, 0.5),))
+    scenario = Scenario(
+        name="point", start=(0.0, 0.0), goal=(1.0, 0.0), hip_length=0.0, margin=0.0, obstacles=((1.0, 1.0, 0.5),)
+    )
     sim = simulate_plan(scenario, [(0.0, 0.0), (1.0, 0.0)])
     assert sim.status == "reached"
     assert sim.min_clearance_m == pytest.approx(0.5 - robot.MIN_HIP_LENGTH / 2, abs=1e-3)

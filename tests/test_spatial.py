@@ -22,8 +22,9 @@ from planner.problem import TOL, Problem
 from planner.spatial import DiskGrid
 
 MARGIN = 1e-7  # metres: brute-force answers closer than this to a boundary are not judged
-SETTINGS = settings(max_examples=150, deadline=None,
-                    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
+SETTINGS = settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow]
+)
 
 # floats, and multiples of 0.5 m (cell corners and edges, where a traversal is most fragile)
 coordinate = st.floats(-6.0, 6.0, allow_nan=False, allow_infinity=False) | st.integers(-12, 12).map(lambda i: i / 2)
@@ -114,9 +115,9 @@ def test_walk_worked_examples():
 def test_walk_visits_every_crossed_cell_in_order_and_no_other(a, b, cell, origin):
     grid = DiskGrid(np.zeros((0, 2)), np.zeros(0), cell, origin)
     walk = list(grid.walk(a, b))
+
     def key(p):
         return math.floor((p[0] - origin[0]) / cell), math.floor((p[1] - origin[1]) / cell)
-
 
     assert walk[0] == key(a)
     on_edge = any(abs(v - round(v)) < 1e-9 for v in ((b[0] - origin[0]) / cell, (b[1] - origin[1]) / cell))
@@ -132,8 +133,13 @@ def test_walk_visits_every_crossed_cell_in_order_and_no_other(a, b, cell, origin
 
 # ---------------------------------------------------------------- DiskGrid.segment_blocker
 @SETTINGS
-@given(disks=st.lists(disk, max_size=40), a=point, b=point, cell=st.none() | st.floats(0.1, 4.0),
-       skip=st.sets(st.integers(0, 39), max_size=5))
+@given(
+    disks=st.lists(disk, max_size=40),
+    a=point,
+    b=point,
+    cell=st.none() | st.floats(0.1, 4.0),
+    skip=st.sets(st.integers(0, 39), max_size=5),
+)
 def test_segment_blocker_agrees_with_brute_force(disks, a, b, cell, skip):
     table = np.array(disks, dtype=float).reshape(-1, 3)
     grid = DiskGrid.build(table[:, :2], table[:, 2], cell)

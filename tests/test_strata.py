@@ -27,8 +27,12 @@ def straight(a, b):
 
 def test_difficulty_of_a_scenario_with_a_given_optimum():
     scenario = Scenario(
-        name="gate", start=(0.0, 0.0), goal=(4.0, 0.0),
-        obstacles=((2.0, 0.7, 0.2), (2.0, -0.7, 0.2)), hip_length=0.3, margin=0.05,
+        name="gate",
+        start=(0.0, 0.0),
+        goal=(4.0, 0.0),
+        obstacles=((2.0, 0.7, 0.2), (2.0, -0.7, 0.2)),
+        hip_length=0.3,
+        margin=0.05,
     )
     d = scenario_difficulty(scenario, straight((0, 0), (4, 0)))
     assert d.n_obstacles == 2
@@ -44,8 +48,12 @@ def test_difficulty_of_a_scenario_with_a_given_optimum():
 
 def test_point_robot_ratio_is_infinite():
     scenario = Scenario(
-        name="p", start=(0.0, 0.0), goal=(4.0, 0.0),
-        obstacles=((2.0, 0.7, 0.2), (2.0, -0.7, 0.2)), hip_length=0.0, margin=0.0,
+        name="p",
+        start=(0.0, 0.0),
+        goal=(4.0, 0.0),
+        obstacles=((2.0, 0.7, 0.2), (2.0, -0.7, 0.2)),
+        hip_length=0.0,
+        margin=0.0,
     )
     d = scenario_difficulty(scenario, straight((0, 0), (4, 0)))
     assert d.narrowest_gap_m == pytest.approx(1.0)
@@ -55,7 +63,9 @@ def test_point_robot_ratio_is_infinite():
 def _gate_scenario():
     # a gate just wide enough for the inflated robot, and a long way round
     return Scenario(
-        name="gate", start=(0.0, 0.0), goal=(4.0, 0.0),
+        name="gate",
+        start=(0.0, 0.0),
+        goal=(4.0, 0.0),
         obstacles=((2.0, 0.45, 0.2), (2.0, -0.45, 0.2), (2.0, 1.6, 0.6), (2.0, -1.6, 0.6)),
     )
 
@@ -72,20 +82,24 @@ def test_the_sweep_worker_stores_the_difficulty_of_its_optimum():
     assert d.narrowest_gap_over_width >= 1 + 2 * scenario.margin / scenario.hip_length - 1e-9
 
 
-@pytest.mark.parametrize("row", [
-    Difficulty("a", 3, 4.5, 0.6, 2.0, "0-2"),
-    Difficulty("b", 0, 1.0, math.inf, math.inf, ""),
-    Difficulty("p", 2, 4.0, 1.0, math.inf, "0-1"),  # a point robot
-    Difficulty("c", 7, None, None, None, ""),
-])
+@pytest.mark.parametrize(
+    "row",
+    [
+        Difficulty("a", 3, 4.5, 0.6, 2.0, "0-2"),
+        Difficulty("b", 0, 1.0, math.inf, math.inf, ""),
+        Difficulty("p", 2, 4.0, 1.0, math.inf, "0-1"),  # a point robot
+        Difficulty("c", 7, None, None, None, ""),
+    ],
+)
 def test_difficulty_record_is_standard_json_and_round_trips(row):
     text = json.dumps(row.to_record(), allow_nan=False)
     assert Difficulty.from_record(row.scenario, json.loads(text)) == row
 
 
 def _folder(tmp_path, references):
-    lines = [json.dumps({"kind": "reference", "scenario": name, "status": "solved", **extra})
-             for name, extra in references]
+    lines = [
+        json.dumps({"kind": "reference", "scenario": name, "status": "solved", **extra}) for name, extra in references
+    ]
     (tmp_path / "paths.jsonl").write_text("".join(line + "\n" for line in lines))
     return tmp_path
 
@@ -180,7 +194,12 @@ def test_one_stratum_holding_everything_equals_the_summary():
     expected = summarize(_results(), ["p", "q"])
     assert list(table.planner) == ["p", "q"]
     for row, summary in zip(table.itertuples(), expected):
-        assert (row.runs, row.solved, row.collisions, row.contacts) == (summary.runs, summary.solved, summary.collisions, summary.contacts)
+        assert (row.runs, row.solved, row.collisions, row.contacts) == (
+            summary.runs,
+            summary.solved,
+            summary.collisions,
+            summary.contacts,
+        )
         assert row.ratio_p95 == summary.ratio_p95
 
 

@@ -26,8 +26,9 @@ def two_scenarios(tmp_path, seed_scenarios):
 
 
 def _sweep(folder, out, planners, **kw):
-    options = SweepOptions(paths=(str(folder),), planners=tuple(planners), out=out, simulate=False,
-                           repeats=1, jobs=2, **kw)
+    options = SweepOptions(
+        paths=(str(folder),), planners=tuple(planners), out=out, simulate=False, repeats=1, jobs=2, **kw
+    )
     from archie_sim.report import write_report
 
     return run_sweep(options, report=lambda s, **k: write_report(s, stream=io.StringIO(), **k), stream=io.StringIO())
@@ -44,9 +45,18 @@ def test_sweep_writes_every_file_and_the_same_rows_twice(tmp_path, two_scenarios
     assert first.rows == second.rows == 4 and first.ran == 4
     for out in ("a", "b"):
         root = tmp_path / out
-        for name in ("results.csv", "meta.json", "paths.jsonl", "summary.csv", "index.html",
-                     "plots/summary-ratio.png", "plots/summary-time.png", "plots/summary-clearance.png",
-                     "plots/summary-pareto.png", "plots/scenario-fig87.png"):
+        for name in (
+            "results.csv",
+            "meta.json",
+            "paths.jsonl",
+            "summary.csv",
+            "index.html",
+            "plots/summary-ratio.png",
+            "plots/summary-time.png",
+            "plots/summary-clearance.png",
+            "plots/summary-pareto.png",
+            "plots/scenario-fig87.png",
+        ):
             assert (root / name).is_file(), name
     a, b = read_results(tmp_path / "a"), read_results(tmp_path / "b")
     assert _untimed(a) == _untimed(b)
@@ -54,8 +64,20 @@ def test_sweep_writes_every_file_and_the_same_rows_twice(tmp_path, two_scenarios
     optimal = [r for r in a if r.planner == "optimal"]
     assert all(r.status == "solved" and r.ratio == pytest.approx(1.0) for r in optimal)
     meta = json.loads((tmp_path / "a" / "meta.json").read_text())
-    for key in ("command", "archie_sim_version", "git", "python", "packages", "platform", "cpu",
-                "started", "finished", "seeds", "planners", "scenario_count"):
+    for key in (
+        "command",
+        "archie_sim_version",
+        "git",
+        "python",
+        "packages",
+        "platform",
+        "cpu",
+        "started",
+        "finished",
+        "seeds",
+        "planners",
+        "scenario_count",
+    ):
         assert key in meta, key
     assert meta["planners"] == planners and meta["scenario_count"] == 2 and meta["finished"]
     assert meta["packages"]["numpy"]
@@ -90,7 +112,10 @@ def test_a_dying_worker_loses_only_its_scenario(tmp_path, two_scenarios, testing
 def test_budgets_expand_planners_with_a_time_limit(testing_planners):
     refs = resolve_planners(["testing-straight", "testing-raise"], parse_budgets("0.01,1"))
     assert [r.label for r in refs] == [
-        "testing-straight:time_limit=0.01", "testing-straight:time_limit=1.0", "testing-raise"]
+        "testing-straight:time_limit=0.01",
+        "testing-straight:time_limit=1.0",
+        "testing-raise",
+    ]
     with pytest.raises(ArchieError, match="--budgets"):
         parse_budgets("0.1,-1")
     with pytest.raises(ArchieError, match="unknown planner"):

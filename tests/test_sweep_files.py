@@ -20,10 +20,18 @@ def _row(scenario, planner, error="", ratio=1.0):
 def test_sort_keeps_the_last_row_per_pair_in_rank_order_and_multiline_cells(tmp_path):
     path = tmp_path / "results.csv"
     write_header(path)
-    append_rows(path, [
-        _row("b", "p2"), _row("a", "p1", error='line one\nline "two"\r\nthree'), _row("zz", "p1"),
-        _row("b", "p1"), _row("b", "p2", ratio=2.0), _row("yy", "p1"), _row("a", "other"),
-    ])
+    append_rows(
+        path,
+        [
+            _row("b", "p2"),
+            _row("a", "p1", error='line one\nline "two"\r\nthree'),
+            _row("zz", "p1"),
+            _row("b", "p1"),
+            _row("b", "p2", ratio=2.0),
+            _row("yy", "p1"),
+            _row("a", "other"),
+        ],
+    )
     with open(path, "a") as handle:
         handle.write('c,p1,solved,3,,,"unfinished\n')  # a truncated last row, inside a quote
     assert len(list(scan_rows(path))) == 7
@@ -53,12 +61,26 @@ def test_copy_clean_drops_a_truncated_row_and_a_broken_json_line(tmp_path):
 def test_artifact_index_reads_back_what_read_artifacts_reads(tmp_path, seed_scenarios):
     sweep = SweepDir(tmp_path)
     for scenario in seed_scenarios[:3]:
-        append_jsonl(sweep.paths, [
-            {"kind": "scenario", "scenario": scenario.name, "file": scenario.file, "data": scenario.to_dict()},
-            {"kind": "reference", "scenario": scenario.name, "status": "solved", "length": 1.0,
-             "waypoints": [list(scenario.start), list(scenario.goal)]},
-            {"kind": "path", "scenario": scenario.name, "planner": "p", "status": "solved", "waypoints": [[0, 0], [1, 1]]},
-        ])
+        append_jsonl(
+            sweep.paths,
+            [
+                {"kind": "scenario", "scenario": scenario.name, "file": scenario.file, "data": scenario.to_dict()},
+                {
+                    "kind": "reference",
+                    "scenario": scenario.name,
+                    "status": "solved",
+                    "length": 1.0,
+                    "waypoints": [list(scenario.start), list(scenario.goal)],
+                },
+                {
+                    "kind": "path",
+                    "scenario": scenario.name,
+                    "planner": "p",
+                    "status": "solved",
+                    "waypoints": [[0, 0], [1, 1]],
+                },
+            ],
+        )
     everything = read_artifacts(sweep)
     wanted = seed_scenarios[1].name
     index = ArtifactIndex(sweep, wanted={wanted})
@@ -75,17 +97,36 @@ def test_format_cell_writes_each_csv_as_before():
     # difficulty.csv share it; the values each file can hold are written as their own
     # formatters wrote them
     assert [format_cell(v) for v in (None, True, False, 3, "x", 0.1 + 0.2, math.inf, -math.inf, math.nan)] == [
-        "", "true", "false", "3", "x", "0.3", "inf", "-inf", ""]
+        "",
+        "true",
+        "false",
+        "3",
+        "x",
+        "0.3",
+        "inf",
+        "-inf",
+        "",
+    ]
     assert [format_cell(v, 6) for v in (None, 2 / 3, 1234567.0, math.inf, 12, "a=1")] == [
-        "", "0.666667", "1.23457e+06", "inf", "12", "a=1"]
+        "",
+        "0.666667",
+        "1.23457e+06",
+        "inf",
+        "12",
+        "a=1",
+    ]
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(min_value=0.0, max_value=1e6, allow_nan=False) | st.just(math.inf) | st.none(),
-       st.integers(min_value=0, max_value=10_000))
+@given(
+    st.floats(min_value=0.0, max_value=1e6, allow_nan=False) | st.just(math.inf) | st.none(),
+    st.integers(min_value=0, max_value=10_000),
+)
 def test_difficulty_csv_round_trips(tmp_path_factory, gap, n):
     path = tmp_path_factory.mktemp("d") / "difficulty.csv"
-    row = Difficulty("s", n, None if gap is None else 2.0, gap, None if gap is None else gap / 0.3, "0-1" if gap else "")
+    row = Difficulty(
+        "s", n, None if gap is None else 2.0, gap, None if gap is None else gap / 0.3, "0-1" if gap else ""
+    )
     write_difficulty(path, [row])
     (back,) = read_difficulty(path)
     assert back.n_obstacles == n and back.gap_pair == row.gap_pair

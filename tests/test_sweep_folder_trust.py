@@ -32,17 +32,29 @@ def maps(tmp_path, monkeypatch):
 
 
 def _sweep(maps, out, **changes):
-    options = dict(paths=(str(maps),), planners=PLANNERS, out=out, simulate=False, repeats=1, jobs=1,
-                   executor="serial", plots="none")
+    options = dict(
+        paths=(str(maps),),
+        planners=PLANNERS,
+        out=out,
+        simulate=False,
+        repeats=1,
+        jobs=1,
+        executor="serial",
+        plots="none",
+    )
     options.update(changes)
     return run_sweep(SweepOptions(**options), stream=io.StringIO())
 
 
 def _plant_user_files(out):
     """Files a user keeps in the folder, some with names close to archie-sim's own."""
-    mine = [out / "plots" / "my-figure.png", out / "plots" / "scenario-not-in-this-sweep.png",
-            out / "trajectories" / "notes.csv", out / "trajectories" / "elsewhere__testing-straight.csv",
-            out / "README.txt"]
+    mine = [
+        out / "plots" / "my-figure.png",
+        out / "plots" / "scenario-not-in-this-sweep.png",
+        out / "trajectories" / "notes.csv",
+        out / "trajectories" / "elsewhere__testing-straight.csv",
+        out / "README.txt",
+    ]
     for file in mine:
         file.parent.mkdir(parents=True, exist_ok=True)
         file.write_text("mine\n")
@@ -67,8 +79,23 @@ def test_cli_refuses_an_occupied_folder_in_one_line(maps, tmp_path, capsys):
     out = tmp_path / "out"
     _sweep(maps, out)
     capsys.readouterr()
-    code = main(["sweep", str(maps), "--planners", PLANNERS[0], "--no-sim", "--repeats", "1",
-                 "--executor", "serial", "--plots", "none", "--out", str(out)])
+    code = main(
+        [
+            "sweep",
+            str(maps),
+            "--planners",
+            PLANNERS[0],
+            "--no-sim",
+            "--repeats",
+            "1",
+            "--executor",
+            "serial",
+            "--plots",
+            "none",
+            "--out",
+            str(out),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and "--force" in err
     assert len(read_results(out)) == 4 * len(PLANNERS)
@@ -79,15 +106,30 @@ def test_force_removes_only_what_archie_sim_wrote_and_says_so(maps, tmp_path):
     _sweep(maps, out)
     sweep = SweepDir(out)
     names = [r.scenario for r in read_results(out)]
-    ours = [sweep.trajectory_file(names[0], PLANNERS[0]), sweep.trajectory_file(names[1], PLANNERS[1]),
-            sweep.scenario_plot(names[0]), sweep.plots / "summary-ratio.png"]
+    ours = [
+        sweep.trajectory_file(names[0], PLANNERS[0]),
+        sweep.trajectory_file(names[1], PLANNERS[1]),
+        sweep.scenario_plot(names[0]),
+        sweep.plots / "summary-ratio.png",
+    ]
     for file in ours:  # as a simulated sweep and its report leave them
         file.parent.mkdir(parents=True, exist_ok=True)
         file.write_text("archie-sim's\n")
     mine = _plant_user_files(out)
     stream = io.StringIO()
-    outcome = run_sweep(SweepOptions(paths=(str(maps),), planners=PLANNERS[:1], out=out, simulate=False,
-                                     repeats=1, executor="serial", plots="none", force=True), stream=stream)
+    outcome = run_sweep(
+        SweepOptions(
+            paths=(str(maps),),
+            planners=PLANNERS[:1],
+            out=out,
+            simulate=False,
+            repeats=1,
+            executor="serial",
+            plots="none",
+            force=True,
+        ),
+        stream=stream,
+    )
     said = stream.getvalue()
     assert "--force: removing" in said and "results.csv (8 rows)" in said and "2 files in trajectories/" in said
     assert "2 files in plots/" in said and "keeping 4 other files" in said
@@ -102,9 +144,18 @@ def test_written_files_covers_a_whole_report(seed_scenarios, tmp_path):
     from archie_sim.report import write_report
 
     out = tmp_path / "out"
-    outcome = run_sweep(SweepOptions(paths=(seed_scenarios[0].file,), planners=("bintree", "optimal"), out=out,
-                                     repeats=1, executor="serial", plots="all"),
-                        report=lambda s, **kw: write_report(s, stream=io.StringIO(), **kw), stream=io.StringIO())
+    outcome = run_sweep(
+        SweepOptions(
+            paths=(seed_scenarios[0].file,),
+            planners=("bintree", "optimal"),
+            out=out,
+            repeats=1,
+            executor="serial",
+            plots="all",
+        ),
+        report=lambda s, **kw: write_report(s, stream=io.StringIO(), **kw),
+        stream=io.StringIO(),
+    )
     every = sorted(p for p in out.rglob("*") if p.is_file())
     assert any(p.parent.name == "trajectories" for p in every) and any(p.name.startswith("scenario-") for p in every)
     assert sorted(written_files(outcome.sweep)) == every
@@ -113,13 +164,16 @@ def test_written_files_covers_a_whole_report(seed_scenarios, tmp_path):
 # ------------------------------------------------------------------- item 9: resume's options
 
 
-@pytest.mark.parametrize("changes, named", [
-    (dict(planners=PLANNERS[:1]), "--planners"),
-    (dict(repeats=2), "--repeats"),
-    (dict(time_limit=5.0), "--time-limit"),
-    (dict(budgets=(0.5,)), "--budgets"),
-    (dict(simulate=True, follower="pure-pursuit"), "--no-sim"),
-])
+@pytest.mark.parametrize(
+    "changes, named",
+    [
+        (dict(planners=PLANNERS[:1]), "--planners"),
+        (dict(repeats=2), "--repeats"),
+        (dict(time_limit=5.0), "--time-limit"),
+        (dict(budgets=(0.5,)), "--budgets"),
+        (dict(simulate=True, follower="pure-pursuit"), "--no-sim"),
+    ],
+)
 def test_resume_with_other_options_is_refused_naming_them(maps, tmp_path, changes, named):
     out = tmp_path / "out"
     _sweep(maps, out)
@@ -158,8 +212,9 @@ def test_resume_reruns_the_rows_of_a_worker_that_died(maps, tmp_path):
     _sweep(maps, out)
     results = read_results(out)
     victim = results[0].scenario
-    task = SweepTask((maps / f"{victim}.yaml").read_text(), str(maps / f"{victim}.yaml"),
-                     tuple(resolve_planners(PLANNERS)))
+    task = SweepTask(
+        (maps / f"{victim}.yaml").read_text(), str(maps / f"{victim}.yaml"), tuple(resolve_planners(PLANNERS))
+    )
     dead = rows_for_failed_task(Done(task, error="worker process died (exit code -9)"))
     kept = [r for r in results if r.scenario != victim]
     (out / "results.csv").write_text((out / "results.csv").read_text().splitlines()[0] + "\n")

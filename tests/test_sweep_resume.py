@@ -29,16 +29,42 @@ def test_resume_after_kill(tmp_path, testing_planners, kill_blocked_sweep, execu
     for scenario in generate_scenarios(COUNT, 3, seed=5):
         save_scenario(scenario, maps / f"{scenario.name}.yaml")
     out = tmp_path / "out"
-    args = ["sweep", str(maps), "--planners", ",".join(planners), "--no-sim", "--repeats", "1",
-            "--executor", executor, "--jobs", "2", "--time-limit", "600", "--plots", "none", "--out", str(out)]
+    args = [
+        "sweep",
+        str(maps),
+        "--planners",
+        ",".join(planners),
+        "--no-sim",
+        "--repeats",
+        "1",
+        "--executor",
+        executor,
+        "--jobs",
+        "2",
+        "--time-limit",
+        "600",
+        "--plots",
+        "none",
+        "--out",
+        str(out),
+    ]
     results = out / "results.csv"
     kill_blocked_sweep(args, results, gate, FINISHED * len(planners), 120)
     before = read_results(results)
     assert len(before) == FINISHED * len(planners)  # every further task is blocked: no more rows
 
     (gate / "release").touch()  # from now on testing-block plans at once
-    options = dict(paths=(str(maps),), planners=tuple(planners), out=out, simulate=False, repeats=1,
-                   time_limit=600.0, resume=True, plots="none", executor=executor)  # the folder's options
+    options = dict(
+        paths=(str(maps),),
+        planners=tuple(planners),
+        out=out,
+        simulate=False,
+        repeats=1,
+        time_limit=600.0,
+        resume=True,
+        plots="none",
+        executor=executor,
+    )  # the folder's options
     resumed = run_sweep(SweepOptions(jobs=2, **options), stream=io.StringIO())
     after = read_results(results)
     keys = [r.key for r in after]

@@ -53,7 +53,9 @@ def test_sweep_memory_grows_by_bytes_per_scenario_from_500_to_2000(tmp_path):
     assert len(difficulties) == 2000 and missing == 0
     sweep_growth = (sweeps[2000] - sweeps[500]) / 1500
     report_growth = (reports[2000] - reports[500]) / 1500
-    print(f"sweep peak {sweeps[500] / 2**20:.2f} -> {sweeps[2000] / 2**20:.2f} MB ({sweep_growth:.0f} B/scenario); "
-          f"report peak {reports[500] / 2**20:.2f} -> {reports[2000] / 2**20:.2f} MB ({report_growth:.0f} B/scenario)")
+    print(
+        f"sweep peak {sweeps[500] / 2**20:.2f} -> {sweeps[2000] / 2**20:.2f} MB ({sweep_growth:.0f} B/scenario); "
+        f"report peak {reports[500] / 2**20:.2f} -> {reports[2000] / 2**20:.2f} MB ({report_growth:.0f} B/scenario)"
+    )
     assert sweep_growth < SWEEP_BYTES_PER_SCENARIO, f"sweep: {sweep_growth:.0f} bytes per scenario"
     assert report_growth < REPORT_BYTES_PER_SCENARIO, f"report: {report_growth:.0f} bytes per scenario"

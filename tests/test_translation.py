@@ -44,7 +44,9 @@ def test_issue_reproducer_far_from_the_origin():
     """The issue's 3-disk map moved by 1e9 m: `optimal` gave 5.461 m instead of 4.882 m and the
     checker called its path a collision; bintree-plus then scored a ratio of 0.894."""
     base = Scenario(
-        name="three", start=(0.0, 0.0), goal=(4.845, 0.333),
+        name="three",
+        start=(0.0, 0.0),
+        goal=(4.845, 0.333),
         obstacles=((1.866, 0.604, 0.517), (5.493, -1.481, 0.224), (2.742, 1.445, 0.12)),
     )
     near = {name: run_one(base, name).result for name in ("optimal", "bintree-plus")}
@@ -87,9 +89,10 @@ def near_answers():
     out = {}
     for scenario in cases():
         reference = run_one(scenario, "optimal")
-        out[scenario.name] = (scenario, {
-            name: run_one(scenario, name, reference=reference.plan) for name in DETERMINISTIC
-        })
+        out[scenario.name] = (
+            scenario,
+            {name: run_one(scenario, name, reference=reference.plan) for name in DETERMINISTIC},
+        )
     return out
 
 
@@ -177,7 +180,10 @@ def test_the_checker_computes_in_the_local_frame():
     assert (far.disk, far.element) == (near.disk, near.element)
     assert abs(far.value - near.value) < 1e-12
     pieces = [Segment(waypoints[0], waypoints[1]), Arc(np.array([5.0, 0.5]), 1.0, math.pi, math.pi / 2)]
-    moved_pieces = [Segment(waypoints[0] + offset, waypoints[1] + offset), Arc(np.array([5.0, 0.5]) + offset, 1.0, math.pi, math.pi / 2)]
+    moved_pieces = [
+        Segment(waypoints[0] + offset, waypoints[1] + offset),
+        Arc(np.array([5.0, 0.5]) + offset, 1.0, math.pi, math.pi / 2),
+    ]
     near, far = pieces_clearance(pieces, centres, radii), pieces_clearance(moved_pieces, centres + offset, radii)
     assert (far.disk, far.element) == (near.disk, near.element)
     assert abs(far.value - near.value) < 1e-12

@@ -64,7 +64,9 @@ def counted(monkeypatch):
     }
     monkeypatch.setattr(optimal_module, "reduce_disks", counters["reduce_disks"])
     monkeypatch.setattr(DiskGrid, "build", counters["grid"])
-    monkeypatch.setattr(bp_disks.DiskArrays, "of", classmethod(lambda cls, w: w.derived("bintree_plus.disks", counters["disk_arrays"])))
+    monkeypatch.setattr(
+        bp_disks.DiskArrays, "of", classmethod(lambda cls, w: w.derived("bintree_plus.disks", counters["disk_arrays"]))
+    )
     monkeypatch.setattr(bp_call, "DiskClusters", counters["clusters"])
     monkeypatch.setattr(bp_call, "PolygonCache", counters["polygon_cache"])
     return counters

@@ -64,18 +64,29 @@ obstacles:
     "text, message",
     [
         (HUGE_FILE, "huge.yaml: goal[0]: must be within +-1e+12 m, got 1e+200"),
-        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]"),
-         "huge.yaml: obstacles[0][0]: must be within +-1e+12 m, got 5e+199"),
-        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("[5.0e+199, 0, 1]", "[5, 0, -2.0e+12]"),
-         "huge.yaml: obstacles[0][2]: must be within +-1e+12 m, got -2000000000000.0"),
-        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("hip_length: 0", "hip_length: 1.7e+308"),
-         "huge.yaml: robot.hip_length: must be within +-1e+12 m, got 1.7e+308"),
-        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("margin: 0", "margin: 1.0e+13"),
-         "huge.yaml: robot.margin: must be within +-1e+12 m, got 10000000000000.0"),
+        (
+            HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]"),
+            "huge.yaml: obstacles[0][0]: must be within +-1e+12 m, got 5e+199",
+        ),
+        (
+            HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("[5.0e+199, 0, 1]", "[5, 0, -2.0e+12]"),
+            "huge.yaml: obstacles[0][2]: must be within +-1e+12 m, got -2000000000000.0",
+        ),
+        (
+            HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("hip_length: 0", "hip_length: 1.7e+308"),
+            "huge.yaml: robot.hip_length: must be within +-1e+12 m, got 1.7e+308",
+        ),
+        (
+            HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("margin: 0", "margin: 1.0e+13"),
+            "huge.yaml: robot.margin: must be within +-1e+12 m, got 10000000000000.0",
+        ),
         # each number in range, the planning radius beyond it once inflated
-        (HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]").replace("hip_length: 0", "hip_length: 1.0e+12")
-         .replace("[5.0e+199, 0, 1]", "[5, 0, 6.0e+11]"),
-         "huge.yaml: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m exceeds 1e+12 m"),
+        (
+            HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]")
+            .replace("hip_length: 0", "hip_length: 1.0e+12")
+            .replace("[5.0e+199, 0, 1]", "[5, 0, 6.0e+11]"),
+            "huge.yaml: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m exceeds 1e+12 m",
+        ),
     ],
 )
 def test_coordinates_beyond_the_supported_range_are_refused_at_load_time(text, message):
@@ -207,8 +218,9 @@ def test_optimal_ends_on_disks_overlapping_by_less_than_tol():
     # its circumscribed polygon used to be refined without end near the 5e-10 m overlap
     r1, r2, rot = 2.380043280715331, 5.665926309688803, 4.4798711060217675
     centre = (r1 + r2 - 5e-10) * np.array([math.cos(rot), math.sin(rot)])
-    problem = Problem.from_disks([7.365474463161909, -4.404337472728675], [-8.547027529869816, -0.5853113521841575],
-                                 [[0, 0, r1], [*centre, r2]])
+    problem = Problem.from_disks(
+        [7.365474463161909, -4.404337472728675], [-8.547027529869816, -0.5853113521841575], [[0, 0, r1], [*centre, r2]]
+    )
     plan = OPTIMAL.plan(problem)
     assert plan.solved, plan.message
     assert polyline_clearance(plan.waypoints, problem.centres, problem.radii).value >= -TOL
@@ -227,9 +239,11 @@ def _two_disk_gap(r1, r2, gap, rotation, across, offsets):
 
 
 gap_cases = {
-    "r1": st.floats(0.2, 10.0), "r2": st.floats(0.2, 10.0),
+    "r1": st.floats(0.2, 10.0),
+    "r2": st.floats(0.2, 10.0),
     "gap": st.sampled_from([-0.9 * TOL, -1e-10, 0.0, 1e-10, 1e-6, 1e-4, 1e-3, -1e-6]),
-    "rotation": st.floats(0.0, 2 * math.pi), "across": st.floats(0.75, 4.5),
+    "rotation": st.floats(0.0, 2 * math.pi),
+    "across": st.floats(0.75, 4.5),
     "offsets": st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)),
 }
 

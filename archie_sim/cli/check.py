@@ -34,13 +34,28 @@ def register(subparsers) -> None:
         "from the clearance; two rows for one scenario and planner are refused (exit 2).",
     )
     parser.add_argument("results", type=Path, metavar="RESULTS", help="results.csv or a sweep folder")
-    parser.add_argument("--baseline", type=Path, required=True, metavar="BASELINE",
-                        help="baseline results.csv or folder (e.g. reports/baseline)")
-    parser.add_argument("--ratio-tol", type=_non_negative, default=0.01, metavar="X",
-                        help="allowed relative rise of the ratio (default 0.01 = 1 %%)")
-    parser.add_argument("--time-factor", type=positive_float, default=None, metavar="F",
-                        help="fail a planner whose median over its rows of (new / baseline planning time) exceeds F "
-                        "(and whose median rise exceeds 1 ms)")
+    parser.add_argument(
+        "--baseline",
+        type=Path,
+        required=True,
+        metavar="BASELINE",
+        help="baseline results.csv or folder (e.g. reports/baseline)",
+    )
+    parser.add_argument(
+        "--ratio-tol",
+        type=_non_negative,
+        default=0.01,
+        metavar="X",
+        help="allowed relative rise of the ratio (default 0.01 = 1 %%)",
+    )
+    parser.add_argument(
+        "--time-factor",
+        type=positive_float,
+        default=None,
+        metavar="F",
+        help="fail a planner whose median over its rows of (new / baseline planning time) exceeds F "
+        "(and whose median rise exceeds 1 ms)",
+    )
     parser.add_argument("--junit", type=Path, default=None, metavar="FILE", help="write JUnit XML here")
     parser.add_argument("--all", action="store_true", help="list every row, not only changed ones")
     parser.set_defaults(func=run)
@@ -52,8 +67,13 @@ def run(args) -> int:
 
     baseline = read_results(args.baseline)
     results = read_results(args.results)
-    outcome = compare(baseline, results, ratio_tol=args.ratio_tol, time_factor=args.time_factor,
-                      names=(str(args.baseline), str(args.results)))
+    outcome = compare(
+        baseline,
+        results,
+        ratio_tol=args.ratio_tol,
+        time_factor=args.time_factor,
+        names=(str(args.baseline), str(args.results)),
+    )
     print(format_report(outcome, show_all=args.all))
     if args.junit:
         args.junit.parent.mkdir(parents=True, exist_ok=True)

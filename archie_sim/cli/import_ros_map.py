@@ -26,24 +26,60 @@ def add_options(parser) -> None:
     from archie_sim.scenario.schema import DEFAULT_HIP_LENGTH, DEFAULT_MARGIN
 
     group = parser.add_argument_group("ros-map options")
-    group.add_argument("--queries", type=int, default=None, metavar="N",
-                       help="start/goal pairs to draw at random in the map's free space (default 0)")
+    group.add_argument(
+        "--queries",
+        type=int,
+        default=None,
+        metavar="N",
+        help="start/goal pairs to draw at random in the map's free space (default 0)",
+    )
     group.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the random queries (default 0)")
-    group.add_argument("--query", type=_query, action="append", default=None, metavar="SX,SY,GX,GY",
-                       help="a start/goal pair in metres (repeatable; write --query=-1,2,3,4 when it starts with a minus); "
-                       "an invalid pair is reported and skipped")
-    group.add_argument("--tolerance", type=float, default=None, metavar="M",
-                       help="how far (metres) the circle model may reach beyond the occupied cells (default 0.10)")
-    group.add_argument("--max-radius", type=float, default=None, metavar="M",
-                       help="largest circle of the model, metres (default 2.0)")
-    group.add_argument("--hip-length", type=float, default=None, metavar="M",
-                       help=f"the robot's hip length, metres (default {DEFAULT_HIP_LENGTH})")
-    group.add_argument("--margin", type=float, default=None, metavar="M",
-                       help=f"clearance added to the planning disks, metres (default {DEFAULT_MARGIN})")
-    group.add_argument("--min-distance", type=float, default=None, metavar="M",
-                       help="least distance between a query's start and goal, metres (default 3)")
-    group.add_argument("--unknown", choices=("occupied", "free"), default=None,
-                       help="how the map's unknown cells count (default occupied)")
+    group.add_argument(
+        "--query",
+        type=_query,
+        action="append",
+        default=None,
+        metavar="SX,SY,GX,GY",
+        help="a start/goal pair in metres (repeatable; write --query=-1,2,3,4 when it starts with a minus); "
+        "an invalid pair is reported and skipped",
+    )
+    group.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="how far (metres) the circle model may reach beyond the occupied cells (default 0.10)",
+    )
+    group.add_argument(
+        "--max-radius", type=float, default=None, metavar="M", help="largest circle of the model, metres (default 2.0)"
+    )
+    group.add_argument(
+        "--hip-length",
+        type=float,
+        default=None,
+        metavar="M",
+        help=f"the robot's hip length, metres (default {DEFAULT_HIP_LENGTH})",
+    )
+    group.add_argument(
+        "--margin",
+        type=float,
+        default=None,
+        metavar="M",
+        help=f"clearance added to the planning disks, metres (default {DEFAULT_MARGIN})",
+    )
+    group.add_argument(
+        "--min-distance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="least distance between a query's start and goal, metres (default 3)",
+    )
+    group.add_argument(
+        "--unknown",
+        choices=("occupied", "free"),
+        default=None,
+        help="how the map's unknown cells count (default occupied)",
+    )
 
 
 def refuse_options(args, fmt: str) -> None:
@@ -78,6 +114,8 @@ def run(args) -> int:
         on_reject=lambda line: print(f"archie-sim import: skipped {line}", file=sys.stderr),
     )
     short = f" (drew {result.n_drawn} of {result.n_asked} asked)" if result.n_drawn < result.n_asked else ""
-    print(f"wrote {len(result.scenarios)} scenarios{short}, {result.n_circles} circles in "
-          f"{result.circles_file.name} and {result.readme.name} to {args.out}")
+    print(
+        f"wrote {len(result.scenarios)} scenarios{short}, {result.n_circles} circles in "
+        f"{result.circles_file.name} and {result.readme.name} to {args.out}"
+    )
     return 0

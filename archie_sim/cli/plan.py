@@ -20,8 +20,12 @@ def register(subparsers) -> None:
         description="Plan each scenario, check the path exactly and compare it with the optimum.",
     )
     parser.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or folders")
-    parser.add_argument("--planner", default="bintree", help="planner name, optionally name:key=value,... (default: bintree)")
-    parser.add_argument("--repeats", type=positive_int, default=1, help="planning calls to time; the median is reported (default: 1)")
+    parser.add_argument(
+        "--planner", default="bintree", help="planner name, optionally name:key=value,... (default: bintree)"
+    )
+    parser.add_argument(
+        "--repeats", type=positive_int, default=1, help="planning calls to time; the median is reported (default: 1)"
+    )
     parser.add_argument("--json", action="store_true", help="one JSON object per scenario per line")
     parser.set_defaults(func=run)
 
@@ -52,9 +56,16 @@ def _fmt(value, digits: int = 3) -> str:
 
 
 COLUMNS = (  # title, width (characters), flush right
-    ("scenario", 14, False), ("planner", 14, False), ("status", 13, False), ("obst", 4, True),
-    ("length_m", 9, True), ("optimal_m", 9, True), ("ratio", 7, True), ("clear_m", 8, True),
-    ("collides", 8, True), ("plan_ms", 8, True),
+    ("scenario", 14, False),
+    ("planner", 14, False),
+    ("status", 13, False),
+    ("obst", 4, True),
+    ("length_m", 9, True),
+    ("optimal_m", 9, True),
+    ("ratio", 7, True),
+    ("clear_m", 8, True),
+    ("collides", 8, True),
+    ("plan_ms", 8, True),
 )
 """The columns of the text output: fixed widths, so that each line is printed as it is planned."""
 _WIDTHS = [width for _, width, _ in COLUMNS]
@@ -77,8 +88,17 @@ def run(args) -> int:
             print(json.dumps(plan_record(outcome), default=str), file=out, flush=True)
             continue
         row = outcome.result
-        cells = [row.scenario, row.planner, str(row.status), str(row.n_obstacles), _fmt(row.path_length_m),
-                 _fmt(row.optimal_length_m), _fmt(row.ratio, 4), _fmt(row.min_clearance_m),
-                 "yes" if row.collides else "no", f"{row.plan_ms_median:.3f}"]
+        cells = [
+            row.scenario,
+            row.planner,
+            str(row.status),
+            str(row.n_obstacles),
+            _fmt(row.path_length_m),
+            _fmt(row.optimal_length_m),
+            _fmt(row.ratio, 4),
+            _fmt(row.min_clearance_m),
+            "yes" if row.collides else "no",
+            f"{row.plan_ms_median:.3f}",
+        ]
         print(_line(cells), file=out, flush=True)
     return 0

@@ -32,15 +32,21 @@ class _ReportConstant:
 def add_report_options(parser) -> None:
     """--plots and --tree; without --plots, `write_report`'s own default applies."""
     plots = parser.add_argument(
-        "--plots", choices=_ReportConstant("PLOT_MODES"), default=None, metavar="MODE",
+        "--plots",
+        choices=_ReportConstant("PLOT_MODES"),
+        default=None,
+        metavar="MODE",
         help="scenario pictures to draw (%(choices)s): none, failures (any planner not solved, colliding or "
         "touching), all, or auto, the default (all up to %(auto_limit)s scenarios, else failures)",
     )
     plots.auto_limit = _ReportConstant("AUTO_ALL_LIMIT")  # for %(auto_limit)s in the help
-    parser.add_argument("--tree", action="store_true",
-                        help="draw bintree's tree of candidate waypoints in light grey; the sweep does not "
-                        "store it: the report regrows it by running bintree again (default parameters, "
-                        "at most 5000 nodes)")
+    parser.add_argument(
+        "--tree",
+        action="store_true",
+        help="draw bintree's tree of candidate waypoints in light grey; the sweep does not "
+        "store it: the report regrows it by running bintree again (default parameters, "
+        "at most 5000 nodes)",
+    )
 
 
 def register(subparsers) -> None:

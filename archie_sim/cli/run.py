@@ -26,16 +26,27 @@ def register(subparsers) -> None:
         "report contacts, clearance, duration and tracking error.",
     )
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (YAML)")
-    parser.add_argument("--planner", default="bintree", help="planner name, optionally name:key=value,... (default: bintree)")
-    parser.add_argument("--follower", default=DEFAULT_FOLLOWER, choices=list(FOLLOWERS),
-                        help=f"path follower (default: {DEFAULT_FOLLOWER})")
+    parser.add_argument(
+        "--planner", default="bintree", help="planner name, optionally name:key=value,... (default: bintree)"
+    )
+    parser.add_argument(
+        "--follower",
+        default=DEFAULT_FOLLOWER,
+        choices=list(FOLLOWERS),
+        help=f"path follower (default: {DEFAULT_FOLLOWER})",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object (the results table's columns)")
     parser.add_argument("--out", metavar="DIR", help="write the trajectory CSV (t,x,y,yaw) into this folder")
     parser.add_argument("--gui", action="store_true", help="show the PyBullet window (needs a display)")
     parser.add_argument("--video", metavar="FILE.gif", help="render the run headless into an animated GIF")
     parser.add_argument("--repeats", type=positive_int, default=1, help="planning calls to time (default: 1)")
-    parser.add_argument("--timeout", type=positive_float, default=None, metavar="S",
-                        help="simulated seconds before giving up (default: 3x the nominal time + 10 s)")
+    parser.add_argument(
+        "--timeout",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="simulated seconds before giving up (default: 3x the nominal time + 10 s)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -103,7 +114,9 @@ def run(args) -> int:
         options["timeout_s"] = args.timeout
     if args.video:
         options["video"] = Path(args.video)
-    outcome = run_one(scenario, config, repeats=args.repeats, simulate=True, follower=args.follower, sim_options=options)
+    outcome = run_one(
+        scenario, config, repeats=args.repeats, simulate=True, follower=args.follower, sim_options=options
+    )
     notes = []
     if outcome.sim is None:
         notes.append(f"nothing simulated: the plan is {outcome.result.status}")

@@ -20,37 +20,74 @@ def register(subparsers) -> None:
         description="Run every scenario with every planner (in parallel processes), streaming rows "
         "to DIR/results.csv, then write the report (summary.csv, plots/, index.html).",
     )
-    parser.add_argument("paths", nargs="*", metavar="PATH",
-                        help="scenario files or folders (default: scenarios/seed)")
-    parser.add_argument("--planners", default=None, metavar="LIST",
-                        help="comma-separated planner configs, e.g. bintree,optimal,ompl-rrtstar:time_limit=0.1 "
-                        "(default: every available planner)")
+    parser.add_argument("paths", nargs="*", metavar="PATH", help="scenario files or folders (default: scenarios/seed)")
+    parser.add_argument(
+        "--planners",
+        default=None,
+        metavar="LIST",
+        help="comma-separated planner configs, e.g. bintree,optimal,ompl-rrtstar:time_limit=0.1 "
+        "(default: every available planner)",
+    )
     parser.add_argument("--no-sim", dest="simulate", action="store_false", help="plan and check only, no physics")
-    parser.add_argument("--repeats", type=positive_int, default=DEFAULT_REPEATS,
-                        help=f"planning calls timed per run (median; default {DEFAULT_REPEATS})")
+    parser.add_argument(
+        "--repeats",
+        type=positive_int,
+        default=DEFAULT_REPEATS,
+        help=f"planning calls timed per run (median; default {DEFAULT_REPEATS})",
+    )
     parser.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: number of cores)")
-    parser.add_argument("--out", type=Path, default=Path("reports/latest"), metavar="DIR", help="output folder (default reports/latest)")
-    parser.add_argument("--resume", action="store_true",
-                        help="keep DIR's finished rows and run only the missing ones (and those of a worker that "
-                        "died); refused when other options than DIR was made with are given")
-    parser.add_argument("--force", action="store_true",
-                        help="run into a DIR that holds an earlier sweep: remove the files archie-sim wrote there "
-                        "(a user's own files stay); with --resume, accept other options (recorded in meta.json)")
-    parser.add_argument("--budgets", default=None, metavar="LIST",
-                        help="seconds, e.g. 0.01,0.05,0.25,1: planners with a time_limit parameter run once per budget")
-    parser.add_argument("--time-limit", type=positive_float, default=DEFAULT_TIME_LIMIT, metavar="S",
-                        help="per-run limit in seconds (planning repeats and simulation); past it the row is 'limit' "
-                        f"(default {DEFAULT_TIME_LIMIT:g})")
-    parser.add_argument("--follower", default=None, choices=tuple(FOLLOWERS), metavar="MODE",
-                        help=f"path follower for the simulation: {', '.join(FOLLOWERS)} (default {DEFAULT_FOLLOWER})")
-    parser.add_argument("--executor", default="local", choices=EXECUTORS,
-                        help="local (process pool, default), serial, dask (an existing Dask cluster, with "
-                        "--scheduler) or dask-local (a private Dask LocalCluster of --jobs workers on 127.0.0.1: TLS "
-                        "with credentials made for the run, no dashboard); "
-                        'the dask executors need pip install -e ".[dask]"')
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="address of the Dask scheduler for --executor dask, e.g. tls://HOST:8786 (TLS "
-                        "credentials from Dask's configuration, distributed.comm.tls.*; tcp:// is unauthenticated)")
+    parser.add_argument(
+        "--out", type=Path, default=Path("reports/latest"), metavar="DIR", help="output folder (default reports/latest)"
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep DIR's finished rows and run only the missing ones (and those of a worker that "
+        "died); refused when other options than DIR was made with are given",
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="run into a DIR that holds an earlier sweep: remove the files archie-sim wrote there "
+        "(a user's own files stay); with --resume, accept other options (recorded in meta.json)",
+    )
+    parser.add_argument(
+        "--budgets",
+        default=None,
+        metavar="LIST",
+        help="seconds, e.g. 0.01,0.05,0.25,1: planners with a time_limit parameter run once per budget",
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=positive_float,
+        default=DEFAULT_TIME_LIMIT,
+        metavar="S",
+        help="per-run limit in seconds (planning repeats and simulation); past it the row is 'limit' "
+        f"(default {DEFAULT_TIME_LIMIT:g})",
+    )
+    parser.add_argument(
+        "--follower",
+        default=None,
+        choices=tuple(FOLLOWERS),
+        metavar="MODE",
+        help=f"path follower for the simulation: {', '.join(FOLLOWERS)} (default {DEFAULT_FOLLOWER})",
+    )
+    parser.add_argument(
+        "--executor",
+        default="local",
+        choices=EXECUTORS,
+        help="local (process pool, default), serial, dask (an existing Dask cluster, with "
+        "--scheduler) or dask-local (a private Dask LocalCluster of --jobs workers on 127.0.0.1: TLS "
+        "with credentials made for the run, no dashboard); "
+        'the dask executors need pip install -e ".[dask]"',
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="address of the Dask scheduler for --executor dask, e.g. tls://HOST:8786 (TLS "
+        "credentials from Dask's configuration, distributed.comm.tls.*; tcp:// is unauthenticated)",
+    )
     add_report_options(parser)
     parser.set_defaults(func=run)
 
@@ -94,7 +131,10 @@ def run(args) -> int:
         argv=tuple(sys.argv[1:]),
     )
     outcome = run_sweep(options, report=write_report)
-    print(f"sweep: {outcome.ran} runs done, {outcome.skipped} already done, {outcome.rows} rows in "
-          f"{outcome.sweep.results} ({outcome.wall_s:.1f} s wall)", file=sys.stderr)
+    print(
+        f"sweep: {outcome.ran} runs done, {outcome.skipped} already done, {outcome.rows} rows in "
+        f"{outcome.sweep.results} ({outcome.wall_s:.1f} s wall)",
+        file=sys.stderr,
+    )
     print(f"report: {outcome.sweep.index}", file=sys.stderr)
     return 0

@@ -58,8 +58,9 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
     mode = plots
     if mode == "auto":
         mode = "all" if len(by_scenario) <= AUTO_ALL_LIMIT else "failures"
-    drawn = [name for name, group in by_scenario.items()
-             if mode == "all" or (mode == "failures" and needs_attention(group))]
+    drawn = [
+        name for name, group in by_scenario.items() if mode == "all" or (mode == "failures" and needs_attention(group))
+    ]
     index = ArtifactIndex(sweep, wanted=set(drawn))
     sweep.plots.mkdir(parents=True, exist_ok=True)
 
@@ -67,14 +68,22 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
     summary_plots = []
     if rows:
         summary_plots = [
-            ("Ratio to the optimum per scenario and planner",
-             report_plots.plot_ratio(sweep.plots / "summary-ratio.png", rows, planners, colours)),
-            ("Planning time against number of obstacles (log-log)",
-             report_plots.plot_time(sweep.plots / "summary-time.png", rows, planners, colours)),
-            ("Physical clearance per planner",
-             report_plots.plot_clearance(sweep.plots / "summary-clearance.png", rows, planners, margins)),
-            ("Pareto: ratio against planning time per planner config",
-             report_plots.plot_pareto(sweep.plots / "summary-pareto.png", table)),
+            (
+                "Ratio to the optimum per scenario and planner",
+                report_plots.plot_ratio(sweep.plots / "summary-ratio.png", rows, planners, colours),
+            ),
+            (
+                "Planning time against number of obstacles (log-log)",
+                report_plots.plot_time(sweep.plots / "summary-time.png", rows, planners, colours),
+            ),
+            (
+                "Physical clearance per planner",
+                report_plots.plot_clearance(sweep.plots / "summary-clearance.png", rows, planners, margins),
+            ),
+            (
+                "Pareto: ratio against planning time per planner config",
+                report_plots.plot_pareto(sweep.plots / "summary-pareto.png", table),
+            ),
         ]
 
     scenario_plots = []
@@ -92,9 +101,14 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
             if file.exists():
                 trajectories[row.planner] = read_trajectory(file)
         png = draw_scenario(
-            sweep.scenario_plot(name), scenario, group,
+            sweep.scenario_plot(name),
+            scenario,
+            group,
             artifacts.paths.get(name, {}),
-            artifacts.references.get(name), colours, trajectories, tree=tree,
+            artifacts.references.get(name),
+            colours,
+            trajectories,
+            tree=tree,
         )
         caption = "; ".join(legend_text(r) for r in group)
         scenario_plots.append((name, png, caption))
@@ -104,13 +118,22 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
     if mode != "all":
         note += f" Scenario pictures: {mode} (of {len(by_scenario)} scenarios)."
     if tree and scenario_plots:
-        tree_note = (f"Grey trees: {TREE_NOTE} (bintree run again with its default parameters, at most "
-                     f"{TREE_MAX_NODES} nodes; the sweep does not store trees).")
+        tree_note = (
+            f"Grey trees: {TREE_NOTE} (bintree run again with its default parameters, at most "
+            f"{TREE_MAX_NODES} nodes; the sweep does not store trees)."
+        )
         note += " " + tree_note
         print(f"archie-sim report: --tree: {tree_note}", file=sys.stderr)
     from archie_sim.report.strata import strata_section
 
-    write_index(sweep.index, table, summary_plots, scenario_plots, meta, note.strip(),
-                sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)])
+    write_index(
+        sweep.index,
+        table,
+        summary_plots,
+        scenario_plots,
+        meta,
+        note.strip(),
+        sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)],
+    )
     print(format_table(table), file=stream)
     return table

@@ -50,23 +50,44 @@ def plot_ratio(path: Path, rows: Sequence[RunResult], planners: Sequence[str], c
                 ok = [r for r in group if r.solved and r.ratio is not None]
                 bad = [r for r in group if not r.solved and r.optimal_length_m is not None]
                 colour = colours.get(label)
-                ax.scatter([x_of[r.scenario] + offset for r in ok], [r.ratio for r in ok], color=colour,
-                           s=22, label=label, zorder=3,
-                           edgecolors=["red" if r.collides else colour for r in ok], linewidths=1.2)
-                ax.scatter([x_of[r.scenario] + offset for r in bad], [fail_y] * len(bad), marker="x",
-                           color=colour, s=40, zorder=3)
+                ax.scatter(
+                    [x_of[r.scenario] + offset for r in ok],
+                    [r.ratio for r in ok],
+                    color=colour,
+                    s=22,
+                    label=label,
+                    zorder=3,
+                    edgecolors=["red" if r.collides else colour for r in ok],
+                    linewidths=1.2,
+                )
+                ax.scatter(
+                    [x_of[r.scenario] + offset for r in bad],
+                    [fail_y] * len(bad),
+                    marker="x",
+                    color=colour,
+                    s=40,
+                    zorder=3,
+                )
             ax.set_xticks(range(len(scenarios)))
             ax.set_xticklabels(scenarios, rotation=60, ha="right", fontsize=7)
             ax.set_xlabel("scenario")
         else:
             for label, group in groups.items():
-                values = sorted(r.ratio if r.solved and r.ratio is not None else math.inf
-                                for r in group if r.optimal_length_m is not None)
+                values = sorted(
+                    r.ratio if r.solved and r.ratio is not None else math.inf
+                    for r in group
+                    if r.optimal_length_m is not None
+                )
                 if not values:
                     continue
                 frac = (np.arange(len(values)) + 1) / len(values)
-                ax.plot(frac, [v if math.isfinite(v) else fail_y for v in values], color=colours.get(label),
-                        label=label, lw=1.4)
+                ax.plot(
+                    frac,
+                    [v if math.isfinite(v) else fail_y for v in values],
+                    color=colours.get(label),
+                    label=label,
+                    lw=1.4,
+                )
             ax.set_xlabel("fraction of scenarios (sorted by ratio)")
         ax.axhline(1.0, color="black", lw=0.6)
         ax.axhline(fail_y, color="#d32f2f", lw=0.5, ls=":")
@@ -85,8 +106,11 @@ def plot_time(path: Path, rows: Sequence[RunResult], planners: Sequence[str], co
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=100)
     try:
         for label, group in _by_planner(rows, planners).items():
-            pts = [(max(r.n_obstacles, 1), r.plan_ms_median, r.solved) for r in group
-                   if r.plan_ms_median is not None and r.plan_ms_median > 0]
+            pts = [
+                (max(r.n_obstacles, 1), r.plan_ms_median, r.solved)
+                for r in group
+                if r.plan_ms_median is not None and r.plan_ms_median > 0
+            ]
             if not pts:
                 continue
             colour = colours.get(label)
@@ -95,8 +119,7 @@ def plot_time(path: Path, rows: Sequence[RunResult], planners: Sequence[str], co
             if ok:
                 ax.scatter(*zip(*ok), color=colour, s=18, label=label)
             if bad:
-                ax.scatter(*zip(*bad), facecolors="none", edgecolors=colour, s=18,
-                           label=f"{label} (not solved)")
+                ax.scatter(*zip(*bad), facecolors="none", edgecolors=colour, s=18, label=f"{label} (not solved)")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("number of obstacles")
@@ -122,8 +145,7 @@ def physical_clearance(row: RunResult, margin: float | None) -> float | None:
     return None
 
 
-def plot_clearance(path: Path, rows: Sequence[RunResult], planners: Sequence[str],
-                   margins: dict[str, float]) -> Path:
+def plot_clearance(path: Path, rows: Sequence[RunResult], planners: Sequence[str], margins: dict[str, float]) -> Path:
     plt = pyplot()
     groups = _by_planner(rows, planners)
     simulated = any(r.sim_min_clearance_m is not None for r in rows)
@@ -168,15 +190,29 @@ def plot_pareto(path: Path, table: Sequence[PlannerSummary]) -> Path:
             points.sort(key=lambda p: p[0])
             colour = palette[index % len(palette)]
             solved = ", ".join(f"{100 * p[2].success_rate:.0f}%" for p in points)
-            ax.plot([p[0] for p in points], [p[1] for p in points], color=colour, lw=1.0, marker="o", ms=5,
-                    zorder=3, label=f"{family} (solved {solved})")
+            ax.plot(
+                [p[0] for p in points],
+                [p[1] for p in points],
+                color=colour,
+                lw=1.0,
+                marker="o",
+                ms=5,
+                zorder=3,
+                label=f"{family} (solved {solved})",
+            )
             for x, y, s in points:
                 if y == fail_y:
                     ax.scatter([x], [y], color=colour, marker="x", s=40, zorder=4)
                 _, _, params = s.planner.partition(":")
                 if params:
-                    ax.annotate(params.replace("time_limit=", "") + (" s" if "time_limit=" in params else ""),
-                                (x, y), fontsize=6.5, color=colour, xytext=(3, 3), textcoords="offset points")
+                    ax.annotate(
+                        params.replace("time_limit=", "") + (" s" if "time_limit=" in params else ""),
+                        (x, y),
+                        fontsize=6.5,
+                        color=colour,
+                        xytext=(3, 3),
+                        textcoords="offset points",
+                    )
         ax.axhline(fail_y, color="#d32f2f", lw=0.5, ls=":")
         ax.set_xscale("log")
         ax.set_xlabel("planning time, median over runs (ms)")

@@ -33,8 +33,18 @@ def pyplot():
 
 def planner_colours(labels: Sequence[str]) -> dict[str, str]:
     """A fixed colour per planner label (in the order given), the same in every picture."""
-    palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
-               "#17becf", "#bcbd22", "#7f7f7f"]
+    palette = [
+        "#1f77b4",
+        "#ff7f0e",
+        "#2ca02c",
+        "#d62728",
+        "#9467bd",
+        "#8c564b",
+        "#e377c2",
+        "#17becf",
+        "#bcbd22",
+        "#7f7f7f",
+    ]
     return {label: palette[i % len(palette)] for i, label in enumerate(labels)}
 
 
@@ -99,12 +109,26 @@ def draw_scenario(
             if edges:
                 ax.add_collection(LineCollection(edges, colors="#c8c8c8", linewidths=0.6, zorder=2))
                 ends = np.array([b for _, b in edges])
-                ax.plot(ends[:, 0], ends[:, 1], ".", color="#b0b0b0", ms=3, zorder=2,
-                        label=f"{TREE_NOTE} ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})")
+                ax.plot(
+                    ends[:, 0],
+                    ends[:, 1],
+                    ".",
+                    color="#b0b0b0",
+                    ms=3,
+                    zorder=2,
+                    label=f"{TREE_NOTE} ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})",
+                )
         if reference and reference.get("waypoints") and reference.get("status") == PlanStatus.SOLVED:
             ref = np.asarray(reference["waypoints"], dtype=float)
-            ax.plot(ref[:, 0], ref[:, 1], color="black", lw=2.6, alpha=0.45, zorder=3,
-                    label=f"optimum: {reference['length']:.3f} m")
+            ax.plot(
+                ref[:, 0],
+                ref[:, 1],
+                color="black",
+                lw=2.6,
+                alpha=0.45,
+                zorder=3,
+                label=f"optimum: {reference['length']:.3f} m",
+            )
         elif reference:
             ax.plot([], [], color="black", lw=2.6, alpha=0.45, label=f"optimum: {reference.get('status', '?')}")
         for row in rows:
@@ -131,8 +155,9 @@ def draw_scenario(
         ax.grid(True, lw=0.3, alpha=0.5)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_title(f"{scenario.name}: {scenario.n_obstacles} obstacles "
-                     f"(filled: physical, dashed: planning radius)", fontsize=9)
+        ax.set_title(
+            f"{scenario.name}: {scenario.n_obstacles} obstacles (filled: physical, dashed: planning radius)", fontsize=9
+        )
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
         path.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, bbox_inches="tight")
@@ -145,7 +170,9 @@ def needs_attention(rows: Sequence[RunResult]) -> bool:
     """A scenario worth a picture under ``--plots failures``: some planner did not solve it,
     collided, touched in simulation or did not reach the goal."""
     return any(
-        (not r.solved and r.status is not PlanStatus.NO_PATH) or r.collides or r.sim_touched
+        (not r.solved and r.status is not PlanStatus.NO_PATH)
+        or r.collides
+        or r.sim_touched
         or r.sim_status not in (SimStatus.SKIPPED, SimStatus.REACHED)
         for r in rows
     )

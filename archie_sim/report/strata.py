@@ -38,8 +38,17 @@ from archie_sim.results import format_cell
 from archie_sim.tables import html_table, text_table
 
 __all__ = [
-    "DIFFICULTY_FILE", "DIMENSIONS", "Difficulty", "read_difficulty", "strata_html", "strata_section",
-    "strata_table", "strata_text", "stratum_of", "sweep_difficulty", "write_difficulty",
+    "DIFFICULTY_FILE",
+    "DIMENSIONS",
+    "Difficulty",
+    "read_difficulty",
+    "strata_html",
+    "strata_section",
+    "strata_table",
+    "strata_text",
+    "stratum_of",
+    "sweep_difficulty",
+    "write_difficulty",
 ]
 
 DIFFICULTY_FILE = "difficulty.csv"

@@ -61,9 +61,19 @@ def runs_frame(rows: Iterable[RunResult]) -> pd.DataFrame:
         ratio = math.nan
         if r.optimal_length_m is not None:
             ratio = r.ratio if r.solved and r.ratio is not None else math.inf
-        records.append((r.scenario, r.planner, r.status, r.solved, r.solved and r.collides, simulated,
-                        simulated and r.sim_touched, ratio,
-                        math.nan if r.plan_ms_median is None else r.plan_ms_median))
+        records.append(
+            (
+                r.scenario,
+                r.planner,
+                r.status,
+                r.solved,
+                r.solved and r.collides,
+                simulated,
+                simulated and r.sim_touched,
+                ratio,
+                math.nan if r.plan_ms_median is None else r.plan_ms_median,
+            )
+        )
     columns = ["scenario", "planner", "status", "solved", "collides", "simulated", "touched", "ratio", "plan_ms"]
     return pd.DataFrame.from_records(records, columns=columns)
 

@@ -20,8 +20,18 @@ from archie_sim.scenario.schema import (
 )
 
 __all__ = [
-    "DEFAULT_HIP_LENGTH", "DEFAULT_MARGIN", "SCHEMA", "Scenario", "dump_yaml", "load_scenario", "load_scenarios",
-    "SEED_DIR", "parse_scenario", "save_scenario", "scenario_from_dict", "scenario_paths",
+    "DEFAULT_HIP_LENGTH",
+    "DEFAULT_MARGIN",
+    "SCHEMA",
+    "Scenario",
+    "dump_yaml",
+    "load_scenario",
+    "load_scenarios",
+    "SEED_DIR",
+    "parse_scenario",
+    "save_scenario",
+    "scenario_from_dict",
+    "scenario_paths",
 ]
 
 SEED_DIR = Path(__file__).resolve().parent / "seed"

@@ -31,7 +31,9 @@ class GenerateError(ArchieError):
     """Bad arguments to the scenario generator."""
 
 
-def default_field(n_obstacles: int, radius=(0.2, 0.6), inflation: float = DEFAULT_HIP_LENGTH / 2 + DEFAULT_MARGIN) -> float:
+def default_field(
+    n_obstacles: int, radius=(0.2, 0.6), inflation: float = DEFAULT_HIP_LENGTH / 2 + DEFAULT_MARGIN
+) -> float:
     """Side of the square field (metres) that keeps `n_obstacles` disks passable: grows with
     ``sqrt(n)`` so the density stays near `COVERAGE`."""
     lo, hi = radius
@@ -91,9 +93,7 @@ def generate_scenarios(
         rng = np.random.default_rng([int(seed), index])
         n = int(rng.integers(lo, hi + 1))
         side = float(field) if field is not None else default_field(n, (r_lo, r_hi), inflation)
-        out.append(
-            _one(rng, index, n, side, (r_lo, r_hi), clusters, seed, hip_length, margin, inflation)
-        )
+        out.append(_one(rng, index, n, side, (r_lo, r_hi), clusters, seed, hip_length, margin, inflation))
     return out
 
 

@@ -184,8 +184,9 @@ def label_regions(mask: np.ndarray) -> np.ndarray:
     return dense.astype(np.int32)[labels]
 
 
-def _check_pair(space: FreeSpace, circles: np.ndarray, inflation: float, min_distance: float,
-                start, goal) -> str | None:
+def _check_pair(
+    space: FreeSpace, circles: np.ndarray, inflation: float, min_distance: float, start, goal
+) -> str | None:
     """Why the pair is not a valid query, or None."""
     m = space.map
     need = inflation + ENDPOINT_MARGIN
@@ -195,8 +196,10 @@ def _check_pair(space: FreeSpace, circles: np.ndarray, inflation: float, min_dis
             return f"{what} ({x:g}, {y:g}) lies outside the map's extent [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}]"
         clearance = space.clearance(x, y)
         if clearance < need:
-            return (f"{what} ({x:g}, {y:g}) lies {clearance:.3f} m from an occupied cell or the map's edge "
-                    f"(at least {need:.3f} m needed)")
+            return (
+                f"{what} ({x:g}, {y:g}) lies {clearance:.3f} m from an occupied cell or the map's edge "
+                f"(at least {need:.3f} m needed)"
+            )
         if len(circles):
             gap = np.hypot(circles[:, 0] - x, circles[:, 1] - y) - (circles[:, 2] + inflation)
             k = int(np.argmin(gap))
@@ -211,8 +214,9 @@ def _check_pair(space: FreeSpace, circles: np.ndarray, inflation: float, min_dis
     return None
 
 
-def draw_queries(space: FreeSpace, circles: np.ndarray, inflation: float, min_distance: float,
-                 n: int, seed: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+def draw_queries(
+    space: FreeSpace, circles: np.ndarray, inflation: float, min_distance: float, n: int, seed: int
+) -> list[tuple[tuple[float, float], tuple[float, float]]]:
     """Up to `n` valid pairs of cell centres, drawn with ``numpy.random.default_rng(seed)``."""
     rng = np.random.default_rng(seed)
     cells = np.argwhere(space.endpoint & (space.labels > 0))
@@ -278,8 +282,10 @@ def import_ros_map(
     if n_queries < 0:
         raise ScenarioError(f"{source}: --queries: must not be negative, got {n_queries!r}")
     if map_path.resolve().is_relative_to(Path(out).resolve()):
-        raise ScenarioError(f"{source}: --out: the map lies inside the output folder {out}, where its YAML "
-                            "would be read as a scenario: choose another folder")
+        raise ScenarioError(
+            f"{source}: --out: the map lies inside the output folder {out}, where its YAML "
+            "would be read as a scenario: choose another folder"
+        )
     m = load_ros_map(map_path)
     occupied = m.occupied(unknown)
     t0 = time.perf_counter()
@@ -307,8 +313,11 @@ def import_ros_map(
     pairs.extend(drawn)
     if not pairs:
         asked = f"{len(queries_given)} given and {n_queries} drawn" if queries_given else f"{n_queries} drawn"
-        raise ScenarioError(f"{source}: queries: no valid start/goal pair ({asked}; see the reasons above)"
-                            if rejected else f"{source}: queries: no valid start/goal pair ({asked})")
+        raise ScenarioError(
+            f"{source}: queries: no valid start/goal pair ({asked}; see the reasons above)"
+            if rejected
+            else f"{source}: queries: no valid start/goal pair ({asked})"
+        )
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -333,13 +342,31 @@ def import_ros_map(
     free_area = float((~occupied).sum()) * m.resolution**2
     covered = covered_free_area(circles, occupied, m.resolution, m.origin)
     readme = out / "README.md"
-    readme.write_text(_README.format(
-        name=name, map_file=map_file, map_name=map_path.name, unknown=unknown, tolerance=tolerance,
-        max_radius=max_radius, hip=hip_length, margin=margin, min_distance=min_distance,
-        n_queries=n_queries, seed=seed, given=len(queries_given), rejected=len(rejected), n=len(pairs),
-        circles=len(obstacles), covered=covered, share=100.0 * covered / free_area if free_area else 0.0,
-        free=free_area, shape=f"{m.shape[0]} x {m.shape[1]}", res=m.resolution, cover_s=cover_s,
-    ))
+    readme.write_text(
+        _README.format(
+            name=name,
+            map_file=map_file,
+            map_name=map_path.name,
+            unknown=unknown,
+            tolerance=tolerance,
+            max_radius=max_radius,
+            hip=hip_length,
+            margin=margin,
+            min_distance=min_distance,
+            n_queries=n_queries,
+            seed=seed,
+            given=len(queries_given),
+            rejected=len(rejected),
+            n=len(pairs),
+            circles=len(obstacles),
+            covered=covered,
+            share=100.0 * covered / free_area if free_area else 0.0,
+            free=free_area,
+            shape=f"{m.shape[0]} x {m.shape[1]}",
+            res=m.resolution,
+            cover_s=cover_s,
+        )
+    )
     return ImportResult(tuple(written), circles_file, readme, tuple(rejected), len(obstacles), len(drawn), n_queries)
 
 

@@ -93,5 +93,8 @@ def check_inside(source: str, ref: MapRef, points: dict) -> None:
     xmin, ymin, xmax, ymax = m.extent
     for where, (x, y) in points.items():
         if not m.contains(x, y):
-            _fail(source, where, f"({x:g}, {y:g}) lies outside the map's extent "
-                  f"[{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}]")
+            _fail(
+                source,
+                where,
+                f"({x:g}, {y:g}) lies outside the map's extent [{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}]",
+            )

@@ -172,8 +172,9 @@ def _grey_and_alpha(im, source: str) -> tuple[np.ndarray, np.ndarray | None, flo
     raise AssertionError  # unreachable
 
 
-def classify(grey: np.ndarray, alpha: np.ndarray | None, full: float, negate: bool,
-             occupied_thresh: float, free_thresh: float) -> np.ndarray:
+def classify(
+    grey: np.ndarray, alpha: np.ndarray | None, full: float, negate: bool, occupied_thresh: float, free_thresh: float
+) -> np.ndarray:
     """The `Cell` array of grey values (0..full) with an optional alpha channel (0..full),
     by ``map_server``'s trinary rule."""
     p = grey / full if negate else (full - grey) / full
@@ -233,8 +234,12 @@ def load_ros_map(path) -> RosMap:
             with Image.open(image_path) as im:
                 width, height = im.size  # from the header, before decoding
                 if width * height > MAX_PIXELS:
-                    _fail(source, "image", f"{image_name}: {width} x {height} pixels is over the limit of "
-                          f"{MAX_PIXELS // 1_000_000} megapixels")
+                    _fail(
+                        source,
+                        "image",
+                        f"{image_name}: {width} x {height} pixels is over the limit of "
+                        f"{MAX_PIXELS // 1_000_000} megapixels",
+                    )
                 if width == 0 or height == 0:
                     _fail(source, "image", f"{image_name}: the image is empty ({width} x {height})")
                 im.load()

@@ -268,8 +268,10 @@ def _check_inflation(found: _Problems, hip_length: float, margin: float, obstacl
             found.fail(f"obstacles[{i}][2]", what)
         elif obstacle is not None and obstacle[2] + inflation > MAX_LENGTH_M:
             planning = obstacle[2] + inflation
-            found.fail(f"obstacles[{i}][2]", f"planning radius r + hip_length / 2 + margin = {planning!r} m "
-                       f"exceeds {MAX_LENGTH_M:g} m")
+            found.fail(
+                f"obstacles[{i}][2]",
+                f"planning radius r + hip_length / 2 + margin = {planning!r} m exceeds {MAX_LENGTH_M:g} m",
+            )
 
 
 def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:

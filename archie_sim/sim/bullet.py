@@ -99,7 +99,9 @@ class ContactPoint(NamedTuple):
 
     @classmethod
     def from_tuple(cls, raw) -> ContactPoint:
-        return cls(raw[1], raw[2], raw[3], raw[4], tuple(raw[5]), tuple(raw[6]), tuple(raw[7]), float(raw[8]), float(raw[9]))
+        return cls(
+            raw[1], raw[2], raw[3], raw[4], tuple(raw[5]), tuple(raw[6]), tuple(raw[7]), float(raw[8]), float(raw[9])
+        )
 
 
 @dataclass(frozen=True)

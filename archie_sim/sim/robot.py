@@ -197,15 +197,38 @@ def body(hip_length: float = DEFAULT_HIP_LENGTH) -> Body:
     arm_len = arm_top - arm_bottom - 2 * arm_r
     parts = [
         Part("pelvis", "capsule", (pelvis_r, 2 * f - 2 * pelvis_r), (0.0, 0.0, hip_z), 6.0, TROUSERS, sideways=True),
-        Part("torso", "box", (0.80 * f, 1.20 * f, torso_top - torso_bottom), (0.0, 0.0, (torso_bottom + torso_top) / 2), 15.0, SHIRT),
+        Part(
+            "torso",
+            "box",
+            (0.80 * f, 1.20 * f, torso_top - torso_bottom),
+            (0.0, 0.0, (torso_bottom + torso_top) / 2),
+            15.0,
+            SHIRT,
+        ),
         Part("neck", "cylinder", (neck_r, neck_len), (0.0, 0.0, torso_top + neck_len / 2), 1.0, SKIN),
         Part("head", "sphere", (head_r,), (0.0, 0.0, head_z), 4.0, SKIN),
     ]
     for side, sign in (("left", 1.0), ("right", -1.0)):
         parts += [
-            Part(f"{side}_leg", "capsule", (leg_r, leg_len), (0.0, sign * leg_y, (z0 + foot_h + leg_top) / 2), 6.0, TROUSERS),
-            Part(f"{side}_foot", "box", (0.9 * f, 0.36 * f, foot_h), (0.15 * f, sign * leg_y, z0 + foot_h / 2), 1.0, SHOES),
-            Part(f"{side}_arm", "capsule", (arm_r, arm_len), (0.0, sign * arm_y, (arm_bottom + arm_top) / 2), 2.5, SKIN),
+            Part(
+                f"{side}_leg",
+                "capsule",
+                (leg_r, leg_len),
+                (0.0, sign * leg_y, (z0 + foot_h + leg_top) / 2),
+                6.0,
+                TROUSERS,
+            ),
+            Part(
+                f"{side}_foot",
+                "box",
+                (0.9 * f, 0.36 * f, foot_h),
+                (0.15 * f, sign * leg_y, z0 + foot_h / 2),
+                1.0,
+                SHOES,
+            ),
+            Part(
+                f"{side}_arm", "capsule", (arm_r, arm_len), (0.0, sign * arm_y, (arm_bottom + arm_top) / 2), 2.5, SKIN
+            ),
         ]
     result = Body(hip_length=float(hip_length), parts=tuple(parts))
     extent = result.max_radial_extent()
@@ -338,7 +361,11 @@ def urdf_path(hip_length: float = DEFAULT_HIP_LENGTH, directory: Path | None = N
     """
     text = urdf_text(hip_length)
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    candidates = [directory] if directory is not None else [cache_dir(), Path(tempfile.gettempdir()) / f"archie-sim-{os.getuid()}"]
+    candidates = (
+        [directory]
+        if directory is not None
+        else [cache_dir(), Path(tempfile.gettempdir()) / f"archie-sim-{os.getuid()}"]
+    )
     last_error: OSError | None = None
     for folder in candidates:
         path = Path(folder) / f"archie_{digest}.urdf"

@@ -106,8 +106,12 @@ def load_robot(client, urdf: Path) -> int:
         # The body's fixed links are merged into one compound link (the pelvis): a 3-link
         # multibody steps about twice as fast as a 12-link one. Merging prints to stdout.
         with _stdout_silenced():
-            return client.loadURDF(str(urdf), basePosition=(0.0, 0.0, 0.0), useFixedBase=True,
-                                   flags=pybullet.URDF_USE_IMPLICIT_CYLINDER | pybullet.URDF_MERGE_FIXED_LINKS)
+            return client.loadURDF(
+                str(urdf),
+                basePosition=(0.0, 0.0, 0.0),
+                useFixedBase=True,
+                flags=pybullet.URDF_USE_IMPLICIT_CYLINDER | pybullet.URDF_MERGE_FIXED_LINKS,
+            )
     except pybullet.error as exc:
         raise SimError(f"{urdf}: (file): PyBullet cannot load this URDF ({exc})") from None
 

@@ -183,7 +183,9 @@ def local_scenario(scenario: Scenario, origin) -> Scenario:
 class _Run:
     """The control loop of one simulation and what it has seen so far."""
 
-    def __init__(self, scene: Scene, follower, timeout_s: float, stall_s: float, realtime: bool, exact_every_tick: bool) -> None:
+    def __init__(
+        self, scene: Scene, follower, timeout_s: float, stall_s: float, realtime: bool, exact_every_tick: bool
+    ) -> None:
         self.exact_every_tick = exact_every_tick
         self.scene = scene
         self.follower = follower
@@ -271,7 +273,9 @@ class _Run:
         else:
             ending = f"timed out after {last[0]:.2f} s, {gap:.3f} m from the goal"
         if self.contact_ticks:
-            where = f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
+            where = (
+                f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
+            )
             touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
             return SimStatus.CONTACT, f"{touched}; {ending}"
         return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending

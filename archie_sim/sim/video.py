@@ -135,5 +135,7 @@ def render_gif(
         draw.text((4, 4), f"{scene.scenario.name}  t = {t:5.1f} s", fill=(0, 0, 0))
         frames.append(frame.convert("P", palette=Image.ADAPTIVE, colors=64))
     path.parent.mkdir(parents=True, exist_ok=True)
-    frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)), loop=0, optimize=True)
+    frames[0].save(
+        path, save_all=True, append_images=frames[1:], duration=int(round(1000 / fps)), loop=0, optimize=True
+    )
     return path

@@ -25,7 +25,16 @@ from archie_sim.sweep.worker import (
 )
 
 __all__ = [
-    "DEFAULT_PATHS", "DEFAULT_REPEATS", "DEFAULT_TIME_LIMIT", "PlannerRef", "SweepOptions", "SweepOutcome",
-    "SweepTask", "finalize_results", "parse_budgets", "resolve_planners", "run_sweep", "run_task",
+    "DEFAULT_PATHS",
+    "DEFAULT_REPEATS",
+    "DEFAULT_TIME_LIMIT",
+    "PlannerRef",
+    "SweepOptions",
+    "SweepOutcome",
+    "SweepTask",
+    "finalize_results",
+    "parse_budgets",
+    "resolve_planners",
+    "run_sweep",
+    "run_task",
 ]
-

@@ -28,7 +28,6 @@ rows are sorted at the end by byte offsets (`archie_sim.sweep.store.sort_results
 folder's files are cleaned for resuming by streaming copies.
 """
 
-
 from __future__ import annotations
 
 import importlib
@@ -80,8 +79,12 @@ HARD_LIMIT_SLACK = 60.0  # seconds added to a task's backstop limit
 # The meta.json keys of the options that shape a row: `--resume` refuses to mix rows made
 # with other values (option name for messages, meta.json key).
 RESUME_OPTIONS = (
-    ("--planners", "planners"), ("--no-sim", "simulate"), ("--follower", "follower"),
-    ("--repeats", "repeats"), ("--budgets", "budgets_s"), ("--time-limit", "time_limit_s"),
+    ("--planners", "planners"),
+    ("--no-sim", "simulate"),
+    ("--follower", "follower"),
+    ("--repeats", "repeats"),
+    ("--budgets", "budgets_s"),
+    ("--time-limit", "time_limit_s"),
 )
 
 
@@ -121,7 +124,6 @@ def _check_simulation() -> None:
         raise SimError(f"simulation is not available ({exc}); run with --no-sim") from None
 
 
-
 def _remove_earlier(sweep: SweepDir, stream) -> None:
     """``--force``: remove the files archie-sim wrote in DIR, saying which."""
     files = written_files(sweep)
@@ -135,14 +137,18 @@ def _remove_earlier(sweep: SweepDir, stream) -> None:
         if folder.is_dir():
             kept += sum(1 for f in folder.iterdir()) - counts[folder]
     what = top + [f"{n} files in {folder.name}/" for folder, n in counts.items() if n]
-    print(f"sweep: --force: removing what archie-sim wrote in {sweep.root}: {', '.join(what) or 'nothing'}"
-          + (f"; keeping {kept} other files in plots/ and trajectories/" if kept else ""), file=stream)
+    print(
+        f"sweep: --force: removing what archie-sim wrote in {sweep.root}: {', '.join(what) or 'nothing'}"
+        + (f"; keeping {kept} other files in plots/ and trajectories/" if kept else ""),
+        file=stream,
+    )
     for file in files:
         file.unlink()
 
 
-def _start_files(sweep: SweepDir, resume: bool, labels: Sequence[str], force: bool = False,
-                 stream=None) -> dict[str, int]:
+def _start_files(
+    sweep: SweepDir, resume: bool, labels: Sequence[str], force: bool = False, stream=None
+) -> dict[str, int]:
     """Prepare DIR; with `resume`, return which runs are finished, as scenario -> bit mask
     over `labels` (bit k: ``labels[k]`` has a row that is not a dead worker's), with
     results.csv and paths.jsonl rewritten without a truncated last line so that appending is
@@ -167,8 +173,10 @@ def _start_files(sweep: SweepDir, resume: bool, labels: Sequence[str], force: bo
         return done
     if not resume and holds_results(sweep):
         if not force:
-            raise ArchieError(f"{sweep.root}: --out: holds the results of an earlier sweep; "
-                              "add --resume to finish it, or --force to replace it")
+            raise ArchieError(
+                f"{sweep.root}: --out: holds the results of an earlier sweep; "
+                "add --resume to finish it, or --force to replace it"
+            )
         _remove_earlier(sweep, stream or sys.stderr)
     sweep.root.mkdir(parents=True, exist_ok=True)
     write_header(sweep.results)
@@ -208,8 +216,15 @@ def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
         {"kind": "reference", "scenario": output.scenario, **output.reference},
     ]
     for run in output.runs:
-        records.append({"kind": "path", "scenario": output.scenario, "planner": run.result.planner,
-                        "status": run.result.status, "waypoints": run.waypoints})
+        records.append(
+            {
+                "kind": "path",
+                "scenario": output.scenario,
+                "planner": run.result.planner,
+                "status": run.result.status,
+                "waypoints": run.waypoints,
+            }
+        )
         if run.trajectory is not None and len(run.trajectory):
             write_trajectory(sweep.trajectory_file(output.scenario, run.result.planner), run.trajectory)
     append_jsonl(sweep.paths, records)
@@ -229,7 +244,6 @@ def finalize_results(sweep: SweepDir, scenario_rank: dict[str, int], planner_ord
     two sweeps of the same input give the same file apart from timings. Streams the file
     (a few integers per row in memory); returns the number of rows."""
     return sort_results(sweep.results, scenario_rank, {name: i for i, name in enumerate(planner_order)})
-
 
 
 def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None, stream=None) -> SweepOutcome:
@@ -252,14 +266,21 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         _check_simulation()
     sweep = SweepDir(options.out)
     previous = provenance.read(sweep.meta) if options.resume else None
-    option_values = {"planners": labels, "simulate": options.simulate, "repeats": options.repeats,
-                     "time_limit_s": options.time_limit, "budgets_s": list(options.budgets),
-                     "follower": options.follower}
+    option_values = {
+        "planners": labels,
+        "simulate": options.simulate,
+        "repeats": options.repeats,
+        "time_limit_s": options.time_limit,
+        "budgets_s": list(options.budgets),
+        "follower": options.follower,
+    }
     changes = _resume_changes(sweep, previous, option_values) if options.resume else []
     if changes and not options.force:
         said = "; ".join(f"{c['option']} {_show(c['before'])} -> {_show(c['now'])}" for c in changes)
-        raise ArchieError(f"{sweep.meta}: --resume: other options than the folder was made with ({said}); "
-                          "rerun with the folder's options, or add --force to mix them (recorded in meta.json)")
+        raise ArchieError(
+            f"{sweep.meta}: --resume: other options than the folder was made with ({said}); "
+            "rerun with the folder's options, or add --force to mix them (recorded in meta.json)"
+        )
     done = _start_files(sweep, options.resume, labels, options.force, stream)
     all_bits = (1 << len(refs)) - 1
     skipped = sum(bin(done.get(name, 0) & all_bits).count("1") for name in scenarios.names)
@@ -270,8 +291,9 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
             mask = done.get(name, 0)
             todo = tuple(ref for k, ref in enumerate(refs) if not mask >> k & 1)
             if todo:
-                yield SweepTask(read_text(file), file, todo, options.repeats,
-                                options.simulate, options.follower, options.time_limit)
+                yield SweepTask(
+                    read_text(file), file, todo, options.repeats, options.simulate, options.follower, options.time_limit
+                )
 
     tasks = make_tasks()
     meta = provenance.collect(
@@ -281,7 +303,10 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         **option_values,
         executor=options.executor,
         jobs=options.jobs or os.cpu_count(),
-        seeds={"planners": planner_seeds(refs), "scenarios": "fixed by each scenario file (generated files name their seed)"},
+        seeds={
+            "planners": planner_seeds(refs),
+            "scenarios": "fixed by each scenario file (generated files name their seed)",
+        },
         resumed_runs_skipped=skipped,
     )
     if previous:

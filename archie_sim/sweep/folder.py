@@ -103,7 +103,8 @@ def written_files(sweep: SweepDir) -> list[Path]:
         for file in sorted(sweep.plots.iterdir()):
             name = file.name
             ours = name in SUMMARY_PLOTS or (
-                name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios)
+                name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios
+            )
             if ours and file.is_file():
                 found.append(file)
     if sweep.trajectories.is_dir():
@@ -112,8 +113,9 @@ def written_files(sweep: SweepDir) -> list[Path]:
             if stem is None or not file.is_file():
                 continue
             parts = stem.split("__")
-            if any("__".join(parts[:k]) in scenarios and "__".join(parts[k:]) in planners
-                   for k in range(1, len(parts))):
+            if any(
+                "__".join(parts[:k]) in scenarios and "__".join(parts[k:]) in planners for k in range(1, len(parts))
+            ):
                 found.append(file)
     return found
 

@@ -38,8 +38,12 @@ class Progress:
             while self._next_percent <= percent:
                 self._next_percent += 10
             self._last_line = now
-            print(f"sweep: {self.done}/{self.total} runs ({percent:.0f} %), {self.failed} not solved, "
-                  f"{now - self.began:.1f} s", file=self.stream, flush=True)
+            print(
+                f"sweep: {self.done}/{self.total} runs ({percent:.0f} %), {self.failed} not solved, "
+                f"{now - self.began:.1f} s",
+                file=self.stream,
+                flush=True,
+            )
 
     def close(self) -> None:
         if self._bar is not None:

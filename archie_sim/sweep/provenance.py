@@ -14,8 +14,18 @@ from pathlib import Path
 from archie_sim import __version__
 
 PACKAGES = (
-    "archie-sim", "numpy", "pybullet", "pandas", "matplotlib", "pyyaml", "pillow", "tqdm",
-    "shapely", "ompl", "dask", "distributed",
+    "archie-sim",
+    "numpy",
+    "pybullet",
+    "pandas",
+    "matplotlib",
+    "pyyaml",
+    "pillow",
+    "tqdm",
+    "shapely",
+    "ompl",
+    "dask",
+    "distributed",
 )
 
 
@@ -51,7 +61,11 @@ def git_commit(package: Path | None = None) -> dict[str, object] | None:
         if commit.returncode != 0:
             return None
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=where, capture_output=True, text=True, timeout=10
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=where,
+            capture_output=True,
+            text=True,
+            timeout=10,
         )
     except (OSError, subprocess.SubprocessError):
         return None

@@ -20,7 +20,6 @@ class RunTimeLimit(BaseException):
     `timed_plan`'s) ``except Exception`` cannot swallow it."""
 
 
-
 @contextlib.contextmanager
 def time_limit(seconds: float | None):
     """Raise `RunTimeLimit` in this thread after `seconds`: by SIGALRM in the main thread of
@@ -58,8 +57,7 @@ def _thread_time_limit(seconds: float):
     def _ring():
         with lock:
             if not state["done"]:
-                ctypes.pythonapi.PyThreadState_SetAsyncExc(
-                    ctypes.c_ulong(target), ctypes.py_object(_ThreadTimeLimit))
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(target), ctypes.py_object(_ThreadTimeLimit))
 
     timer = threading.Timer(seconds, _ring)
     timer.daemon = True

@@ -26,7 +26,13 @@ from archie_sim.sweep.timeouts import RunTimeLimit, time_limit
 from planner.problem import Plan, PlanStatus
 
 __all__ = [
-    "PlannerRef", "RunRecord", "SweepTask", "TaskOutput", "failed_result", "rerun_on_resume", "rows_for_failed_task",
+    "PlannerRef",
+    "RunRecord",
+    "SweepTask",
+    "TaskOutput",
+    "failed_result",
+    "rerun_on_resume",
+    "rows_for_failed_task",
     "run_task",
 ]
 
@@ -81,8 +87,14 @@ def failed_result(
     scenario: Scenario, label: str, status: PlanStatus, message: str, optimal_length=None, repeats=0
 ) -> RunResult:
     return RunResult(
-        scenario=scenario.name, planner=label, status=status, n_obstacles=scenario.n_obstacles,
-        optimal_length_m=optimal_length, repeats=repeats, error=message, file=scenario.file,
+        scenario=scenario.name,
+        planner=label,
+        status=status,
+        n_obstacles=scenario.n_obstacles,
+        optimal_length_m=optimal_length,
+        repeats=repeats,
+        error=message,
+        file=scenario.file,
     )
 
 
@@ -104,8 +116,12 @@ def run_task(task: SweepTask) -> TaskOutput:
         try:
             with time_limit(task.time_limit):
                 outcome = run_one(
-                    scenario, ref, repeats=task.repeats, simulate=task.simulate,
-                    follower=task.follower, reference=reference,
+                    scenario,
+                    ref,
+                    repeats=task.repeats,
+                    simulate=task.simulate,
+                    follower=task.follower,
+                    reference=reference,
                     repeat_budget_s=task.time_limit * REPEAT_SHARE if task.time_limit else None,
                 )
         except RunTimeLimit as exc:
@@ -118,14 +134,23 @@ def run_task(task: SweepTask) -> TaskOutput:
             runs.append(RunRecord(result, []))
             continue
         trajectory = getattr(outcome.sim, "trajectory", None) if outcome.sim is not None else None
-        runs.append(RunRecord(outcome.result, outcome.plan.waypoints.tolist(),
-                              None if trajectory is None else np.asarray(trajectory, dtype=float)))
+        runs.append(
+            RunRecord(
+                outcome.result,
+                outcome.plan.waypoints.tolist(),
+                None if trajectory is None else np.asarray(trajectory, dtype=float),
+            )
+        )
     return TaskOutput(
         scenario=scenario.name,
         scenario_data=scenario.to_dict(),
-        reference={"status": reference.status.value, "length": optimal_length,
-                   "waypoints": reference.waypoints.tolist(), "message": reference.message,
-                   "difficulty": difficulty},
+        reference={
+            "status": reference.status.value,
+            "length": optimal_length,
+            "waypoints": reference.waypoints.tolist(),
+            "message": reference.message,
+            "difficulty": difficulty,
+        },
         runs=tuple(runs),
     )
 

@@ -91,7 +91,10 @@ class Avoidance:
             seen = np.flatnonzero(~np.any(dist < d.limits[sub][None, :], axis=1))
             if len(seen) == 0:
                 return []
-            picks = [(LEFT, int(seen[_extreme(key[seen], rel[seen], +1)])), (RIGHT, int(seen[_extreme(key[seen], rel[seen], -1)]))]
+            picks = [
+                (LEFT, int(seen[_extreme(key[seen], rel[seen], +1)])),
+                (RIGHT, int(seen[_extreme(key[seen], rel[seen], -1)])),
+            ]
         else:
             picks = [(LEFT, _extreme(key, rel, +1)), (RIGHT, _extreme(key, rel, -1))]
         out = []

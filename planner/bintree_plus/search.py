@@ -75,7 +75,9 @@ class TreeSearch:
                     prefix[0], prefix[1], *poly.vertices(disk)[j].tolist(), poly.near(disk)
                 )
             ):
-                out.append((prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9)), (group, side)))
+                out.append(
+                    (prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9)), (group, side))
+                )
                 continue
             pts, labels, key, notch = avoid.chain(x, side, disk, j, target)
             if prefix is not None:

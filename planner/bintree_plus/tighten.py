@@ -161,8 +161,13 @@ class Tightener:
             if h >= math.pi / 2:
                 return None
             rho = r / math.cos(h / 2)
-            out.extend([cx + rho * math.cos(arrive + s * (lo + (k + 0.5) * h)),
-                        cy + rho * math.sin(arrive + s * (lo + (k + 0.5) * h))] for k in range(pieces))
+            out.extend(
+                [
+                    cx + rho * math.cos(arrive + s * (lo + (k + 0.5) * h)),
+                    cy + rho * math.sin(arrive + s * (lo + (k + 0.5) * h)),
+                ]
+                for k in range(pieces)
+            )
         return np.array(out)
 
     def gaps(self, disk: int) -> list:

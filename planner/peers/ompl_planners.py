@@ -74,11 +74,14 @@ class _OmplPlanner:
         if not (math.isfinite(self.padding) and self.padding >= 0):
             raise ValueError(f"padding must be a non-negative number of metres, got {self.padding!r}")
         if self.iterations is not None and (
-                isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1):
+            isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1
+        ):
             raise ValueError(f"iterations must be a whole number >= 1, got {self.iterations!r}")
         if self.iterations is not None and not self.counts_iterations:
-            raise ValueError(f"{self.name}: iterations is not supported (OMPL's {self.ompl_class} checks its "
-                             "termination condition from a second thread); use time_limit")
+            raise ValueError(
+                f"{self.name}: iterations is not supported (OMPL's {self.ompl_class} checks its "
+                "termination condition from a second thread); use time_limit"
+            )
 
     def plan(self, problem: Problem) -> Plan:
         bad = problem.endpoint_status()

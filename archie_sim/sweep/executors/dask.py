@@ -60,7 +60,9 @@ def _import_distributed():
     try:
         import distributed
     except ImportError:
-        raise DaskExecutorError(f"--executor dask needs Dask distributed, which is not installed: {INSTALL_HINT}") from None
+        raise DaskExecutorError(
+            f"--executor dask needs Dask distributed, which is not installed: {INSTALL_HINT}"
+        ) from None
     return distributed
 
 
@@ -105,17 +107,19 @@ class DaskExecutor:
         else:
             address = self.scheduler
         try:
-            client = distributed.Client(address, timeout=self.connect_timeout, set_as_default=False,
-                                        security=security)
+            client = distributed.Client(address, timeout=self.connect_timeout, set_as_default=False, security=security)
         except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, TLS without credentials (TypeError)
             if cluster is not None:
                 cluster.close()
             hint = ""
             if str(address).startswith("tls://"):
-                hint = " (a tls:// scheduler needs Dask's TLS settings: distributed.comm.tls.ca-file, .client.cert, " \
-                       ".client.key, e.g. as DASK_DISTRIBUTED__COMM__TLS__CA_FILE=...)"
-            raise DaskExecutorError(f"--scheduler: cannot reach the Dask scheduler at {address}: "
-                                    f"{type(exc).__name__}: {exc}{hint}") from None
+                hint = (
+                    " (a tls:// scheduler needs Dask's TLS settings: distributed.comm.tls.ca-file, .client.cert, "
+                    ".client.key, e.g. as DASK_DISTRIBUTED__COMM__TLS__CA_FILE=...)"
+                )
+            raise DaskExecutorError(
+                f"--scheduler: cannot reach the Dask scheduler at {address}: {type(exc).__name__}: {exc}{hint}"
+            ) from None
         try:
             if self.local_workers is not None:
                 client.wait_for_workers(self.local_workers, timeout=self.connect_timeout)
@@ -151,7 +155,9 @@ class DaskExecutor:
 
     # ------------------------------------------------------------------------ the map
 
-    def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any], timeout: float | None = None) -> Iterator[Done]:
+    def map_unordered(
+        self, fn: Callable[[Any], Any], tasks: Iterable[Any], timeout: float | None = None
+    ) -> Iterator[Done]:
         distributed = _import_distributed()
         client, cluster = self._start()
         window = max(1, int(self.window or 2 * self.jobs))
@@ -192,8 +198,12 @@ class DaskExecutor:
                     for future in late:
                         task, t0 = pending.pop(future)
                         elapsed = now - t0
-                        yield Done(task, error=f"killed after {elapsed:.1f} s (limit {timeout:g} s)",
-                                   timed_out=True, elapsed_s=elapsed)
+                        yield Done(
+                            task,
+                            error=f"killed after {elapsed:.1f} s (limit {timeout:g} s)",
+                            timed_out=True,
+                            elapsed_s=elapsed,
+                        )
                 top_up()
         finally:
             for future in pending:
@@ -264,8 +274,14 @@ def start_private_cluster(workers: int, **options):
             f"installed: {INSTALL_HINT}"
         ) from None
     settings = {
-        "n_workers": workers, "threads_per_worker": 1, "processes": True, "host": "127.0.0.1", "scheduler_port": 0,
-        "protocol": "tls://", "security": security, "dashboard_address": None,
+        "n_workers": workers,
+        "threads_per_worker": 1,
+        "processes": True,
+        "host": "127.0.0.1",
+        "scheduler_port": 0,
+        "protocol": "tls://",
+        "security": security,
+        "dashboard_address": None,
         "scheduler_kwargs": {"dashboard": False, "dashboard_address": "127.0.0.1:0"},
         "silence_logs": logging.ERROR,
     }

@@ -124,8 +124,10 @@ class LocalExecutor:
                             got_index = None
                         if got_index == index:
                             worker.job = None
-                            yield Done(task, value=value, elapsed_s=elapsed) if ok else Done(
-                                task, error=value, elapsed_s=elapsed
+                            yield (
+                                Done(task, value=value, elapsed_s=elapsed)
+                                if ok
+                                else Done(task, error=value, elapsed_s=elapsed)
                             )
                             continue
                     if worker.process.sentinel in ready or not worker.process.is_alive():
@@ -137,8 +139,12 @@ class LocalExecutor:
                     elif timeout is not None and elapsed >= timeout:
                         worker.stop(kill=True)
                         workers[i] = _Worker(self._context, fn)
-                        yield Done(task, error=f"killed after {elapsed:.1f} s (limit {timeout:g} s)",
-                                   timed_out=True, elapsed_s=elapsed)
+                        yield Done(
+                            task,
+                            error=f"killed after {elapsed:.1f} s (limit {timeout:g} s)",
+                            timed_out=True,
+                            elapsed_s=elapsed,
+                        )
         finally:
             for worker in workers:
                 worker.stop(kill=worker.job is not None)
