@@ -6,7 +6,6 @@ matplotlib is imported inside the functions (Agg backend), never at module impor
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -176,7 +175,3 @@ def needs_attention(rows: Sequence[RunResult]) -> bool:
         or r.sim_status not in (SimStatus.SKIPPED, SimStatus.REACHED)
         for r in rows
     )
-
-
-def finite(value) -> bool:
-    return value is not None and math.isfinite(value)

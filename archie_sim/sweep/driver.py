@@ -22,7 +22,7 @@ unless ``force`` is given too, and then records the change in meta.json
 (``resume_changes``).
 
 Memory: the sweep process keeps, per scenario, its file path and name (the order of the
-final sort and the resume check; ~160 bytes measured) and, with ``--resume``, a bit per finished
+final sort and the resume check; its size is in docs/design-notes.md) and, with ``--resume``, a bit per finished
 planner; never scenarios, rows or paths. Scenario files are read as their tasks are built,
 rows are sorted at the end by byte offsets (`archie_sim.sweep.store.sort_results`), and the
 folder's files are cleaned for resuming by streaming copies.
