@@ -10,6 +10,7 @@ YAML 1.2.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import stat
@@ -245,3 +246,17 @@ def load_yaml(text: str, source: str):
         fail(source, where, f"{kind}: {problem}")
     except (RecursionError, MemoryError, ValueError, OverflowError, TypeError) as exc:
         fail(source, "(file)", f"not valid YAML: the parser failed ({type(exc).__name__})")
+
+
+def finite_number(value) -> tuple[float, str | None]:
+    """`value` (a YAML scalar) as a finite float, and the problem with it when it is not one:
+    the text that follows ``FILE: FIELD: `` in the one-line message (None when it is fine)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return math.nan, f"expected a number, got {type(value).__name__} {show(value)}"
+    try:
+        number = float(value)
+    except OverflowError:
+        return math.nan, f"too large for a number (beyond 1.8e308), got {show(value)}"
+    if not math.isfinite(number):
+        return number, f"must be finite, got {value!r}"
+    return number, None

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from archie_sim.errors import ScenarioError
-from archie_sim.scenario.reader import line, load_yaml, read_scenario_file, show
+from archie_sim.scenario.reader import finite_number, line, load_yaml, read_scenario_file
 
 MAX_PIXELS = 100_000_000
 MODES = ("trinary", "scale", "raw")
@@ -122,14 +122,9 @@ def _fail(source: str, where: str, what: str):
 
 
 def _number(source: str, where: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(source, where, f"expected a number, got {type(value).__name__} {show(value)}")
-    try:
-        number = float(value)
-    except OverflowError:
-        _fail(source, where, f"too large for a number (beyond 1.8e308), got {show(value)}")
-    if not math.isfinite(number):
-        _fail(source, where, f"must be finite, got {value!r}")
+    number, problem = finite_number(value)
+    if problem:
+        _fail(source, where, problem)
     return number
 
 

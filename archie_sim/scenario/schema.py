@@ -27,6 +27,7 @@ from archie_sim.scenario.reader import (  # noqa: F401 - MAX_FILE_BYTES, loaders
     FastLoader,
     WordyLoader,
     clip,
+    finite_number,
     folder_files,
     line,
     load_yaml,
@@ -182,14 +183,9 @@ def _unknown_keys(found: _Problems, where: str, keys, allowed) -> None:
 
 
 def _number(source: str, where: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(source, where, f"expected a number, got {type(value).__name__} {show(value)}")
-    try:
-        number = float(value)
-    except OverflowError:
-        _fail(source, where, f"too large for a number (beyond 1.8e308), got {show(value)}")
-    if not math.isfinite(number):
-        _fail(source, where, f"must be finite, got {value!r}")
+    number, problem = finite_number(value)
+    if problem:
+        _fail(source, where, problem)
     if abs(number) > MAX_LENGTH_M:
         _fail(source, where, f"must be within +-{MAX_LENGTH_M:g} m, got {number!r}")
     return number
