@@ -20,7 +20,8 @@ from archie_sim.sim.follower import (
     wrap_angle,
 )
 from archie_sim.sim.scene import DEFAULT_TIMESTEP
-from archie_sim.sim.tracking import distances_to_polyline, path_length, tracking_error_max
+from archie_sim.sim.tracking import distances_to_polyline, tracking_error_max
+from planner.problem import polyline_length as path_length
 
 pytestmark = pytest.mark.sim
 

@@ -24,6 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from archie_sim.errors import SimError, suggest
+from planner.geometry import dedupe_points
 
 DEFAULT_SPEED = 0.2
 TWO_PI = 2.0 * math.pi
@@ -56,11 +57,7 @@ def clean_waypoints(waypoints, min_step: float = 1e-6) -> np.ndarray:
         raise SimError("nothing to follow: the plan has no waypoints")
     if not np.all(np.isfinite(points)):
         raise SimError("the waypoints must be finite numbers")
-    keep = [0]
-    for i in range(1, len(points)):
-        if math.hypot(*(points[i] - points[keep[-1]])) > min_step:
-            keep.append(i)
-    return points[keep]
+    return dedupe_points(points, min_step)
 
 
 def initial_heading(waypoints) -> float:

@@ -32,7 +32,8 @@ from archie_sim.sim.follower import (
 )
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
 from archie_sim.sim.status import SimStatus
-from archie_sim.sim.tracking import path_length, tracking_error_max
+from archie_sim.sim.tracking import tracking_error_max
+from planner.problem import polyline_length
 
 TIMEOUT_FACTOR = 3.0
 TIMEOUT_SLACK_S = 10.0
@@ -82,7 +83,7 @@ def default_timeout(waypoints, speed: float, turn_rate: float) -> float:
     """A generous budget (s): `TIMEOUT_FACTOR` x (walking time + turning time + a second per
     corner) + `TIMEOUT_SLACK_S`."""
     points = clean_waypoints(waypoints)
-    length = float(np.sum(np.hypot(*np.diff(points, axis=0).T))) if len(points) > 1 else 0.0
+    length = polyline_length(points)
     turning = turning_angle(points) + math.pi  # the first turn is at most pi
     nominal = length / speed + turning / turn_rate + CORNER_ALLOWANCE_S * max(0, len(points) - 2)
     return TIMEOUT_FACTOR * nominal + TIMEOUT_SLACK_S
@@ -155,7 +156,7 @@ def simulate_plan(
         contact_ticks=run.contact_ticks,
         first_contact_s=run.first_contact_s,
         min_clearance_m=run.min_clearance,
-        path_length_m=path_length(xy),
+        path_length_m=polyline_length(xy),
         duration_s=float(trajectory[-1, 0]) if len(trajectory) else 0.0,
         wall_s=wall_s,
         tracking_error_max_m=tracking_error_max(points, xy),

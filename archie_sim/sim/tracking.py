@@ -27,11 +27,3 @@ def tracking_error_max(polyline, points) -> float:
     """Largest distance (m) from any executed position to the planned polyline (0 if none)."""
     d = distances_to_polyline(polyline, points)
     return float(d.max()) if len(d) else 0.0
-
-
-def path_length(points) -> float:
-    """Length (m) of the executed path through ``points`` ``(N, 2)``."""
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    if len(points) < 2:
-        return 0.0
-    return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
