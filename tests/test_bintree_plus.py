@@ -350,3 +350,14 @@ def test_property_grid_walk_agrees_with_the_exact_checker(disks, gy):
     plain = PLUS.plan(problem)
     assert plain.stats["fallback"] == 0
     np.testing.assert_array_equal(plan.waypoints, plain.waypoints)
+
+
+@pytest.mark.parametrize(
+    ("overlap", "together"),
+    [(0.0, False), (0.5e-9, False), (2e-9, True), (0.1, True)],
+)
+def test_clusters_join_disks_only_when_they_overlap_by_more_than_the_tolerance(overlap, together):
+    # disks that touch, or overlap by less than TOL, leave a passage the checker allows
+    centres = np.array([[0.0, 0.0], [2.0 - overlap, 0.0]])
+    clusters = DiskClusters(centres, np.array([1.0, 1.0]))
+    assert (clusters.label(0) == clusters.label(1)) is together
