@@ -36,3 +36,21 @@ def test_building_the_parser_does_not_import_the_report():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_a_sweep_without_plots_leaves_the_default_to_the_report(tmp_path):
+    from archie_sim.sweep import SweepOptions, run_sweep
+
+    seen = {}
+
+    def report(sweep, **options):
+        seen.update(options)
+
+    scenario = tmp_path / "one.yaml"
+    scenario.write_text("schema: 1\nname: one\nstart: [0, 0]\ngoal: [4, 0]\nobstacles: []\n")
+    options = SweepOptions(paths=(str(scenario),), planners=("bintree",), out=str(tmp_path / "out"), simulate=False)
+    assert options.plots is None
+    run_sweep(options, report=report)
+    assert "plots" not in seen  # so write_report's own default applies
+    run_sweep(SweepOptions(**{**options.__dict__, "force": True, "plots": "none"}), report=report)
+    assert seen["plots"] == "none"

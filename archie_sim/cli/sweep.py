@@ -20,7 +20,7 @@ def register(subparsers) -> None:
         description="Run every scenario with every planner (in parallel processes), streaming rows "
         "to DIR/results.csv, then write the report (summary.csv, plots/, index.html).",
     )
-    parser.add_argument("paths", nargs="*", metavar="PATH", help="scenario files or folders (default: scenarios/seed)")
+    parser.add_argument("paths", nargs="*", metavar="PATH", help="scenario files or folders (default: the seed maps shipped with archie-sim)")
     parser.add_argument(
         "--planners",
         default=None,
@@ -126,7 +126,7 @@ def run(args) -> int:
         follower=args.follower,
         executor=args.executor,
         scheduler=args.scheduler,
-        **({} if args.plots is None else {"plots": args.plots}),  # else the report's default
+        plots=args.plots,
         tree=args.tree,
         argv=tuple(sys.argv[1:]),
     )

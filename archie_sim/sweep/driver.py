@@ -103,7 +103,7 @@ class SweepOptions:
     follower: str | None = None
     executor: str = "local"
     scheduler: str | None = None  # tls://HOST:PORT (or tcp://) for executor "dask"
-    plots: str = "auto"
+    plots: str | None = None  # scenario pictures (--plots); None: the report's default
     tree: bool = False
     argv: tuple[str, ...] | None = None
 
@@ -339,5 +339,6 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     meta["rows"] = rows
     provenance.write(sweep.meta, meta)
     if report is not None:
-        report(sweep, plots=options.plots, tree=options.tree)
+        plots = {} if options.plots is None else {"plots": options.plots}
+        report(sweep, tree=options.tree, **plots)
     return SweepOutcome(sweep, rows, ran, skipped, time.perf_counter() - began)
