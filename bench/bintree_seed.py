@@ -27,7 +27,8 @@ def main() -> None:
     planner = BintreePlanner(max_nodes=args.max_nodes)
     medians = []
     print(
-        f"{'map':8s} {'status':8s} {'nodes':>6s} {'depth':>6s} {'length_m':>9s} {'clearance_m':>12s} {'collides':>8s} {'median_ms':>10s}"
+        f"{'map':8s} {'status':8s} {'nodes':>6s} {'depth':>6s} {'length_m':>9s} {'clearance_m':>12s} "
+        f"{'collides':>8s} {'median_ms':>10s}"
     )
     for path in sorted(SEED.glob("*.yaml")):
         problem = load_scenario(path).problem()

@@ -60,7 +60,10 @@ def main() -> None:
         "circles": load_scenarios([ROOT / "scenarios" / "ompl_circles"])[: args.queries],
     }
     began = time.perf_counter()
-    header = f"{'suite':8s} {'planner':36s} {'n':>4s} {'success':>8s} {'collide':>8s} {'ratio_med':>10s} {'ratio_p95':>10s} {'ms_med':>9s}"
+    header = (
+        f"{'suite':8s} {'planner':36s} {'n':>4s} {'success':>8s} {'collide':>8s} "
+        f"{'ratio_med':>10s} {'ratio_p95':>10s} {'ms_med':>9s}"
+    )
     lines = []
     for suite, scenarios in suites.items():
         references = {s.name: reference_plan(s.problem()) for s in scenarios}

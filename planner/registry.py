@@ -4,8 +4,9 @@ A planner is a frozen dataclass whose fields are its parameters, with a class at
 `name` and a method ``plan(problem: Problem) -> Plan`` that never raises for a bad problem
 (it returns a status instead). A `Problem` is one query (start, goal) on one world (the
 disks): what a planner derives from the disks alone it keeps with
-``problem.world.derived(key, builder)``, so that every query on the same world reuses it. Modules are imported only when a planner is made, so an
-optional dependency (ompl) costs nothing until it is asked for.
+``problem.world.derived(key, builder)``, so that every query on the same world reuses it.
+Modules are imported only when a planner is made, so an optional dependency (ompl) costs
+nothing until it is asked for.
 
 To add a planner: write the class in its own module and add one `PlannerSpec` line below,
 or call `register(spec)`, or (from another package) declare an entry point in the group

@@ -85,7 +85,8 @@ obstacles:
             HUGE_FILE.replace("goal: [1.0e+200, 0]", "goal: [1, 0]")
             .replace("hip_length: 0", "hip_length: 1.0e+12")
             .replace("[5.0e+199, 0, 1]", "[5, 0, 6.0e+11]"),
-            "huge.yaml: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m exceeds 1e+12 m",
+            "huge.yaml: obstacles[0][2]: planning radius r + hip_length / 2 + margin = 1100000000000.0 m "
+            "exceeds 1e+12 m",
         ),
     ],
 )

@@ -20,7 +20,12 @@ def register(subparsers) -> None:
         description="Run every scenario with every planner (in parallel processes), streaming rows "
         "to DIR/results.csv, then write the report (summary.csv, plots/, index.html).",
     )
-    parser.add_argument("paths", nargs="*", metavar="PATH", help="scenario files or folders (default: the seed maps shipped with archie-sim)")
+    parser.add_argument(
+        "paths",
+        nargs="*",
+        metavar="PATH",
+        help="scenario files or folders (default: the seed maps shipped with archie-sim)",
+    )
     parser.add_argument(
         "--planners",
         default=None,

@@ -7,7 +7,8 @@ the optimum once (the reference of every ratio) and runs each config through
 `archie_sim.sweep.executors`).
 
 Time limits: a slow planner is timed over fewer repeats (none starts once a quarter of the
-limit is used; the `repeats` column says how many ran). Each run (its repeats and its simulation) is stopped after `time_limit` seconds
+limit is used; the `repeats` column says how many ran). Each run (its repeats and its
+simulation) is stopped after `time_limit` seconds
 inside the worker (SIGALRM where available) and becomes a `limit` row; as a backstop the
 executor kills a worker whose whole task overruns, and those runs become `limit` rows too. A
 worker that dies turns its scenario's unfinished runs into `error` rows. Finished rows are

@@ -169,7 +169,8 @@ class GridAStarPlanner:
             which = "start" if not sources else "goal"
             return Plan.failed(
                 PlanStatus.LIMIT,
-                f"the {which} cannot be joined to a free grid cell at resolution {h} m (not a proof that no path exists)",
+                f"the {which} cannot be joined to a free grid cell at resolution {h} m "
+                "(not a proof that no path exists)",
                 proof=False,
                 expanded=0,
                 **stats,
