@@ -20,6 +20,18 @@ from archie_sim.errors import ResultsError
 from archie_sim.sim.status import SimStatus
 from planner.problem import PlanStatus
 
+__all__ = [
+    "RunResult",
+    "COLUMNS",
+    "CONTRACT_COLUMNS",
+    "TIMING_COLUMNS",
+    "format_cell",
+    "json_cell",
+    "read_results",
+    "iter_results",
+    "stats_json",
+]
+
 
 @dataclass(frozen=True, slots=True)
 class RunResult:
@@ -94,8 +106,8 @@ class RunResult:
 
 
 COLUMNS = tuple(f.name for f in dataclasses.fields(RunResult))
-CONTRACT_COLUMNS = COLUMNS[: COLUMNS.index("error") + 1]
-TIMING_COLUMNS = ("plan_ms_median", "plan_ms_min", "sim_wall_s")
+CONTRACT_COLUMNS = COLUMNS[: COLUMNS.index("error") + 1]  # the outward contract, in order (docs/contract.md)
+TIMING_COLUMNS = ("plan_ms_median", "plan_ms_min", "sim_wall_s")  # vary run to run: leave out to compare sweeps
 _KINDS = {f.name: f.type for f in dataclasses.fields(RunResult)}
 
 

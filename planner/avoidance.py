@@ -34,6 +34,14 @@ import numpy as np
 
 from planner.problem import TOL
 
+__all__ = [
+    "LEFT",
+    "RIGHT",
+    "Waypoints",
+    "Avoider",
+    "avoidance_waypoints",
+]
+
 LEFT = 0
 RIGHT = 1
 

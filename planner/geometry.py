@@ -115,14 +115,6 @@ def dedupe_points(points, min_step: float = 1e-12) -> np.ndarray:
     return points[keep]
 
 
-def blocking_mask(a, b, centres, radii, tol: float = TOL) -> np.ndarray:
-    """``(N,)`` booleans: True where segment ``a -> b`` enters disk i (comes closer to the
-    centre than ``R_i - tol``). Touching is not blocking."""
-    if len(radii) == 0:
-        return np.zeros(0, dtype=bool)
-    return segment_points_distance(a, b, centres) < np.asarray(radii) - tol
-
-
 def tangent_points(point, centre, radius: float):
     """The two points where lines from `point` touch the circle ``(centre, radius)``.
 

@@ -20,6 +20,18 @@ are converted first.
 
 from __future__ import annotations
 
+__all__ = [
+    "ROOT_ID",
+    "ROOT_LEVEL",
+    "LEFT",
+    "RIGHT",
+    "child_id",
+    "parent_of",
+    "path_to_root",
+    "ids_from_root",
+    "sides_from_root",
+]
+
 ROOT_ID = 1
 ROOT_LEVEL = 1
 LEFT = 0

@@ -11,23 +11,20 @@ import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
-from archie_sim.scenario import load_scenario
 from planner.avoidance import avoidance_waypoints
 from planner.bintree import BintreePlanner, NodeState
 from planner.check import polyline_clearance
 from planner.errors import PlannerError
-from planner.geometry import blocking_mask, line_intersection, tangent_points
+from planner.geometry import line_intersection, tangent_points
 from planner.problem import TOL, PlanStatus, Problem, polyline_length
 from planner.registry import make
+
+from helpers import blocking_mask, seed_problem
 
 SEED = Path(__file__).resolve().parents[1] / "scenarios" / "seed"
 SEED_MAPS = sorted(path.stem for path in SEED.glob("*.yaml"))
 COLLIDING = {"fig87", "fig94", "fig95"}  # seed maps where the seed's path enters a disk
 CYCLING = {"fig91"}  # never finishes at planning radius 0.7 m: branches cycle (flaw 6)
-
-
-def seed_problem(name):
-    return load_scenario(SEED / f"{name}.yaml").problem()
 
 
 def cross(u, v):

@@ -8,7 +8,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from archie_sim.scenario import load_scenario
 from planner import registry
 from planner.bintree import BintreePlanner
 from planner.bintree_plus import BintreePlusPlanner
@@ -18,12 +17,10 @@ from planner.errors import PlannerError
 from planner.optimal import OptimalPlanner
 from planner.problem import TOL, PlanStatus, Problem, polyline_length
 
+from helpers import seed_problem
+
 PLUS = BintreePlusPlanner()
 OPTIMAL = OptimalPlanner()
-
-
-def seed_problem(repo_root, name: str) -> Problem:
-    return load_scenario(repo_root / "scenarios" / "seed" / f"{name}.yaml").problem()
 
 
 def assert_sound(problem: Problem, plan, optimum=None) -> None:
@@ -46,7 +43,7 @@ SEED_NAMES = ["fig86a", "fig86b", "fig87", "fig88", "fig89", "fig90", "fig91", "
 
 @pytest.mark.parametrize("name", SEED_NAMES)
 def test_seed_map_is_safe_and_near_optimal(repo_root, name):
-    problem = seed_problem(repo_root, name)
+    problem = seed_problem(name)
     optimum = OPTIMAL.plan(problem)
     plan = PLUS.plan(problem)
     assert_sound(problem, plan, optimum)
@@ -58,7 +55,7 @@ def test_figure_93_has_no_detour(repo_root):
     """The seed's single apex passes about half a metre from the disk at (0, -2); here every
     waypoint lies within a few centimetres of a planning circle (the tangent construction)
     and the path is within 0.1 % of the optimum, while the seed's is over 10 % longer."""
-    problem = seed_problem(repo_root, "fig93")
+    problem = seed_problem("fig93")
     plan = PLUS.plan(problem)
     optimum = OPTIMAL.plan(problem)
     assert_sound(problem, plan, optimum)
@@ -73,7 +70,7 @@ def test_figure_93_has_no_detour(repo_root):
 
 
 def test_figure_86a_wall_is_passed_around_its_end(repo_root):
-    problem = seed_problem(repo_root, "fig86a")
+    problem = seed_problem("fig86a")
     plan = PLUS.plan(problem)
     assert_sound(problem, plan, OPTIMAL.plan(problem))
     wall_end = problem.centres[:, 1].max() + problem.radii.max()
@@ -131,7 +128,7 @@ def test_no_disks_and_free_line():
 
 
 def test_node_cap_falls_back_to_optimal(repo_root):
-    problem = seed_problem(repo_root, "fig86b")
+    problem = seed_problem("fig86b")
     plan = BintreePlusPlanner(max_nodes=1).plan(problem)
     assert_sound(problem, plan)
     assert plan.stats["fallback"] == 1 and "cap" in plan.stats["fallback_reason"]
@@ -140,7 +137,7 @@ def test_node_cap_falls_back_to_optimal(repo_root):
 
 def test_unchecked_legs_show_the_seed_flaw(repo_root):
     """Fix 1 off: a leg is accepted unchecked and the path enters a disk (fig94)."""
-    problem = seed_problem(repo_root, "fig94")
+    problem = seed_problem("fig94")
     plan = BintreePlusPlanner(check_legs=False).plan(problem)
     assert plan.solved
     assert polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides
@@ -157,7 +154,7 @@ def test_registry_and_parameters():
 
 
 def test_deterministic(repo_root):
-    problem = seed_problem(repo_root, "fig90")
+    problem = seed_problem("fig90")
     a, b = PLUS.plan(problem), PLUS.plan(problem)
     assert np.array_equal(a.waypoints, b.waypoints)
 

@@ -10,13 +10,14 @@ from hypothesis import strategies as st
 from planner.check import pieces_clearance, polyline_clearance
 from planner.geometry import (
     arc_points_distance,
-    blocking_mask,
     line_intersection,
     segment_points_distance,
     segments_points_distance,
     tangent_points,
 )
 from planner.problem import TOL, Arc, Segment
+
+from helpers import blocking_mask
 
 coord = st.floats(-20, 20, allow_nan=False)
 point = st.tuples(coord, coord).map(np.array)

@@ -23,6 +23,21 @@ from typing import NamedTuple
 
 import numpy as np
 
+__all__ = [
+    "pybullet",
+    "bullet_client_class",
+    "fd_silenced",
+    "BoundCalls",
+    "ContactPoint",
+    "JointInfo",
+    "Aabb",
+    "CameraImage",
+    "closest_points",
+    "joint_infos",
+    "aabb",
+    "camera_image",
+]
+
 
 def _flush_c_stdio() -> None:
     """Flush the C library's stdio buffers (text PyBullet printed but C has not written yet),

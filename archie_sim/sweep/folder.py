@@ -30,6 +30,26 @@ import numpy as np
 from archie_sim.names import safe_name
 from archie_sim.scenario import Scenario, scenario_from_dict
 
+__all__ = [
+    "SweepDir",
+    "TOP_FILES",
+    "TMP_FILES",
+    "SUMMARY_PLOTS",
+    "RESULT_FILES",
+    "TRAJECTORY_DT",
+    "holds_results",
+    "written_files",
+    "append_jsonl",
+    "read_jsonl",
+    "copy_clean_jsonl",
+    "decimate",
+    "write_trajectory",
+    "read_trajectory",
+    "Artifacts",
+    "read_artifacts",
+    "ArtifactIndex",
+]
+
 
 @dataclass(frozen=True)
 class SweepDir:
