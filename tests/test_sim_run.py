@@ -1,5 +1,6 @@
 """End-to-end physics runs: scene + follower + checker (headless PyBullet)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -31,21 +32,43 @@ def forward_reach(hip_length: float) -> float:
     return reach
 
 
-def test_outcome_has_exactly_the_fields_the_runner_reads():
-    import dataclasses
+def test_the_runner_copies_every_measured_field_of_the_outcome_into_its_row(monkeypatch):
+    """Each SimOutcome field the row reports reaches its column (distinct values, so a field
+    dropped or copied into the wrong column shows); the trajectory goes to the sweep's files."""
+    import archie_sim.sim.simulate as simulate_module
+    from archie_sim.runner import run_one
+    from archie_sim.sim.status import SimStatus
 
-    assert [f.name for f in dataclasses.fields(SimOutcome)] == [
-        "status",
-        "contact_ticks",
-        "first_contact_s",
-        "min_clearance_m",
-        "path_length_m",
-        "duration_s",
-        "wall_s",
-        "tracking_error_max_m",
-        "trajectory",
-        "message",
-    ]
+    outcome = SimOutcome(
+        status=SimStatus.CONTACT,
+        contact_ticks=7,
+        first_contact_s=1.5,
+        min_clearance_m=-0.003,
+        path_length_m=2.25,
+        duration_s=11.0,
+        wall_s=0.125,
+        tracking_error_max_m=0.0625,
+        trajectory=np.zeros((1, 4)),
+        message="",
+    )
+    monkeypatch.setattr(simulate_module, "simulate_plan", lambda *args, **kwargs: outcome)
+    scenario = Scenario(name="empty", start=(0.0, 0.0), goal=(2.0, 0.0))
+    row = run_one(scenario, "bintree", simulate=True).result
+    columns = {
+        "sim_status": "status",
+        "sim_contacts": "contact_ticks",
+        "sim_first_contact_s": "first_contact_s",
+        "sim_min_clearance_m": "min_clearance_m",
+        "sim_path_length_m": "path_length_m",
+        "sim_duration_s": "duration_s",
+        "sim_wall_s": "wall_s",
+        "tracking_error_max_m": "tracking_error_max_m",
+    }
+    assert {column: getattr(row, column) for column in columns} == {
+        column: getattr(outcome, field) for column, field in columns.items()
+    }
+    reported = set(columns.values()) | {"trajectory", "message"}
+    assert reported == {f.name for f in dataclasses.fields(SimOutcome)}, "a new field: give it a column"
 
 
 def test_straight_path_in_an_empty_scene_reaches_the_goal():
