@@ -42,6 +42,7 @@ from typing import ClassVar
 import numpy as np
 
 from planner.avoidance import Avoider
+from planner.geometry import segments_enter_disks
 from planner.problem import TOL, Plan, PlanStatus, Problem, in_local_frame
 from planner.tree_ids import ROOT_ID, ROOT_LEVEL, child_id, ids_from_root, parent_of
 
@@ -328,13 +329,8 @@ class BintreePlanner:
             dx, dy = gx - hx, gy - hy  # leg X -> G
             to_goal = np.hypot(dx, dy)
             if n_disks:
-                # 3.1: equations (89)-(92), as planner.geometry.segments_points_distance.
-                relx = cx[None, :] - hx[:, None]
-                rely = cy[None, :] - hy[:, None]
-                dd = (dx * dx + dy * dy)[:, None]
-                t = (relx * dx[:, None] + rely * dy[:, None]) / np.where(dd > 0.0, dd, 1.0)
-                np.clip(t, 0.0, 1.0, out=t)
-                blocked = np.hypot(relx - t * dx[:, None], rely - t * dy[:, None]) < limit_radii
+                # 3.1: equations (89)-(92): the leg X -> G comes closer to a centre than R - TOL.
+                blocked = segments_enter_disks(current.waypoints, goal[None, :], centres, limit_radii)
                 is_open = blocked.any(axis=1)
             else:
                 is_open = np.zeros(len(current), dtype=bool)
@@ -347,7 +343,7 @@ class BintreePlanner:
 
             # 3.1-3.2: among the disks blocking X -> G, the one whose centre is closest to X.
             xs = current.waypoints[rows]
-            centre_distance = np.where(blocked[rows], np.hypot(relx[rows], rely[rows]), np.inf)
+            centre_distance = np.where(blocked[rows], np.hypot(cx - xs[:, :1], cy - xs[:, 1:]), np.inf)
             chosen = np.argmin(centre_distance, axis=1)
             # 3.3: the two avoidance waypoints.
             found = avoider.waypoints(xs, chosen)
