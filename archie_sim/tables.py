@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import html
 from collections.abc import Collection, Sequence
+from dataclasses import dataclass
 
-__all__ = ["fit_widths", "html_table", "text_line", "text_table"]
+__all__ = ["Cell", "cells_table", "fit_widths", "html_table", "text_line", "text_table"]
 
 
 def fit_widths(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[int]:
@@ -54,4 +55,48 @@ def html_table(header: Sequence[str], rows: Sequence[Sequence[str]], bad: Sequen
             + "</tr>"
         )
     parts.append("</table>")
+    return "\n".join(parts)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of `cells_table`: its displayed `text`, an optional link (`href`, relative), the
+    value it sorts by (`sort`: a number as text, ``Infinity`` allowed; None: sorted by its text)
+    and whether it is marked ``class='bad'``."""
+
+    text: str
+    href: str | None = None
+    sort: str | None = None
+    bad: bool = False
+
+    def html(self) -> str:
+        esc = html.escape
+        attrs = (" class='bad'" if self.bad else "") + (f" data-v='{esc(self.sort)}'" if self.sort is not None else "")
+        text = f"<a href='{esc(self.href)}'>{esc(self.text)}</a>" if self.href else esc(self.text)
+        return f"<td{attrs}>{text}</td>"
+
+
+def cells_table(
+    header: Sequence[str],
+    rows: Sequence[Sequence[Cell | str]],
+    *,
+    table_id: str | None = None,
+    keys: Sequence[str] | None = None,
+    numeric: Collection[str] = (),
+) -> str:
+    """A ``<table>`` with ``<thead>`` and ``<tbody>`` whose cells may carry links, sort values
+    and marks (`Cell`; a plain string is a plain cell). `keys`: a name per column (``data-key``
+    of its ``<th>``, e.g. for a script that sorts by it); `numeric`: the titles of the columns
+    that sort as numbers (``data-num``). Every text is escaped."""
+    esc = html.escape
+    keys = list(keys) if keys is not None else [""] * len(header)
+    head = ""
+    for title, key in zip(header, keys):
+        attrs = (f" data-key='{esc(key)}'" if key else "") + (" data-num" if title in numeric else "")
+        head += f"<th{attrs}>{esc(title)}</th>"
+    ident = f" id='{esc(table_id)}'" if table_id else ""
+    parts = [f"<table{ident}><thead><tr>{head}</tr></thead><tbody>"]
+    for row in rows:
+        parts.append("<tr>" + "".join((c if isinstance(c, Cell) else Cell(c)).html() for c in row) + "</tr>")
+    parts.append("</tbody></table>")
     return "\n".join(parts)

@@ -53,13 +53,20 @@ def _refs(index):
     return parser.refs
 
 
+def _site_refs(root):
+    """(page, reference) for every src and href of every page of the report's site."""
+    pages = [root / "index.html", root / "runs.html", *sorted((root / "scenarios").glob("*.html"))]
+    return [(page, ref) for page in pages for ref in _refs(page)]
+
+
 def test_html_references_only_existing_local_files(swept):
-    refs = _refs(swept / "index.html")
-    assert len([r for r in refs if r.startswith("plots/scenario-")]) == 3
-    assert len([r for r in refs if r.startswith("plots/summary-")]) == 4
-    for ref in refs:
+    refs = _site_refs(swept)
+    assert len([r for p, r in refs if r.startswith("../plots/scenario-")]) == 3  # one per scenario page
+    assert len([r for p, r in refs if r.startswith("plots/summary-")]) == 4
+    for page, ref in refs:
         assert "://" not in ref and not ref.startswith("/")
-        assert (swept / ref).is_file(), ref
+        target = ref.split("#")[0].split("?")[0]
+        assert target == "" or (page.parent / target).is_file(), (page, ref)
     for png in (swept / "plots").glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "bintree&#x27;s tree regrown by the report" in (swept / "index.html").read_text()  # --tree says so
@@ -71,8 +78,9 @@ def test_report_command_redraws_from_files(swept, capsys):
     assert main(["report", str(swept), "--plots", "failures"]) == 0
     out = capsys.readouterr().out
     assert "bintree" in out and "optimal" in out and "ratio p95" in out
-    for ref in _refs(swept / "index.html"):
-        assert (swept / ref).is_file(), ref
+    for page, ref in _site_refs(swept):
+        target = ref.split("#")[0].split("?")[0]
+        assert target == "" or (page.parent / target).is_file(), (page, ref)
     assert main(["report", str(swept / "nothing")]) == 2
 
 

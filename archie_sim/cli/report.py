@@ -30,7 +30,7 @@ class _ReportConstant:
 
 
 def add_report_options(parser) -> None:
-    """--plots and --tree; without --plots, `write_report`'s own default applies."""
+    """--plots, --tree and --single-file; without --plots, `write_report`'s own default applies."""
     plots = parser.add_argument(
         "--plots",
         choices=_ReportConstant("PLOT_MODES"),
@@ -47,12 +47,18 @@ def add_report_options(parser) -> None:
         "store it: the report regrows it by running bintree again (default parameters, "
         "at most 5000 nodes)",
     )
+    parser.add_argument(
+        "--single-file",
+        action="store_true",
+        help="also write DIR/report.html: the whole report (summary, run table, every scenario) in one file "
+        "with its pictures embedded, to send or keep as a CI artefact",
+    )
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "report",
-        help="(re)write a sweep folder's summary.csv, plots and index.html",
+        help="(re)write a sweep folder's summary.csv, plots and HTML pages (index.html, runs.html, scenarios/)",
         description="Redraw the report of a sweep folder from results.csv, paths.jsonl and "
         "trajectories/ (no simulation, and no planning except that --tree regrows bintree's tree).",
     )
@@ -67,6 +73,10 @@ def run(args) -> int:
 
     sweep = SweepDir(args.dir)
     options = {} if args.plots is None else {"plots": args.plots}
+    if args.single_file:
+        options["single_file"] = True
     write_report(sweep, tree=args.tree, **options)
     print(f"report: {sweep.index}", file=sys.stderr)
+    if args.single_file:
+        print(f"report in one file: {sweep.single_file}", file=sys.stderr)
     return 0

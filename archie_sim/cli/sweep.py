@@ -133,6 +133,7 @@ def run(args) -> int:
         scheduler=args.scheduler,
         plots=args.plots,
         tree=args.tree,
+        single_file=args.single_file,
         argv=tuple(sys.argv[1:]),
     )
     outcome = run_sweep(options, report=write_report)
@@ -142,4 +143,6 @@ def run(args) -> int:
         file=sys.stderr,
     )
     print(f"report: {outcome.sweep.index}", file=sys.stderr)
+    if args.single_file:
+        print(f"report in one file: {outcome.sweep.single_file}", file=sys.stderr)
     return 0

@@ -1,4 +1,5 @@
-"""The report of a sweep folder: summary.csv, summary PNGs, scenario PNGs and index.html.
+"""The report of a sweep folder: summary.csv, summary PNGs, scenario PNGs and the HTML site
+(index.html, runs.html, scenarios/; with ``single_file`` also report.html: `archie_sim.report.html`).
 
 Everything is redrawn from the folder's files (results.csv, paths.jsonl with each scenario's
 stored difficulty, trajectories/), so `archie-sim report DIR` needs no simulation and no
@@ -25,10 +26,13 @@ AUTO_ALL_LIMIT = 200  # --plots auto: every scenario up to this many, else failu
 PLOT_MODES = ("none", "failures", "all", "auto")
 
 
-def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool = False, stream=None) -> list:
-    """Write the report into the sweep folder, print the summary table and return it."""
+def write_report(
+    sweep: SweepDir | Path | str, plots: str = "auto", tree: bool = False, stream=None, single_file: bool = False
+) -> list:
+    """Write the report into the sweep folder, print the summary table and return it; with
+    `single_file`, also report.html, the whole report in one file with its pictures embedded."""
     from archie_sim.report import plots as report_plots
-    from archie_sim.report.html import write_index
+    from archie_sim.report.html import write_site
     from archie_sim.report.scenario_plot import (
         TREE_MAX_NODES,
         TREE_NOTE,
@@ -126,14 +130,17 @@ def write_report(sweep: SweepDir | Path | str, plots: str = "auto", tree: bool =
         print(f"archie-sim report: --tree: {tree_note}", file=sys.stderr)
     from archie_sim.report.strata import strata_section
 
-    write_index(
-        sweep.index,
+    write_site(
+        sweep,
+        rows,
+        planners,
         table,
         summary_plots,
         scenario_plots,
         meta,
         note.strip(),
         sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)],
+        single_file=single_file,
     )
     print(format_table(table), file=stream)
     return table

@@ -106,6 +106,7 @@ class SweepOptions:
     scheduler: str | None = None  # tls://HOST:PORT (or tcp://) for executor "dask"
     plots: str | None = None  # scenario pictures (--plots); None: the report's default
     tree: bool = False
+    single_file: bool = False  # the report also in one file, report.html
     argv: tuple[str, ...] | None = None
 
 
@@ -132,15 +133,16 @@ def _remove_earlier(sweep: SweepDir, stream) -> None:
     if sweep.results.is_file():
         rows = sum(1 for _ in scan_rows(sweep.results)) if header_of(sweep.results) else 0
     top = [f.name + (f" ({rows} rows)" if f == sweep.results else "") for f in files if f.parent == sweep.root]
-    counts = {folder: sum(1 for f in files if f.parent == folder) for folder in (sweep.plots, sweep.trajectories)}
+    folders = (sweep.plots, sweep.trajectories, sweep.pages)
+    counts = {folder: sum(1 for f in files if f.parent == folder) for folder in folders}
     kept = 0
-    for folder in (sweep.plots, sweep.trajectories):
+    for folder in folders:
         if folder.is_dir():
             kept += sum(1 for f in folder.iterdir()) - counts[folder]
     what = top + [f"{n} files in {folder.name}/" for folder, n in counts.items() if n]
     print(
         f"sweep: --force: removing what archie-sim wrote in {sweep.root}: {', '.join(what) or 'nothing'}"
-        + (f"; keeping {kept} other files in plots/ and trajectories/" if kept else ""),
+        + (f"; keeping {kept} other files in plots/, trajectories/ and scenarios/" if kept else ""),
         file=stream,
     )
     for file in files:
@@ -340,6 +342,8 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     meta["rows"] = rows
     provenance.write(sweep.meta, meta)
     if report is not None:
-        plots = {} if options.plots is None else {"plots": options.plots}
-        report(sweep, tree=options.tree, **plots)
+        extra = {} if options.plots is None else {"plots": options.plots}
+        if options.single_file:
+            extra["single_file"] = True
+        report(sweep, tree=options.tree, **extra)
     return SweepOutcome(sweep, rows, ran, skipped, time.perf_counter() - began)

@@ -10,6 +10,9 @@
     DIR/trajectories/<scenario>__<planner>.csv   executed trajectory: t (s), x, y (m), yaw (rad),
                                          one sample per 0.02 s
     DIR/summary.csv, DIR/plots/*.png, DIR/index.html   the report
+    DIR/runs.html, DIR/scenarios/<scenario>.html, .json   the report's run table and scenario
+                                         pages (`archie_sim.report.html`)
+    DIR/report.html                      the report in one file (``--single-file``)
     DIR/difficulty.csv                   the report's difficulty strata
 
 Every file is appended to and flushed as results arrive; readers skip a truncated last line,
@@ -65,6 +68,9 @@ class SweepDir:
     plots = property(lambda self: self.root / "plots")
     summary = property(lambda self: self.root / "summary.csv")
     index = property(lambda self: self.root / "index.html")
+    runs_page = property(lambda self: self.root / "runs.html")
+    single_file = property(lambda self: self.root / "report.html")
+    pages = property(lambda self: self.root / "scenarios")
 
     def trajectory_file(self, scenario: str, planner: str) -> Path:
         return self.trajectories / f"{safe_name(scenario)}__{safe_name(planner)}.csv"
@@ -72,11 +78,27 @@ class SweepDir:
     def scenario_plot(self, scenario: str) -> Path:
         return self.plots / f"scenario-{safe_name(scenario)}.png"
 
+    def scenario_page(self, scenario: str) -> Path:
+        return self.pages / f"{safe_name(scenario)}.html"
+
+    def scenario_extract(self, scenario: str) -> Path:
+        """The scenario's lines of paths.jsonl as one JSON document (linked from its page)."""
+        return self.pages / f"{safe_name(scenario)}.json"
+
 
 # The files archie-sim writes at the top of DIR and in DIR/plots besides the scenario
 # pictures (`archie_sim.report.build`; tests/test_sweep_folder_trust.py checks that a report
 # writes nothing else), and the temporary files of atomic rewrites.
-TOP_FILES = ("results.csv", "meta.json", "paths.jsonl", "summary.csv", "index.html", "difficulty.csv")
+TOP_FILES = (
+    "results.csv",
+    "meta.json",
+    "paths.jsonl",
+    "summary.csv",
+    "index.html",
+    "difficulty.csv",
+    "runs.html",
+    "report.html",
+)
 TMP_FILES = ("results.csv.tmp", "meta.json.tmp", "paths.jsonl.tmp")
 SUMMARY_PLOTS = ("summary-ratio.png", "summary-time.png", "summary-clearance.png", "summary-pareto.png")
 RESULT_FILES = ("results.csv", "meta.json", "paths.jsonl")  # a folder with one of these holds results
@@ -126,6 +148,11 @@ def written_files(sweep: SweepDir) -> list[Path]:
                 name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios
             )
             if ours and file.is_file():
+                found.append(file)
+    if sweep.pages.is_dir():
+        for file in sorted(sweep.pages.iterdir()):
+            stem, dot, ext = file.name.rpartition(".")
+            if dot and ext in ("html", "json") and stem in scenarios and file.is_file():
                 found.append(file)
     if sweep.trajectories.is_dir():
         for file in sorted(sweep.trajectories.iterdir()):
