@@ -108,6 +108,7 @@ SCRIPT = """
 WORST_RATIO_COUNT = 20  # the index lists the runs with the highest ratio, this many
 LIST_LIMIT = 200  # the index lists at most this many collisions, contacts or failures each
 NO_MAP = ""  # the map key of a scenario without a map
+NONE = "(none)"  # the run table's map filter value for the scenarios without a map
 
 
 @dataclass
@@ -222,7 +223,7 @@ def run_columns(rows: Sequence[RunResult], map_of: Callable[[str], str], link: C
 
     columns = [
         Column("scenario", "scenario", lambda r: Cell(r.scenario, href=link(r.scenario)), filter="text"),
-        Column("map", "map", lambda r: map_of(r.scenario), filter="select"),
+        Column("map", "map", lambda r: Cell(map_of(r.scenario), sort=map_of(r.scenario) or NONE), filter="select"),
         Column("planner", "planner", lambda r: r.planner, filter="select"),
         Column("status", "status", status_cell, filter="select"),
         Column("flags", "flags", lambda r: Cell(flags(r), bad=bool(flags(r))), filter="word"),
@@ -265,14 +266,14 @@ def _filters(rows: Sequence[RunResult], columns: Sequence[Column]) -> str:
                 f"placeholder='part of the name'></label>"
             )
         elif c.filter in ("select", "word"):
-            texts = [c.cell(r) for r in rows]
-            values = [t.text if isinstance(t, Cell) else t for t in texts]
+            cells = [c.cell(r) for r in rows]
+            values = [(t.text if t.sort is None else t.sort) if isinstance(t, Cell) else t for t in cells]
             if c.filter == "word":
                 values = [w for v in values for w in v.split()]
             choices = sorted(set(values))
-            if c.key == "map" and choices == [""]:
+            if c.key == "map" and choices == [NONE]:
                 continue  # no map scenario: no map filter
-            options = "".join(f"<option value='{esc(v)}'>{esc(v) or '(none)'}</option>" for v in choices)
+            options = "".join(f"<option value='{esc(v)}'>{esc(v)}</option>" for v in choices)
             word = " data-word" if c.filter == "word" else ""
             parts.append(
                 f"<label>{esc(c.title)} <select name='{esc(c.key)}' data-col='{k}'{word}>"
