@@ -115,9 +115,14 @@ def _parse(text: str) -> _Links:
 
 def _broken_links(page: Path, text: str) -> list[str]:
     """The links of `text` (the HTML of `page`) that name no existing file, or an anchor that
-    the target does not have; any link off the folder (a scheme, an absolute path) counts."""
+    the target does not have (any link off the folder, a scheme or an absolute path, counts),
+    and its pictures that are neither a file nor an embedded PNG."""
     bad = []
-    for href in _parse(text).links:
+    found = _parse(text)
+    for src in found.images:
+        if not src.startswith("data:image/png;base64,") and not (page.parent / unquote(urlsplit(src).path)).is_file():
+            bad.append(f"{src}: no picture")
+    for href in found.links:
         parts = urlsplit(href)
         if parts.scheme or parts.netloc or parts.path.startswith("/"):
             bad.append(f"{href}: not a relative link")
@@ -235,10 +240,9 @@ def test_the_run_table_sorts_and_filters(site, profile):
 def test_the_run_table_opens_filtered_and_sorted_from_its_query_string(site, profile):
     check = "return {planner: column('planner'), ratio: column('ratio')};"
     check = RUNS_CHECK.split("var out =")[0] + check
-    _, got = _open(profile, site / "runs.html", check, query="?planner=optimal&sort=ratio&desc=1")
-    assert got["planner"] == ["optimal"] * 3
-    _, got = _open(profile, site / "runs.html", check, query="?map=tb3_sandbox")
-    assert len(got["planner"]) == 2
+    _, got = _open(profile, site / "runs.html", check, query="?planner=optimal&map=%28none%29&sort=ratio&desc=1")
+    assert got["planner"] == ["optimal"] * 2  # fig87 and fig93, not the map's scenario
+    assert _numbers(got["ratio"]) == sorted(_numbers(got["ratio"]), reverse=True)
 
 
 def test_screenshots(site, profile, tmp_path):

@@ -170,6 +170,10 @@ def map_labels(keys) -> dict[str, str]:
     }
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
 def _rel(path: Path, root: Path) -> str:
     return Path(os.path.relpath(path, root)).as_posix()
 
@@ -381,7 +385,7 @@ class Site:
             query = urlencode({"map": label})
             parts.append(f"<h3 id='map-{esc(safe_name(label))}'>{esc(label)}</h3>")
             parts.append(
-                f"<p><code>{esc(key)}</code>: {len(names)} scenarios, {len(rows)} runs "
+                f"<p><code>{esc(key)}</code>: {_count(len(names), 'scenario')}, {_count(len(rows), 'run')} "
                 f"(<a href='{esc(self.runs_link(query))}'>in the run table</a>)</p>"
             )
             parts.append(html_summary(summarize(rows, [p for p in self.planners if any(r.planner == p for r in rows)])))
