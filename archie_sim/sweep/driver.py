@@ -212,6 +212,27 @@ def _resume_changes(sweep: SweepDir, previous: dict | None, now: dict) -> list[d
     return changes
 
 
+def _record_resume(meta: dict, previous: dict, resumed: dict, skipped: int) -> None:
+    """A resumed sweep's meta.json: the inputs of the scenarios whose rows were made earlier
+    and that this sweep was not given are kept from the folder's record (so every row's input
+    file stays recorded), and `resumes` lists each resume (when, runs skipped, scenarios
+    added and not given, packages whose version changed)."""
+    given = {entry["name"] for entry in meta["inputs"]["scenarios"]}
+    earlier = previous.get("inputs") or {}
+    kept = [e for e in earlier.get("scenarios") or () if e.get("name") not in given]
+    meta["inputs"]["scenarios"] = kept + meta["inputs"]["scenarios"]
+    maps = {e.get("file"): e for e in earlier.get("maps") or ()}
+    maps.update({e["file"]: e for e in meta["inputs"]["maps"]})
+    needed = {e.get("map") for e in meta["inputs"]["scenarios"] if e.get("map")}
+    meta["inputs"]["maps"] = [maps[f] for f in sorted(maps) if f in needed]
+    before, now = previous.get("packages") or {}, meta.get("packages") or {}
+    packages = {k: [before.get(k), now.get(k)] for k in sorted(set(before) | set(now)) if before.get(k) != now.get(k)}
+    entry = {"resumed": meta["started"], "runs_skipped": skipped, **resumed}
+    if packages:
+        entry["packages_changed"] = packages
+    meta["resumes"] = list(previous.get("resumes") or ()) + [entry]
+
+
 def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
     append_rows(sweep.results, (run.result for run in output.runs))
     records = [
@@ -284,6 +305,20 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
             f"{sweep.meta}: --resume: other options than the folder was made with ({said}); "
             "rerun with the folder's options, or add --force to mix them (recorded in meta.json)"
         )
+    inputs = provenance.input_digests(scenarios.names, scenarios.files, scenarios.maps)
+    defaults = provenance.effective_defaults(options.simulate, options.follower, options.repeats, options.time_limit)
+    input_changes: list[dict] = []
+    resumed: dict = {}
+    if previous:
+        input_changes, resumed = provenance.resume_differences(previous, inputs, defaults)
+    if input_changes and not options.force:
+        said = "; ".join(provenance.describe_change(c) for c in input_changes[:3])
+        more = f"; {len(input_changes) - 3} more" if len(input_changes) > 3 else ""
+        raise ArchieError(
+            f"{sweep.meta}: --resume: the inputs differ from those the folder's rows were made with "
+            f"({said}{more}); rerun with the folder's files, or add --force to mix them (recorded in meta.json)"
+        )
+    changes += input_changes
     done = _start_files(sweep, options.resume, labels, options.force, stream)
     all_bits = (1 << len(refs)) - 1
     skipped = sum(bin(done.get(name, 0) & all_bits).count("1") for name in scenarios.names)
@@ -311,14 +346,19 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
             "scenarios": "fixed by each scenario file (generated files name their seed)",
         },
         resumed_runs_skipped=skipped,
+        defaults=defaults,
+        inputs=inputs,
     )
     if previous:
         meta["previous"] = {k: previous.get(k) for k in ("command", "started", "finished", "git")}
         meta["previous"].update({key: previous.get(key) for _, key in RESUME_OPTIONS if key in previous})
+        meta["previous"].update({key: previous[key] for key in ("packages", "defaults") if key in previous})
         if previous.get("resume_changes"):
             meta["resume_changes"] = list(previous["resume_changes"])
-    if changes:  # --resume --force with other options: the rows mix them, say so
+    if changes:  # --resume --force with other options or inputs: the rows mix them, say so
         meta.setdefault("resume_changes", []).append({"resumed": meta["started"], "changes": changes})
+    if previous is not None and options.resume:
+        _record_resume(meta, previous, resumed, skipped)
     provenance.write(sweep.meta, meta)
 
     progress = Progress(total, stream)
