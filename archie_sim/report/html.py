@@ -342,6 +342,7 @@ class Site:
             name: labels.get(self.lines[name].map_key, "") if name in self.lines else "" for name in self.names
         }
         self.pictures = {name: (png, caption) for name, png, caption in scenario_plots if png.exists()}
+        self._columns: dict[int, list[Column]] = {}
 
     def map_of(self, name: str) -> str:
         return self.map_label.get(name, "")
@@ -361,7 +362,10 @@ class Site:
         return "#sec-runs" if self.single else "runs.html" + (f"?{query}" if query else "")
 
     def columns(self, depth: int = 0) -> list[Column]:
-        return run_columns(self.rows, self.map_of, lambda name: self.link(name, depth))
+        """The run table's columns for a page `depth` folders down (made once per depth)."""
+        if depth not in self._columns:
+            self._columns[depth] = run_columns(self.rows, self.map_of, lambda name: self.link(name, depth))
+        return self._columns[depth]
 
     # ------------------------------------------------------------------ parts of pages
 
@@ -488,21 +492,17 @@ class Site:
         return parts
 
     def write_extract(self, name: str, path: Path) -> None:
-        """The scenario's lines of paths.jsonl as one JSON document a browser can open."""
-        entry = self.lines.get(name)
+        """The scenario's lines of paths.jsonl as one JSON document a browser can open
+        (``records``: the lines themselves, verbatim, one per line)."""
+        entry = self.lines.get(name) or ScenarioLines()
         records = []
-        if entry is not None:
+        if entry.offsets:
             with open(self.sweep.paths, "rb") as handle:
                 for offset in entry.offsets:
                     handle.seek(offset)
-                    records.append(json.loads(handle.readline()))
-        document = {
-            "scenario": name,
-            "source": "paths.jsonl",
-            "lines": entry.lines if entry else [],
-            "records": records,
-        }
-        path.write_text(json.dumps(document, indent=1) + "\n")
+                    records.append(handle.readline().rstrip(b"\n").decode("utf-8"))
+        head = json.dumps({"scenario": name, "source": "paths.jsonl", "lines": entry.lines})[:-1]
+        path.write_text(head + ', "records": [\n' + ",\n".join(records) + "\n]}\n")
 
 
 def write_site(
