@@ -53,6 +53,8 @@ def _plant_user_files(out):
         out / "plots" / "scenario-not-in-this-sweep.png",
         out / "trajectories" / "notes.csv",
         out / "trajectories" / "elsewhere__testing-straight.csv",
+        out / "scenarios" / "not-in-this-sweep.html",
+        out / "scenarios" / "notes.txt",
         out / "README.txt",
     ]
     for file in mine:
@@ -111,6 +113,9 @@ def test_force_removes_only_what_archie_sim_wrote_and_says_so(maps, tmp_path):
         sweep.trajectory_file(names[1], PLANNERS[1]),
         sweep.scenario_plot(names[0]),
         sweep.plots / "summary-ratio.png",
+        sweep.scenario_page(names[0]),
+        sweep.scenario_extract(names[0]),
+        sweep.runs_page,
     ]
     for file in ours:  # as a simulated sweep and its report leave them
         file.parent.mkdir(parents=True, exist_ok=True)
@@ -132,7 +137,7 @@ def test_force_removes_only_what_archie_sim_wrote_and_says_so(maps, tmp_path):
     )
     said = stream.getvalue()
     assert "--force: removing" in said and "results.csv (8 rows)" in said and "2 files in trajectories/" in said
-    assert "2 files in plots/" in said and "keeping 4 other files" in said
+    assert "2 files in plots/" in said and "2 files in scenarios/" in said and "keeping 6 other files" in said
     assert outcome.rows == 4 and {r.planner for r in read_results(out)} == {PLANNERS[0]}
     assert not any(f.exists() for f in ours)
     assert all(f.read_text() == "mine\n" for f in mine)
