@@ -1,10 +1,11 @@
 """The report's site opened in a real browser (headless Chromium, the Debian package
 ``chromium``; `.ci/run` installs it): every link resolves to a file and anchor, every image
 loads (naturalWidth > 0 after the page's load event), the run table sorts and filters by its
-own script (clicks, select changes and the query string), and screenshots are taken.
+own script (clicks, select changes and the query string), and a screenshot is taken.
 
-Skipped, with the reason, where no Chromium is installed. Screenshots go to the test's
-temporary folder; with ARCHIE_SIM_SCREENSHOTS=DIR they are copied there too."""
+Skipped, with the reason, where no Chromium is installed. The screenshot (of the index) goes
+to the test's temporary folder; with ARCHIE_SIM_SCREENSHOTS=DIR, the run table and a scenario
+page are shot too and all three are copied to DIR."""
 
 from __future__ import annotations
 
@@ -246,8 +247,12 @@ def test_the_run_table_opens_filtered_and_sorted_from_its_query_string(site, pro
 
 
 def test_screenshots(site, profile, tmp_path):
-    shots = {"index": "index.html", "runs": "runs.html", "scenario": "scenarios/tb3_sandbox-q000.html"}
+    """A screenshot of the index; with ARCHIE_SIM_SCREENSHOTS=DIR also of the run table and
+    a scenario page, all three kept in DIR."""
     keep = os.environ.get("ARCHIE_SIM_SCREENSHOTS")
+    shots = {"index": "index.html"}
+    if keep:
+        shots.update(runs="runs.html", scenario="scenarios/tb3_sandbox-q000.html")
     for name, page in shots.items():
         png = tmp_path / f"{name}.png"
         _browser(profile, f"--screenshot={png}", "--window-size=1280,2000", (site / page).as_uri())

@@ -42,7 +42,8 @@ def _tags(text):
 @pytest.fixture(scope="module")
 def site(tmp_path_factory, repo_root):
     """8 generated scenarios and 2 on the tb3_sandbox map x (testing-straight, bintree-plus,
-    optimal), no simulation, pictures of the failures, and the one-file report."""
+    optimal), no simulation, no scenario pictures (the browser test draws some), and the
+    one-file report."""
     saved = registry.SPECS
     registry.SPECS = {**registry.SPECS, **testing.SPECS}
     try:
@@ -62,7 +63,7 @@ def site(tmp_path_factory, repo_root):
             simulate=False,
             repeats=1,
             executor="serial",
-            plots="failures",
+            plots="none",
             single_file=True,
         )
         run_sweep(options, report=lambda s, **k: write_report(s, stream=io.StringIO(), **k), stream=io.StringIO())
@@ -130,6 +131,6 @@ def test_the_single_file_needs_nothing_else(site):
     text = site.single_file.read_text()
     tags = _tags(text)
     images = [r for r in tags.refs if r.startswith("data:")]
-    assert len(images) == len(list(site.plots.glob("*.png"))) > 4  # the summary plots and the pictures drawn
+    assert len(images) == len(list(site.plots.glob("*.png"))) == 4  # the summary plots
     assert all(r.startswith("data:image/png;base64,") or r.startswith("#") for r in tags.refs)
     assert {r[1:] for r in tags.refs if r.startswith("#")} <= tags.ids
