@@ -5,6 +5,12 @@ start-goal line), simulate with the default follower, the physical checker runni
 control tick, and print simulated s, wall s and their ratio; then the overall figure. Run:
 
     python bench/sim_speed.py [--maps scenarios/seed] [--follower turn-walk] [--exact] [--repeats 3]
+                              [--ros-map tests/data/ros_maps/depot.yaml] [--ros-queries 3]
+
+Then the map case: `--ros-queries` queries (seed 1) imported from the ROS map `--ros-map`
+(default `depot`) into a temporary folder and walked against the map's walls (its blocked
+cells as boxes, `archie_sim.sim.walls`), with its own real-time factor (`--ros-queries 0`
+skips it).
 
 `--exact` queries the clearance on every tick instead of only where it can lower the run's
 minimum (same result, slower). The machine is shared: compare figures within one run. Beside
@@ -16,7 +22,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 from archie_sim.scenario import load_scenarios
 from archie_sim.sim.simulate import simulate_plan
@@ -40,15 +48,35 @@ def main(argv=None) -> int:
     parser.add_argument("--follower", default="turn-walk")
     parser.add_argument("--exact", action="store_true", help="clearance query on every tick")
     parser.add_argument("--repeats", type=int, default=3, help="runs per map; the fastest wall time counts")
-    args = parser.parse_args(argv)
-    total_sim = total_wall = total_cpu = 0.0
-    print(
-        f"{'map':<8} {'path':<9} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'ticks/s':>8} {'rtf':>6} {'cpu_s':>6} {'cpu_rtf':>7}"
+    parser.add_argument(
+        "--ros-map", default=str(Path(__file__).resolve().parents[1] / "tests/data/ros_maps/depot.yaml")
     )
-    for scenario in load_scenarios([args.maps]):
+    parser.add_argument("--ros-queries", type=int, default=3, help="queries of the ROS map case (0: none)")
+    args = parser.parse_args(argv)
+    table(load_scenarios([args.maps]), args, "seed maps")
+    if args.ros_queries > 0:
+        from archie_sim.scenario.import_ros_map import import_ros_map
+        from archie_sim.sim.walls import map_walls
+
+        with tempfile.TemporaryDirectory() as folder:
+            import_ros_map(args.ros_map, folder, n_queries=args.ros_queries, seed=1)
+            scenarios = load_scenarios([folder])
+            print(f"\nROS map {args.ros_map}: {len(map_walls(scenarios[0]))} wall boxes")
+            table(scenarios, args, "the ROS map's queries, against its walls")
+    return 0
+
+
+def table(scenarios, args, what: str) -> None:
+    total_sim = total_wall = total_cpu = 0.0
+    width = max(8, *(len(s.name) for s in scenarios))
+    print(
+        f"{'map':<{width}} {'path':<9} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'ticks/s':>8} {'rtf':>6} "
+        f"{'cpu_s':>6} {'cpu_rtf':>7}"
+    )
+    for scenario in scenarios:
         waypoints, source = reference_waypoints(scenario)
         if waypoints is None:
-            print(f"{scenario.name:<8} skipped ({source})")
+            print(f"{scenario.name:<{width}} skipped ({source})")
             continue
         runs, cpus = [], []
         for _ in range(args.repeats):
@@ -62,17 +90,16 @@ def main(argv=None) -> int:
         total_wall += best.wall_s
         total_cpu += cpu
         print(
-            f"{scenario.name:<8} {source:<9} {best.status:<8} {best.duration_s:7.2f} {best.wall_s:7.3f} "
+            f"{scenario.name:<{width}} {source:<9} {best.status:<8} {best.duration_s:7.2f} {best.wall_s:7.3f} "
             f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x {cpu:6.3f} {best.duration_s / cpu:6.0f}x",
             flush=True,
         )
     if total_wall:
         mode = "clearance every tick" if args.exact else "clearance where it can lower the minimum"
         print(
-            f"overall real-time factor: {total_sim / total_wall:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
+            f"{what}: real-time factor {total_sim / total_wall:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
             f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s); contacts every tick, {mode}"
         )
-    return 0
 
 
 if __name__ == "__main__":

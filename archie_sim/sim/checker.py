@@ -12,6 +12,9 @@ body (a group of up to 16 obstacles, see `archie_sim.sim.scene`) of the obstacle
 smallest lower bound, then only the bodies of obstacles whose lower bound beats the distance
 found; a query returns the closest points of every cylinder of the body within reach. The
 obstacle a point belongs to is the one of its body whose side surface is nearest the point.
+A map scene's obstacles are its wall boxes (`Scene.walls`): the same bounds hold with D - r
+replaced by the planar distance from the axis to the box (``archie_sim.sim.walls.box_gaps``),
+and a point belongs to the box of its body nearest to it.
 
 For the smallest clearance of a whole run, a tick need not query at all when every lower
 bound is already at least the run's minimum so far (`min_distance(x, y, below=run_minimum)`): the
@@ -28,6 +31,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from archie_sim.sim.walls import box_gaps
 
 TOUCH_DISTANCE = 1e-4
 """A contact point at most this far apart (m) is a touch (covers solver jitter)."""
@@ -46,7 +51,11 @@ class PhysicsChecker:
         self.robot_id = scene.robot_id
         self.obstacle_ids = scene.obstacle_ids
         self._first = dict(scene.obstacle_first)  # body -> scenario index of its first obstacle
-        obstacles = np.array(scene.scenario.obstacles, dtype=float).reshape(-1, 3)
+        self.walls = getattr(scene, "walls", None)
+        if self.walls is None:
+            obstacles = np.array(scene.scenario.obstacles, dtype=float).reshape(-1, 3)
+        else:
+            obstacles = np.zeros((0, 3))
         self.centres = obstacles[:, :2]
         self.radii = np.maximum(obstacles[:, 2], 1e-4)
         self.footprint = scene.footprint_radius
@@ -63,6 +72,8 @@ class PhysicsChecker:
             last += 1
         if last == first:
             return first
+        if self.walls is not None:
+            return first + int(np.argmin(box_gaps(self.walls[first : last + 1], point[0], point[1])))
         centres, radii = self.centres[first : last + 1], self.radii[first : last + 1]
         gap = np.abs(np.hypot(centres[:, 0] - point[0], centres[:, 1] - point[1]) - radii)
         return first + int(np.argmin(gap))
@@ -100,6 +111,13 @@ class PhysicsChecker:
         """The distance of `clearance` without naming the obstacle (the control loop's call)."""
         return self._nearest(x, y, below)[0]
 
+    def _axis_gaps(self, x: float, y: float) -> np.ndarray:
+        """Planar distance (m) from the base axis at (x, y) to each obstacle (0 inside a box,
+        negative inside a cylinder)."""
+        if self.walls is not None:
+            return box_gaps(self.walls, x, y)
+        return np.hypot(self.centres[:, 0] - x, self.centres[:, 1] - y) - self.radii
+
     def _nearest(self, x: float, y: float, below: float | None):
         """(distance, body, point on that body, index or None) for `clearance`; all None when
         there is nothing to report."""
@@ -107,7 +125,7 @@ class PhysicsChecker:
             return None, None, None, None
         if below is not None and self._cannot_beat(x, y, below):
             return None, None, None, None
-        axis_gap = np.hypot(self.centres[:, 0] - x, self.centres[:, 1] - y) - self.radii
+        axis_gap = self._axis_gaps(x, y)
         lower = axis_gap - self.footprint
         smallest = float(lower.min())
         self._bound_at = (x, y, smallest)

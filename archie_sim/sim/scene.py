@@ -1,4 +1,4 @@
-"""The PyBullet world of one scenario: ground, obstacle cylinders and Archie.
+"""The PyBullet world of one scenario: ground, obstacle cylinders (or a map's walls) and Archie.
 
 A `Scene` owns exactly one `BulletClient` (DIRECT by default, GUI on request); nothing is
 global, so several scenes can live in one process. Obstacles are static cylinders of their
@@ -17,6 +17,15 @@ collision shapes, coloured when `visuals` is on); the ground, which only shows a
 with nothing, is built only when something will look at it (`visuals`: GUI or video). The
 physics is the same with or without visuals.
 
+A map scenario (one with a ``map``) is walked against the map's real walls, not its circle
+model: the scene holds the map's blocked cells (the scenario's ``unknown`` rule applied, a
+closing border outside the image's extent) as static boxes `OBSTACLE_HEIGHT` tall, merged
+into few boxes (`archie_sim.sim.walls`), grouped `OBSTACLES_PER_BODY` to a body as the
+cylinders are, and no cylinder. `walls` is then the ``(K, 4)`` array of the boxes
+``xmin, ymin, xmax, ymax`` in the scene's frame and "obstacle ``i``" is box ``i``; `walls` is
+None for a scenario without a map. The boxes are ordinary static bodies: contacts, closest
+points and rays see them as they see cylinders.
+
 Units: metres, radians (counter-clockwise yaw from +x), seconds, newtons.
 """
 
@@ -29,9 +38,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
+
 from archie_sim.errors import SimError
 from archie_sim.scenario import Scenario
 from archie_sim.sim import bullet, robot
+from archie_sim.sim.walls import map_walls
 
 OBSTACLE_HEIGHT = 1.0
 DEFAULT_TIMESTEP = 1.0 / 60.0
@@ -122,8 +134,11 @@ class Scene:
     `urdf` overrides the generated model (default: `robot.urdf_path` for the scenario's hip
     length). `start_yaw` is the initial heading (rad). `visuals` (default: True) builds the
     ground and colours the obstacles; without them the physics is the same, only pictures
-    (GUI, `archie_sim.sim.video`) would miss them, and the scene builds faster. Use as a
-    context manager or call `close()`.
+    (GUI, `archie_sim.sim.video`) would miss them, and the scene builds faster. `origin`
+    (metres) is where the scene's frame lies in the map's: a map's walls are built moved by
+    ``-origin`` (the scenario's start, goal and obstacles are taken as given: pass them moved
+    too, see `archie_sim.sim.simulate.local_scenario`). Use as a context manager or call
+    `close()`.
     """
 
     def __init__(
@@ -136,6 +151,7 @@ class Scene:
         timestep: float = DEFAULT_TIMESTEP,
         drive: BaseDrive = BaseDrive(),
         visuals: bool = True,
+        origin=(0.0, 0.0),
     ) -> None:
         if not (timestep > 0 and math.isfinite(timestep)):
             raise SimError(f"timestep must be a positive number of seconds, got {timestep!r}")
@@ -147,6 +163,11 @@ class Scene:
         self._last_drive = None  # the last motor targets sent (see `command`)
         self.urdf = Path(urdf) if urdf is not None else robot.urdf_path(scenario.hip_length)
         self.footprint_radius = robot.physical_footprint_radius(scenario.hip_length)
+        self.walls = None
+        boxes = map_walls(scenario)
+        if boxes is not None:
+            self.walls = boxes - np.array([origin[0], origin[1], origin[0], origin[1]], dtype=float)
+            self.walls.setflags(write=False)
         self._client = None
         self._calls = None
         self._client = _connect(gui)
@@ -169,7 +190,10 @@ class Scene:
             c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
         # The ground only shows (it collides with nothing): None without visuals.
         self.ground_id = self._add_ground() if self.visuals else None
-        self.obstacle_ids: tuple[int, ...] = self._add_obstacles(self.scenario.obstacles)
+        if self.walls is None:
+            self.obstacle_ids: tuple[int, ...] = self._add_obstacles(self.scenario.obstacles)
+        else:
+            self.obstacle_ids = self._add_walls(self.walls)
         self.obstacle_first: dict[int, int] = {}  # obstacle body -> index of its first obstacle
         for i, body in enumerate(self.obstacle_ids):
             self.obstacle_first.setdefault(body, i)
@@ -193,6 +217,9 @@ class Scene:
         xs = [self.scenario.start[0], self.scenario.goal[0]] + [x for x, _, _ in self.scenario.obstacles]
         ys = [self.scenario.start[1], self.scenario.goal[1]] + [y for _, y, _ in self.scenario.obstacles]
         rs = [0.0] + [r for _, _, r in self.scenario.obstacles]
+        if self.walls is not None and len(self.walls):
+            xs += [float(self.walls[:, 0].min()), float(self.walls[:, 2].max())]
+            ys += [float(self.walls[:, 1].min()), float(self.walls[:, 3].max())]
         half = (
             (max(xs) - min(xs)) / 2 + max(rs) + GROUND_PADDING,
             (max(ys) - min(ys)) / 2 + max(rs) + GROUND_PADDING,
@@ -223,6 +250,24 @@ class Scene:
                 collisionFramePositions=[(x, y, OBSTACLE_HEIGHT / 2) for x, y, _ in chunk],
             )
             # Maximal coordinates: a static btRigidBody, which a physics step skips.
+            body = c.createMultiBody(0.0, shape, -1, (0.0, 0.0, 0.0), useMaximalCoordinates=True)
+            bodies += [body] * len(chunk)
+        return tuple(bodies)
+
+    def _add_walls(self, boxes) -> tuple[int, ...]:
+        """Static boxes ``xmin, ymin, xmax, ymax`` (scene frame), `OBSTACLES_PER_BODY` to a
+        body; the body of each box."""
+        pybullet = bullet.pybullet()
+
+        c = self._client
+        bodies: list[int] = []
+        for start in range(0, len(boxes), OBSTACLES_PER_BODY):
+            chunk = boxes[start : start + OBSTACLES_PER_BODY].tolist()
+            half = [((x1 - x0) / 2, (y1 - y0) / 2, OBSTACLE_HEIGHT / 2) for x0, y0, x1, y1 in chunk]
+            centres = [((x0 + x1) / 2, (y0 + y1) / 2, OBSTACLE_HEIGHT / 2) for x0, y0, x1, y1 in chunk]
+            shape = c.createCollisionShapeArray(
+                [pybullet.GEOM_BOX] * len(chunk), halfExtents=half, collisionFramePositions=centres
+            )
             body = c.createMultiBody(0.0, shape, -1, (0.0, 0.0, 0.0), useMaximalCoordinates=True)
             bodies += [body] * len(chunk)
         return tuple(bodies)

@@ -33,7 +33,7 @@ from archie_sim.sim.follower import (
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
 from archie_sim.sim.status import SimStatus
 from archie_sim.sim.tracking import tracking_error_max
-from planner.problem import polyline_length
+from planner.problem import local_origin, polyline_length
 
 TIMEOUT_FACTOR = 3.0
 TIMEOUT_SLACK_S = 10.0
@@ -124,7 +124,7 @@ def simulate_plan(
     began = time.perf_counter()
     mode = follower or DEFAULT_FOLLOWER
     params = follower_params(mode, **(follower_options or {}))
-    origin = scenario.world().origin  # the scene is built in the world's local frame
+    origin = physics_origin(scenario)  # the scene is built in a local frame
     scenario = local_scenario(scenario, origin)
     points = clean_waypoints(np.asarray(waypoints, dtype=float).reshape(-1, 2) - origin)
     if timeout_s is None:
@@ -135,7 +135,9 @@ def simulate_plan(
         realtime = gui
     yaw0 = initial_heading(np.vstack([scenario.start, points]))
     visuals = gui or video is not None  # obstacle visuals only for something that looks
-    with Scene(scenario, start_yaw=yaw0, urdf=urdf, gui=gui, timestep=timestep, drive=drive, visuals=visuals) as scene:
+    with Scene(
+        scenario, start_yaw=yaw0, urdf=urdf, gui=gui, timestep=timestep, drive=drive, visuals=visuals, origin=origin
+    ) as scene:
         run = _Run(scene, make_follower(mode, points, params), timeout_s, stall_s, realtime, exact_every_tick)
         try:
             run.execute()
@@ -163,6 +165,17 @@ def simulate_plan(
         trajectory=trajectory,
         message=message,
     )
+
+
+def physics_origin(scenario: Scenario) -> np.ndarray:
+    """The origin (metres, the user's frame) of the frame the physics runs in: the world's
+    local origin (`planner.problem.local_origin` of the planning disks), or for a map
+    scenario the local origin of the map's extent (the walls are what the physics holds,
+    whatever the circle model says)."""
+    if scenario.map is None:
+        return scenario.world().origin
+    xmin, ymin, xmax, ymax = scenario.map.load().extent
+    return local_origin(np.array([[xmin, ymin], [xmax, ymax]], dtype=float), np.zeros(2))
 
 
 def local_scenario(scenario: Scenario, origin) -> Scenario:
@@ -277,6 +290,10 @@ class _Run:
             where = (
                 f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
             )
+            if self.scene.walls is not None:
+                where = "a wall of the map" + (
+                    f" (box {self.first_contact_obstacle})" if self.first_contact_obstacle is not None else ""
+                )
             touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
             return SimStatus.CONTACT, f"{touched}; {ending}"
         return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending
