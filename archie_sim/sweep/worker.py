@@ -5,6 +5,12 @@ report never plans), then runs each config through `archie_sim.runner.run_one`. 
 the scenario's YAML text and each planner's ``module:Class`` target, so they run on any
 machine that has the code.
 
+A map scenario's map is shared, not carried by each task: `SweepTask.split_shared` gives an
+executor that runs tasks elsewhere (Dask) the map as one value keyed by its content hash,
+which it sends once per worker, and `SweepTask.with_shared` puts it back on the worker, where
+`run_task` provides it (`archie_sim.scenario.map_ref.provide`) before reading the scenario.
+The local pool's workers read the map's files themselves, once per worker process.
+
 A slow planner is timed over fewer repeats (none starts once `REPEAT_SHARE` of the limit is
 used; the `repeats` column says how many ran). Each run (its repeats and its simulation) is
 stopped after `time_limit` seconds and becomes a `limit` row.
@@ -13,14 +19,14 @@ stopped after `time_limit` seconds and becomes a `limit` row.
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from archie_sim.difficulty import scenario_difficulty
 from archie_sim.results import RunResult
 from archie_sim.runner import reference_plan, run_one
-from archie_sim.scenario import Scenario, parse_scenario
+from archie_sim.scenario import Scenario, map_ref, parse_scenario
 from archie_sim.sweep.executors.base import WORKER_DIED, Done
 from archie_sim.sweep.timeouts import RunTimeLimit, time_limit
 from planner.problem import Plan, PlanStatus
@@ -66,6 +72,22 @@ class SweepTask:
     simulate: bool = False
     follower: str | None = None
     time_limit: float | None = DEFAULT_TIME_LIMIT
+    map_path: str | None = None  # the map file as the scenario resolves it (set by split_shared)
+    map_data: object = None  # its RosMap, shared by the executor (set by with_shared)
+
+    def split_shared(self) -> tuple[SweepTask, tuple[tuple[str, object], ...]]:
+        """(this task without its map, the ``(content key, map)`` pairs to share): what an
+        executor sends once per worker instead of once per task; no pairs without a map."""
+        scenario = parse_scenario(self.scenario_text, self.source)
+        if scenario.map is None:
+            return self, ()
+        ros_map = scenario.map.load()
+        light = replace(self, map_path=scenario.map.path, map_data=None)
+        return light, ((f"archie-sim-map-{map_ref.map_digest(ros_map)}", ros_map),)
+
+    def with_shared(self, values) -> SweepTask:
+        """The task of `split_shared` with its shared values back (on the worker)."""
+        return replace(self, map_data=values[0]) if values else self
 
 
 @dataclass(frozen=True)
@@ -100,6 +122,8 @@ def failed_result(
 
 def run_task(task: SweepTask) -> TaskOutput:
     """Run one scenario's planners (the worker's function)."""
+    if task.map_data is not None and task.map_path:
+        map_ref.provide(task.map_path, task.map_data)
     scenario = parse_scenario(task.scenario_text, task.source)
     problem = scenario.problem()
     try:

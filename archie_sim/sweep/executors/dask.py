@@ -52,6 +52,11 @@ CONNECT_TIMEOUT_S = 30.0
 _END = object()
 
 
+def _with_shared(fn, task, *values):
+    """Runs on a worker: `fn` on `task` with its shared values put back."""
+    return fn(task.with_shared(values))
+
+
 class DaskExecutorError(ArchieError):
     """The Dask extra is missing, the scheduler cannot be reached, or it was lost."""
 
@@ -163,7 +168,23 @@ class DaskExecutor:
         window = max(1, int(self.window or 2 * self.jobs))
         source = iter(tasks)
         pending: dict[Any, tuple[Any, float]] = {}  # future -> (task, submitted at)
+        shared: dict[str, Any] = {}  # content key -> future of the value scattered to every worker
         exhausted = False
+
+        def submit(task):
+            split = getattr(task, "split_shared", None)
+            try:
+                light, parts = split() if split is not None else (task, ())
+            except Exception:  # noqa: BLE001 - e.g. a file changed since: the worker reports it
+                light, parts = task, ()
+            if not parts:
+                return client.submit(fn, task, pure=False, retries=self.retries)
+            futures = []
+            for key, value in parts:
+                if key not in shared:
+                    shared[key] = client.scatter(value, broadcast=True, hash=False)
+                futures.append(shared[key])
+            return client.submit(_with_shared, fn, light, *futures, pure=False, retries=self.retries)
 
         def top_up() -> None:
             nonlocal exhausted
@@ -172,7 +193,7 @@ class DaskExecutor:
                 if task is _END:
                     exhausted = True
                     return
-                future = client.submit(fn, task, pure=False, retries=self.retries)
+                future = submit(task)
                 pending[future] = (task, time.perf_counter())
 
         try:
@@ -195,6 +216,7 @@ class DaskExecutor:
                     late = [f for f, (_, t0) in pending.items() if now - t0 >= timeout and f not in finished]
                     if late:
                         self._stop(client, late)
+                        shared.clear()  # a restarted worker lost its copies: scatter them anew
                     for future in late:
                         task, t0 = pending.pop(future)
                         elapsed = now - t0
