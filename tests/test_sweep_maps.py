@@ -138,3 +138,16 @@ def test_a_killed_map_sweep_resumed_loses_nothing(
     artifacts = read_artifacts(SweepDir(out))
     assert len(artifacts.scenarios) == QUERIES
     assert {(s, p) for s, paths in artifacts.paths.items() for p in paths} == set(keys)
+
+
+def test_the_committed_map_scenarios_name_maps_in_the_repository_with_their_licence(repo_root):
+    from archie_sim.scenario import load_scenarios
+
+    scenarios = load_scenarios([repo_root / "scenarios" / "maps"])
+    assert len(scenarios) == 40
+    maps = {os.path.realpath(s.map.path) for s in scenarios}
+    assert {os.path.basename(m) for m in maps} == {"tb3_sandbox.yaml", "depot.yaml"}
+    for path in maps:
+        assert os.path.commonpath([path, str(repo_root)]) == str(repo_root)
+        assert os.path.isfile(os.path.join(os.path.dirname(path), "LICENSE-Apache-2.0.txt"))
+    assert all(s.obstacles for s in scenarios)  # the circle models
