@@ -64,14 +64,19 @@ class Camera:
         return np.column_stack([(ndc[:, 0] + 1) / 2 * self.width, (1 - ndc[:, 1]) / 2 * self.height])
 
 
-def frame_camera(scenario, width: int, height: int, fov_deg: float = 50.0) -> Camera:
+def frame_camera(scenario, width: int, height: int, fov_deg: float = 50.0, walls=None) -> Camera:
     """An oblique camera from the south (looking north, 65 degrees down) that fits the
-    scenario's start, goal and obstacles."""
+    scenario's start, goal and obstacles, or, for a map scenario without obstacles (circles),
+    its map's `walls` (``(K, 4)`` boxes)."""
     xs = [scenario.start[0], scenario.goal[0]]
     ys = [scenario.start[1], scenario.goal[1]]
-    for x, y, r in scenario.obstacles:
-        xs += [x - r, x + r]
-        ys += [y - r, y + r]
+    if walls is not None and len(walls) and not scenario.obstacles:
+        xs += [float(walls[:, 0].min()), float(walls[:, 2].max())]
+        ys += [float(walls[:, 1].min()), float(walls[:, 3].max())]
+    else:
+        for x, y, r in scenario.obstacles:
+            xs += [x - r, x + r]
+            ys += [y - r, y + r]
     cx, cy = (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
     half = max(max(xs) - min(xs), (max(ys) - min(ys)) * width / height, 2.0) / 2 + 0.6
     distance = half / math.tan(math.radians(fov_deg) * (width / height) / 2) * 1.3
@@ -113,7 +118,7 @@ def render_gif(
     trajectory = np.asarray(trajectory, dtype=float).reshape(-1, 4)
     if len(trajectory) == 0:
         raise SimError(f"{path}: nothing to render (empty trajectory)")
-    camera = frame_camera(scene.scenario, width, height)
+    camera = frame_camera(scene.scenario, width, height, walls=getattr(scene, "walls", None))
     view = camera.view().T.reshape(-1).tolist()  # PyBullet wants column-major 16-lists
     projection = camera.projection().T.reshape(-1).tolist()
     planned_px = camera.pixels(np.column_stack([np.asarray(planned).reshape(-1, 2), np.full(len(planned), 0.01)]))
