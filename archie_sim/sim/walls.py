@@ -26,6 +26,8 @@ import weakref
 
 import numpy as np
 
+__all__ = ["BORDER_M", "border_cells", "box_gaps", "map_walls", "merged_rectangles", "touching_free", "wall_boxes"]
+
 BORDER_M = 0.25
 """Thickness (m, at least one cell) of the closing border built around the image's extent."""
 
