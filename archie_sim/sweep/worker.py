@@ -27,6 +27,7 @@ from archie_sim.difficulty import scenario_difficulty
 from archie_sim.results import RunResult
 from archie_sim.runner import reference_plan, run_one
 from archie_sim.scenario import Scenario, map_ref, parse_scenario
+from archie_sim.scenario.ros_map import RosMap
 from archie_sim.sweep.executors.base import WORKER_DIED, Done
 from archie_sim.sweep.timeouts import RunTimeLimit, time_limit
 from planner.problem import Plan, PlanStatus
@@ -73,7 +74,7 @@ class SweepTask:
     follower: str | None = None
     time_limit: float | None = DEFAULT_TIME_LIMIT
     map_path: str | None = None  # the map file as the scenario resolves it (set by split_shared)
-    map_data: object = None  # its RosMap, shared by the executor (set by with_shared)
+    map_data: RosMap | None = None  # its map, shared by the executor (set by with_shared)
 
     def split_shared(self) -> tuple[SweepTask, tuple[tuple[str, object], ...]]:
         """(this task without its map, the ``(content key, map)`` pairs to share): what an
