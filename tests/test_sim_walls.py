@@ -151,3 +151,22 @@ def test_the_walls_are_made_once_per_map_and_unknown_rule(tmp_path):
     assert not first.flags.writeable
     assert map_walls(replace(scenario, map=None)) is None
     assert math.isclose(float(first[:, 2].max()), 5.0 + 0.25)  # the closing border, 0.25 m thick
+
+
+def test_validate_and_run_take_a_map_scenario(tmp_path, capsys):
+    import json
+
+    from archie_sim.cli import main
+
+    scenario = wall_scenario(tmp_path, circles=False)
+    assert main(["validate", scenario.file]) == 0
+    assert "ok: through-the-wall-emptied" in capsys.readouterr().out
+    assert main(["run", scenario.file, "--planner", "optimal", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)
+    assert row["sim_status"] == "contact" and "a wall of the map" in row["sim_message"]
+    missing = tmp_path / "elsewhere" / "lost.yaml"
+    missing.parent.mkdir()
+    missing.write_text(open(scenario.file).read())  # its map path now leads nowhere
+    assert main(["run", str(missing)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "map.file" in err[0] and "no such map file" in err[0]
