@@ -63,6 +63,11 @@ class RunResult:
     file: str = ""
     sim_first_contact_s: float | None = None
     stats: str = "{}"  # the planner's stats as a JSON object
+    # The map's own optimum (map scenarios only; `archie_sim.true_optimum`).
+    true_optimal_length_m: float | None = None
+    true_ratio: float | None = None  # path_length_m / true_optimal_length_m
+    true_min_clearance_m: float | None = None  # exact distance to the occupied cells minus hip/2 + margin
+    model_cost: float | None = None  # optimal_length_m / true_optimal_length_m (the circle model's cost)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", PlanStatus(self.status))

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from archie_sim.results import RunResult, stats_json
 from archie_sim.scenario import Scenario
 from archie_sim.sim.status import SimStatus
+from archie_sim.true_optimum import true_reference, true_scores
 from planner.check import polyline_clearance
 from planner.problem import Plan, PlanStatus, Problem
 from planner.registry import PlannerConfig, parse_config
@@ -24,11 +25,12 @@ OPTIMAL = PlannerConfig("optimal")
 @dataclass(frozen=True, eq=False)
 class RunOutcome:
     """Everything one run produced: the row, the plan, the optimum it was scored against,
-    and the simulation (None when not simulated)."""
+    the map's own optimum (map scenarios) and the simulation (None when not simulated)."""
 
     result: RunResult
     plan: Plan
     reference: Plan | None = None
+    truth: object | None = None  # planner.map_optimum.TrueOptimum
     sim: object | None = None  # archie_sim.sim.simulate.SimOutcome
     timings_ms: tuple[float, ...] = field(default=())
 
@@ -74,9 +76,11 @@ def run_one(
     reference: Plan | None = None,
     sim_options: dict | None = None,
     repeat_budget_s: float | None = None,
+    truth=None,
 ) -> RunOutcome:
     """Plan `scenario` with `planner` (timed over `repeats` calls), score the plan against the
-    optimum (computed unless `reference` is given), check it exactly, and simulate it when
+    optimum (computed unless `reference` is given) and, on a map scenario, against the map's
+    own optimum (computed unless `truth` is given), check it exactly, and simulate it when
     asked and there is something to follow."""
     config = parse_config(planner) if isinstance(planner, str) else planner
     problem = scenario.problem()
@@ -92,6 +96,9 @@ def run_one(
         min_clearance = clearance.value
         if not math.isfinite(min_clearance):
             unchecked = f"exact check failed: clearance is {min_clearance} (coordinates too large?)"
+    if truth is None and scenario.map is not None:
+        truth = true_reference(scenario)
+    scores = true_scores(scenario, plan, optimal_length, truth)
     ratio = None
     if plan.solved and optimal_length:
         ratio = plan.length / optimal_length
@@ -114,6 +121,7 @@ def run_one(
         error=plan.message if plan.status in (PlanStatus.ERROR, PlanStatus.LIMIT) else unchecked,
         file=scenario.file,
         stats=stats_json(plan.stats),
+        **scores.as_dict(),
     )
     sim = None
     if simulate and plan.solved:
@@ -135,4 +143,4 @@ def run_one(
             sim_first_contact_s=sim.first_contact_s,
             error=result.error or (sim.message if sim.status is SimStatus.ERROR else ""),
         )
-    return RunOutcome(result=result, plan=plan, reference=reference, sim=sim, timings_ms=tuple(timings))
+    return RunOutcome(result=result, plan=plan, reference=reference, truth=truth, sim=sim, timings_ms=tuple(timings))

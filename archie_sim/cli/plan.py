@@ -48,6 +48,9 @@ def plan_record(outcome: RunOutcome) -> dict:
         "collides": row.collides,
         "stats": outcome.plan.stats,
         "message": outcome.plan.message,
+        "true_optimal_length": json_cell(row.true_optimal_length_m),
+        "true_ratio": json_cell(row.true_ratio),
+        "true_min_clearance": json_cell(row.true_min_clearance_m),
     }
 
 

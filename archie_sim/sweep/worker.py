@@ -1,7 +1,8 @@
 """What a sweep worker runs: one task is one scenario with the planner configs still to run
-on it. The worker computes the optimum once (the reference of every ratio) and the
-scenario's `archie_sim.difficulty.Difficulty` from it (stored with the reference, so the
-report never plans), then runs each config through `archie_sim.runner.run_one`. Tasks carry
+on it. The worker computes the optimum once (the reference of every ratio), on a map
+scenario the map's own optimum once too (`archie_sim.true_optimum`, stored with the reference
+as ``true_optimum``), and the scenario's `archie_sim.difficulty.Difficulty` (stored with the
+reference, so the report never plans), then runs each config through `archie_sim.runner.run_one`. Tasks carry
 the scenario's YAML text and each planner's ``module:Class`` target, so they run on any
 machine that has the code.
 
@@ -30,6 +31,8 @@ from archie_sim.scenario import Scenario, map_ref, parse_scenario
 from archie_sim.scenario.ros_map import RosMap
 from archie_sim.sweep.executors.base import WORKER_DIED, Done
 from archie_sim.sweep.timeouts import RunTimeLimit, time_limit
+from archie_sim.true_optimum import true_reference, true_scores
+from planner.map_optimum import TrueOptimum
 from planner.problem import Plan, PlanStatus
 
 __all__ = [
@@ -102,13 +105,15 @@ class RunRecord:
 class TaskOutput:
     scenario: str
     scenario_data: dict
-    reference: dict  # status, length (m or None), waypoints, message, difficulty (`Difficulty.to_record`)
+    reference: dict  # status, length (m or None), waypoints, message, difficulty (`Difficulty.to_record`),
+    # and on a map scenario true_optimum (`planner.map_optimum.TrueOptimum.to_record`)
     runs: tuple[RunRecord, ...]
 
 
 def failed_result(
-    scenario: Scenario, label: str, status: PlanStatus, message: str, optimal_length=None, repeats=0
+    scenario: Scenario, label: str, status: PlanStatus, message: str, optimal_length=None, repeats=0, truth=None
 ) -> RunResult:
+    scores = true_scores(scenario, None, optimal_length, truth)
     return RunResult(
         scenario=scenario.name,
         planner=label,
@@ -118,6 +123,7 @@ def failed_result(
         repeats=repeats,
         error=message,
         file=scenario.file,
+        **scores.as_dict(),
     )
 
 
@@ -135,6 +141,15 @@ def run_task(task: SweepTask) -> TaskOutput:
     except Exception as exc:  # noqa: BLE001 - e.g. the optimal planner cannot be imported
         reference = Plan.failed(PlanStatus.ERROR, f"optimum: {type(exc).__name__}: {exc}")
     optimal_length = reference.length if reference.solved else None
+    truth = None
+    if scenario.map is not None:
+        try:
+            with time_limit(task.time_limit):
+                truth = true_reference(scenario)
+        except RunTimeLimit as exc:
+            truth = TrueOptimum(Plan.failed(PlanStatus.LIMIT, f"true optimum {exc}"), exact=False)
+        except Exception as exc:  # noqa: BLE001 - reported with the reference, the sweep goes on
+            truth = TrueOptimum(Plan.failed(PlanStatus.ERROR, f"true optimum: {type(exc).__name__}: {exc}"), False)
     difficulty = scenario_difficulty(scenario, reference).to_record()
     runs = []
     for ref in task.planners:
@@ -147,15 +162,16 @@ def run_task(task: SweepTask) -> TaskOutput:
                     simulate=task.simulate,
                     follower=task.follower,
                     reference=reference,
+                    truth=truth,
                     repeat_budget_s=task.time_limit * REPEAT_SHARE if task.time_limit else None,
                 )
         except RunTimeLimit as exc:
-            result = failed_result(scenario, ref.label, PlanStatus.LIMIT, f"run {exc}", optimal_length)
+            result = failed_result(scenario, ref.label, PlanStatus.LIMIT, f"run {exc}", optimal_length, truth=truth)
             runs.append(RunRecord(result, []))
             continue
         except Exception as exc:  # noqa: BLE001 - a bug outside plan(): reported, sweep goes on
             message = f"{type(exc).__name__}: {exc}"
-            result = failed_result(scenario, ref.label, PlanStatus.ERROR, message, optimal_length)
+            result = failed_result(scenario, ref.label, PlanStatus.ERROR, message, optimal_length, truth=truth)
             runs.append(RunRecord(result, []))
             continue
         trajectory = getattr(outcome.sim, "trajectory", None) if outcome.sim is not None else None
@@ -166,18 +182,16 @@ def run_task(task: SweepTask) -> TaskOutput:
                 None if trajectory is None else np.asarray(trajectory, dtype=float),
             )
         )
-    return TaskOutput(
-        scenario=scenario.name,
-        scenario_data=scenario.to_dict(),
-        reference={
-            "status": reference.status.value,
-            "length": optimal_length,
-            "waypoints": reference.waypoints.tolist(),
-            "message": reference.message,
-            "difficulty": difficulty,
-        },
-        runs=tuple(runs),
-    )
+    record = {
+        "status": reference.status.value,
+        "length": optimal_length,
+        "waypoints": reference.waypoints.tolist(),
+        "message": reference.message,
+        "difficulty": difficulty,
+    }
+    if truth is not None:
+        record["true_optimum"] = truth.to_record()
+    return TaskOutput(scenario=scenario.name, scenario_data=scenario.to_dict(), reference=record, runs=tuple(runs))
 
 
 FAILED_TASK_PREFIX = "worker: "  # the `error` of the rows of a task that did not come back
