@@ -140,7 +140,7 @@ class BucketIndex:
         ax, ay, bx_, by_ = float(a[0]), float(a[1]), float(b[0]), float(b[1])
         length = math.hypot(bx_ - ax, by_ - ay)
         k = max(1, int(math.ceil(length / self.size)))
-        t = np.linspace(0.0, 1.0, k + 1)
+        t = np.arange(k + 1) / k
         xs, ys = ax + t * (bx_ - ax), ay + t * (by_ - ay)
         # a segment point is within size/2 of a sample; a corner within reach of it lies
         # within reach + size/2 of the sample's bucket
@@ -244,11 +244,24 @@ class MapGeometry:
 
     def segment_free(self, a, b) -> bool:
         """The segment (local frame) keeps at least ``rho - TOL`` from every boundary cell."""
-        cand = self.index.cells_near_segment(a, b, self.rho + self.resolution * math.sqrt(2.0))
+        res = self.resolution
+        cand = self.index.cells_near_segment(a, b, self.rho + res * math.sqrt(2.0))
         if len(cand) == 0:
             return True
-        d = segments_squares_distance(np.asarray(a)[None, :], np.asarray(b)[None, :], self.x0[cand], self.y0[cand],
-                                      self.resolution)
+        # cheap filter: a square whose centre is at least rho + half its diagonal from the
+        # segment keeps clear of it; the others are measured exactly
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+        dx, dy = bx - ax, by - ay
+        dd = dx * dx + dy * dy
+        px = self.x0[cand] + 0.5 * res - ax
+        py = self.y0[cand] + 0.5 * res - ay
+        t = np.clip((px * dx + py * dy) / dd, 0.0, 1.0) if dd > 0.0 else np.zeros(len(cand))
+        ex, ey = px - t * dx, py - t * dy
+        reach = self.rho + 0.5 * res * math.sqrt(2.0) + 1e-9
+        close = cand[ex * ex + ey * ey < reach * reach]
+        if len(close) == 0:
+            return True
+        d = segments_squares_distance(np.array([[ax, ay]]), np.array([[bx, by]]), self.x0[close], self.y0[close], res)
         return bool(d.min() >= self.rho - TOL)
 
     def point_free(self, x: float, y: float) -> bool:
@@ -571,15 +584,39 @@ class _Search:
         return self.m.segment_free(a, b)
 
     def make_circle(self, i: int) -> None:
+        """Departures of circle i for both orientations, towards every corner circle (both
+        arrival orientations) and the goal, whose tangent points lie in free arcs of both."""
         self.stats["circles"] += 1
-        n = self.n
         ci = self.c[i]
         rho = self.rho
-        tc = np.concatenate([np.tile(self.c, (4, 1)), np.tile(self.goal, (2, 1))])
-        tr = np.concatenate([np.full(4 * n, rho), [0.0, 0.0]])
-        target = np.concatenate([np.tile(np.arange(n), 4), [-1, -1]])
-        s1 = np.concatenate([np.repeat([1, 1, -1, -1], n), [1, -1]])
-        s2 = np.concatenate([np.repeat([1, -1, 1, -1], n), [1, 1]])
+        # cone prefilter: with equal radii the departure angle is beta - s1 pi/2 for the outer
+        # tangent and within arcsin(2 rho / d) of it for the inner one (beta: direction to j)
+        rel = self.c - ci
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        beta = np.arctan2(rel[:, 1], rel[:, 0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            half = np.arcsin(np.clip(2.0 * rho / d, 0.0, 1.0)) + 1e-6
+        lo_i = self.m.free_lo[i]
+        hi_i = self.m.free_hi[i]
+        parts = []
+        for orientation in (1, -1):
+            x = beta - orientation * (0.5 * math.pi)
+            near = np.zeros(self.n, dtype=bool)
+            for lo, hi in zip(lo_i.tolist(), hi_i.tolist()):
+                if lo != lo:  # NaN: unused
+                    continue
+                near |= np.mod(x - (lo - half - FREE_SLACK), TWO_PI) <= (hi - lo) + 2.0 * (half + FREE_SLACK)
+            near[i] = False
+            parts.append(np.flatnonzero(near))
+        cand_p, cand_m = parts
+        k1, k2 = len(cand_p), len(cand_m)
+        tj = np.concatenate([cand_p, cand_p, cand_m, cand_m])
+        tc = np.concatenate([self.c[tj], np.tile(self.goal, (2, 1))])
+        tr = np.concatenate([np.full(len(tj), rho), [0.0, 0.0]])
+        target = np.concatenate([tj, [-1, -1]])
+        s1 = np.concatenate([np.ones(2 * k1, dtype=int), -np.ones(2 * k2, dtype=int), [1, -1]])
+        s2 = np.concatenate([np.ones(k1, dtype=int), -np.ones(k1, dtype=int), np.ones(k2, dtype=int),
+                             -np.ones(k2, dtype=int), [1, 1]])
         valid, phi1, phi2, p1, p2 = directed_tangents(ci, rho, s1, tc, tr, s2)
         valid &= _in_free(self.m, np.full(len(valid), i), phi1)
         rows = np.flatnonzero(valid)
