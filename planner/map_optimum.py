@@ -261,8 +261,25 @@ class MapGeometry:
         close = cand[ex * ex + ey * ey < reach * reach]
         if len(close) == 0:
             return True
-        d = segments_squares_distance(np.array([[ax, ay]]), np.array([[bx, by]]), self.x0[close], self.y0[close], res)
-        return bool(d.min() >= self.rho - TOL)
+        limit = self.rho - TOL
+        if limit <= 0.5 * res * math.sqrt(2.0):
+            d = segments_squares_distance(np.array([[ax, ay]]), np.array([[bx, by]]), self.x0[close], self.y0[close], res)
+            return bool(d.min() >= limit)
+        # a segment that meets a square has an end inside it or passes within half a diagonal
+        # of one of its corners: with limit above half a diagonal the vertex distances decide
+        x0, y0 = self.x0[close], self.y0[close]
+        for qx, qy in ((ax, ay), (bx, by)):
+            ux = np.maximum(np.maximum(x0 - qx, qx - (x0 + res)), 0.0)
+            uy = np.maximum(np.maximum(y0 - qy, qy - (y0 + res)), 0.0)
+            if np.any(ux * ux + uy * uy < limit * limit):
+                return False
+        if dd == 0.0:
+            return True
+        cx = np.concatenate([x0, x0 + res, x0, x0 + res]) - ax
+        cy = np.concatenate([y0, y0, y0 + res, y0 + res]) - ay
+        t = np.clip((cx * dx + cy * dy) / dd, 0.0, 1.0)
+        ex, ey = cx - t * dx, cy - t * dy
+        return not bool(np.any(ex * ex + ey * ey < limit * limit))
 
     def point_free(self, x: float, y: float) -> bool:
         """A local point may hold the robot's centre (inside the extent, in a free cell, at
