@@ -23,12 +23,18 @@ def scenario_geometry(scenario: Scenario) -> MapGeometry | None:
     return map_geometry(m.occupied(scenario.map.unknown), m.resolution, m.origin, scenario.inflation)
 
 
+def _geometry(scenario: Scenario) -> MapGeometry:
+    geometry = scenario_geometry(scenario)
+    assert geometry is not None  # callers check scenario.map first
+    return geometry
+
+
 def true_reference(scenario: Scenario) -> TrueOptimum | None:
     """The scenario's true optimum (None without a map); a failure is a status, never raised."""
     if scenario.map is None:
         return None
     try:
-        geometry = scenario_geometry(scenario)
+        geometry = _geometry(scenario)
     except Exception as exc:  # noqa: BLE001 - e.g. a radius too small to prepare the map with
         return TrueOptimum(Plan.failed(PlanStatus.ERROR, f"true optimum: {type(exc).__name__}: {exc}"), exact=False)
     return true_optimum(geometry, scenario.start, scenario.goal)
@@ -56,13 +62,12 @@ def true_scores(scenario: Scenario, plan: Plan | None, optimal_length: float | N
         return TrueScores()
     true_length = truth.length if truth.plan.solved else None
     ratio = clearance = cost = None
-    if plan is not None and plan.solved:
+    if plan is not None and plan.solved and plan.length is not None:
         if true_length:
             ratio = plan.length / true_length
         elif true_length == 0.0:
             ratio = 1.0
-        geometry = scenario_geometry(scenario)
-        clearance = true_min_clearance(geometry, plan.waypoints)
+        clearance = true_min_clearance(_geometry(scenario), plan.waypoints)
     if optimal_length is not None and true_length:
         cost = optimal_length / true_length
     return TrueScores(true_length, ratio, clearance, cost)

@@ -78,17 +78,34 @@ def main(argv=None) -> int:
                 worst = (dt, (start, goal, result.plan.status.value, result.plan.stats))
         times.sort()
         p90 = times[min(len(times) - 1, int(0.9 * len(times)))] if times else float("nan")
-        rows.append((path.stem, m.shape, len(geometry.x0), geometry.n, geometry.n_corners_all, prep, len(pairs), solved,
-                     statistics.median(times) if times else float("nan"), p90, max(times, default=float("nan"))))
+        rows.append(
+            (
+                path.stem,
+                m.shape,
+                len(geometry.x0),
+                geometry.n,
+                geometry.n_corners_all,
+                prep,
+                len(pairs),
+                solved,
+                statistics.median(times) if times else float("nan"),
+                p90,
+                max(times, default=float("nan")),
+            )
+        )
         print(f"{path.stem}: slowest query {worst[0]:.3f} s: {worst[1]}", flush=True)
         if profiler:
             pstats.Stats(profiler).sort_stats("cumulative").print_stats(15)
     print()
-    print(f"{'map':<14} {'cells':>11} {'boundary':>9} {'corners':>13} {'prep_s':>7} {'queries':>8} {'solved':>7} "
-          f"{'median_s':>9} {'p90_s':>7} {'max_s':>7}")
+    print(
+        f"{'map':<14} {'cells':>11} {'boundary':>9} {'corners':>13} {'prep_s':>7} {'queries':>8} {'solved':>7} "
+        f"{'median_s':>9} {'p90_s':>7} {'max_s':>7}"
+    )
     for name, shape, nb, n, n_all, prep, q, s, med, p90, mx in rows:
-        print(f"{name:<14} {shape[0]:>5}x{shape[1]:<5} {nb:>9} {n:>6}/{n_all:<6} {prep:>7.2f} {q:>8} {s:>7} "
-              f"{med:>9.3f} {p90:>7.3f} {mx:>7.3f}")
+        print(
+            f"{name:<14} {shape[0]:>5}x{shape[1]:<5} {nb:>9} {n:>6}/{n_all:<6} {prep:>7.2f} {q:>8} {s:>7} "
+            f"{med:>9.3f} {p90:>7.3f} {mx:>7.3f}"
+        )
     print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({os.cpu_count()} cores)")
     return 0
 

@@ -263,7 +263,9 @@ class MapGeometry:
             return True
         limit = self.rho - TOL
         if limit <= 0.5 * res * math.sqrt(2.0):
-            d = segments_squares_distance(np.array([[ax, ay]]), np.array([[bx, by]]), self.x0[close], self.y0[close], res)
+            d = segments_squares_distance(
+                np.array([[ax, ay]]), np.array([[bx, by]]), self.x0[close], self.y0[close], res
+            )
             return bool(d.min() >= limit)
         # a segment that meets a square has an end inside it or passes within half a diagonal
         # of one of its corners: with limit above half a diagonal the vertex distances decide
@@ -632,8 +634,9 @@ class _Search:
         tr = np.concatenate([np.full(len(tj), rho), [0.0, 0.0]])
         target = np.concatenate([tj, [-1, -1]])
         s1 = np.concatenate([np.ones(2 * k1, dtype=int), -np.ones(2 * k2, dtype=int), [1, -1]])
-        s2 = np.concatenate([np.ones(k1, dtype=int), -np.ones(k1, dtype=int), np.ones(k2, dtype=int),
-                             -np.ones(k2, dtype=int), [1, 1]])
+        s2 = np.concatenate(
+            [np.ones(k1, dtype=int), -np.ones(k1, dtype=int), np.ones(k2, dtype=int), -np.ones(k2, dtype=int), [1, 1]]
+        )
         valid, phi1, phi2, p1, p2 = directed_tangents(ci, rho, s1, tc, tr, s2)
         valid &= _in_free(self.m, np.full(len(valid), i), phi1)
         rows = np.flatnonzero(valid)
@@ -675,8 +678,9 @@ class _Search:
         n = self.n
         if n:
             orient = np.repeat([1, -1], n)
-            valid, _, phi2, _, p2 = directed_tangents(self.start, 0.0, 1, np.tile(self.c, (2, 1)),
-                                                      np.full(2 * n, self.rho), orient)
+            valid, _, phi2, _, p2 = directed_tangents(
+                self.start, 0.0, 1, np.tile(self.c, (2, 1)), np.full(2 * n, self.rho), orient
+            )
             idx = np.tile(np.arange(n), 2)
             valid &= _in_free(self.m, idx, phi2)
             for row in np.flatnonzero(valid).tolist():

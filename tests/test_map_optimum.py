@@ -35,7 +35,10 @@ RES = 0.1
 def _cells(occ: np.ndarray, res: float, origin=(0.0, 0.0)):
     h, _ = occ.shape
     ox, oy = origin
-    return [box(ox + c * res, oy + (h - 1 - r) * res, ox + (c + 1) * res, oy + (h - r) * res) for r, c in zip(*np.nonzero(occ))]
+    return [
+        box(ox + c * res, oy + (h - 1 - r) * res, ox + (c + 1) * res, oy + (h - r) * res)
+        for r, c in zip(*np.nonzero(occ))
+    ]
 
 
 def _polygon_shortest(free, start, goal, bound=math.inf) -> float:
@@ -234,22 +237,49 @@ def test_true_optimum_within_shapely_bracket(occ, rho, data):
 
 WORKED = [
     # a comb: the path must weave between teeth
-    ("comb", np.array([[0, 0, 0, 0, 0, 0, 0, 0],
-                       [0, 1, 0, 0, 0, 1, 0, 0],
-                       [0, 1, 0, 1, 0, 1, 0, 0],
-                       [0, 1, 0, 1, 0, 1, 0, 0],
-                       [0, 0, 0, 1, 0, 0, 0, 0],
-                       [0, 0, 0, 1, 0, 0, 0, 0]], bool), 0.04, (0.05, 0.05), (0.75, 0.05)),
+    (
+        "comb",
+        np.array(
+            [
+                [0, 0, 0, 0, 0, 0, 0, 0],
+                [0, 1, 0, 0, 0, 1, 0, 0],
+                [0, 1, 0, 1, 0, 1, 0, 0],
+                [0, 1, 0, 1, 0, 1, 0, 0],
+                [0, 0, 0, 1, 0, 0, 0, 0],
+                [0, 0, 0, 1, 0, 0, 0, 0],
+            ],
+            bool,
+        ),
+        0.04,
+        (0.05, 0.05),
+        (0.75, 0.05),
+    ),
     # a diagonal staircase: many corners on one side
-    ("stairs", np.vstack([(np.eye(8, dtype=bool) | np.eye(8, k=1, dtype=bool))[:5], np.zeros((3, 8), bool)]), 0.06,
-     (0.1, 0.1), (0.7, 0.7)),
+    (
+        "stairs",
+        np.vstack([(np.eye(8, dtype=bool) | np.eye(8, k=1, dtype=bool))[:5], np.zeros((3, 8), bool)]),
+        0.06,
+        (0.1, 0.1),
+        (0.7, 0.7),
+    ),
     # diagonal neighbours only (corners shared by two cells are not convex corners)
-    ("checker", np.array([[0, 0, 0, 0, 0, 0],
-                          [0, 1, 0, 0, 0, 0],
-                          [0, 0, 1, 0, 0, 0],
-                          [0, 0, 0, 1, 0, 0],
-                          [0, 0, 0, 0, 0, 0],
-                          [0, 0, 0, 0, 0, 0]], bool), 0.05, (0.05, 0.2), (0.45, 0.45)),
+    (
+        "checker",
+        np.array(
+            [
+                [0, 0, 0, 0, 0, 0],
+                [0, 1, 0, 0, 0, 0],
+                [0, 0, 1, 0, 0, 0],
+                [0, 0, 0, 1, 0, 0],
+                [0, 0, 0, 0, 0, 0],
+                [0, 0, 0, 0, 0, 0],
+            ],
+            bool,
+        ),
+        0.05,
+        (0.05, 0.2),
+        (0.45, 0.45),
+    ),
 ]
 
 

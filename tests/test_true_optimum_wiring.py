@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -129,3 +130,68 @@ def test_a_sweep_of_100_queries_prepares_the_map_once(tmp_path, monkeypatch):
         assert tuple(waypoints[0]) == tuple(output.scenario_data["start"])
         assert tuple(waypoints[-1]) == tuple(output.scenario_data["goal"])
     assert solved > 50
+
+
+def _row(scenario, planner, solved, length=None, truth=None, cost=None):
+    from archie_sim.results import RunResult
+
+    return RunResult(
+        scenario=scenario,
+        planner=planner,
+        status="solved" if solved else "aborted",
+        n_obstacles=1,
+        path_length_m=length if solved else None,
+        true_optimal_length_m=truth,
+        true_ratio=(length / truth) if solved and truth else None,
+        model_cost=cost,
+    )
+
+
+def test_map_table_counts_failures_as_infinite_ratios():
+    from archie_sim.report.maps import map_table
+
+    rows = [
+        _row("a-q0", "p", True, 2.0, 2.0, 1.01),
+        _row("a-q1", "p", True, 3.3, 3.0, 1.03),
+        _row("a-q2", "p", False, None, 3.0, 1.02),
+        _row("b-q0", "p", True, 1.0, 1.0, 1.0),
+        _row("plain", "p", True, 1.0, None, None),  # not a map scenario
+    ]
+    table = map_table(rows, {"a-q0": "a", "a-q1": "a", "a-q2": "a", "b-q0": "b"})
+    assert [(e["map"], e["runs"], e["solved"]) for e in table] == [("a", 3, 2), ("b", 1, 1)]
+    a = table[0]
+    assert a["true_ratio_median"] == pytest.approx(1.1)
+    assert a["true_ratio_p95"] == math.inf
+    assert a["model_cost_median"] == pytest.approx(1.02)
+
+
+def test_a_map_sweep_reports_per_map(tmp_path, capsys):
+    map_path = write_map(tmp_path / "maps", walled())
+    import_ros_map(map_path, tmp_path / "scenarios", n_queries=3, seed=1, min_distance=0.5)
+    out = tmp_path / "sweep"
+    argv = [
+        "sweep",
+        str(tmp_path / "scenarios"),
+        "scenarios/seed/fig87.yaml",
+        "--planners",
+        "optimal",
+        "--no-sim",
+        "--repeats",
+        "1",
+        "--jobs",
+        "1",
+        "--executor",
+        "serial",
+        "--out",
+        str(out),
+        "--plots",
+        "none",
+    ]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "true_ratio_median" in printed
+    assert "<h2>Maps</h2>" in (out / "index.html").read_text()
+    lines = [json.loads(line) for line in (out / "paths.jsonl").read_text().splitlines()]
+    references = {r["scenario"]: r for r in lines if r["kind"] == "reference"}
+    assert "true_optimum" not in references["fig87"]
+    assert all("true_optimum" in r for name, r in references.items() if name.startswith("room-"))

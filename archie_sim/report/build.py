@@ -128,8 +128,10 @@ def write_report(
         )
         note += " " + tree_note
         print(f"archie-sim report: --tree: {tree_note}", file=sys.stderr)
+    from archie_sim.report.maps import format_map_table, map_table, maps_section, scenario_maps
     from archie_sim.report.strata import strata_section
 
+    map_section = maps_section(sweep.root, rows)
     write_site(
         sweep,
         rows,
@@ -139,8 +141,10 @@ def write_report(
         scenario_plots,
         meta,
         note.strip(),
-        sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)],
+        sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)] + ([map_section] if map_section else []),
         single_file=single_file,
     )
     print(format_table(table), file=stream)
+    if map_section:
+        print(format_map_table(map_table(rows, scenario_maps(sweep.paths))), file=stream)
     return table
