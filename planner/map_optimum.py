@@ -832,12 +832,10 @@ def path_clearance(geometry: MapGeometry, waypoints) -> float:
     pts = np.asarray(waypoints, dtype=float).reshape(-1, 2) - np.array(geometry.origin)
     if len(pts) == 0:
         return math.nan
-    h, w = geometry.shape
-    res = geometry.resolution
     if not np.all(np.isfinite(pts)):
         return 0.0
-    if np.any((pts[:, 0] < 0) | (pts[:, 0] > w * res) | (pts[:, 1] < 0) | (pts[:, 1] > h * res)):
-        return 0.0
+    # a polyline that starts in the free space and leaves it crosses a boundary cell (the ring
+    # round the extent included): the segment distances see it
     if float(geometry.clearance_points(pts[:1, 0], pts[:1, 1])[0]) == 0.0:
         return 0.0
     if len(pts) == 1:

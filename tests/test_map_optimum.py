@@ -235,6 +235,13 @@ def test_true_optimum_within_shapely_bracket(occ, rho, data):
     _check_against_shapely(occ, rho, start, goal)
 
 
+def _two_routes() -> np.ndarray:
+    occ = np.zeros((20, 20), bool)
+    occ[7:, 10] = True
+    occ[12:17, 10] = False
+    return occ
+
+
 WORKED = [
     # a comb: the path must weave between teeth
     (
@@ -280,12 +287,29 @@ WORKED = [
         (0.05, 0.2),
         (0.45, 0.45),
     ),
+    # a wall with a hole: through the hole (turning little) or round the wall's top end (a
+    # U-turn, shorter): what an arc costs decides
+    (
+        "two-routes",
+        _two_routes(),
+        0.2,
+        (0.7408818981580902, 1.0842914442898999),
+        (1.5610641381902952, 0.9793172764294031),
+    ),
+    # two diagonal walls with a gap of 0.141 m between their nearest corners: too narrow for a
+    # 0.16 m disk, though the start's tangent reaches the circle of the corner at (0.5, 0.5) on
+    # one side of the gap and the goal's leaves it on the other (its sector holds two free arcs)
+    ("gap", np.eye(12, dtype=bool)[::-1] & ~np.isin(np.arange(12), [5])[None, :], 0.08, (0.58, 0.1), (0.1, 0.58)),
+    ("gap-wide", np.eye(12, dtype=bool)[::-1] & ~np.isin(np.arange(12), [5])[None, :], 0.07, (0.57, 0.1), (0.1, 0.57)),
 ]
 
 
 @pytest.mark.parametrize("name, occ, rho, start, goal", WORKED, ids=[w[0] for w in WORKED])
 def test_worked_maps_within_shapely_bracket(name, occ, rho, start, goal):
     result = _check_against_shapely(occ, rho, start, goal)
+    if name == "gap":
+        assert result is not None and result.plan.status is PlanStatus.NO_PATH
+        return
     assert result is not None and result.plan.solved
     straight = math.dist(start, goal)
     assert result.length > straight + 1e-3  # the obstacles matter in every worked map
