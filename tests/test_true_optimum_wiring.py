@@ -195,3 +195,17 @@ def test_a_map_sweep_reports_per_map(tmp_path, capsys):
     references = {r["scenario"]: r for r in lines if r["kind"] == "reference"}
     assert "true_optimum" not in references["fig87"]
     assert all("true_optimum" in r for name, r in references.items() if name.startswith("room-"))
+
+
+def test_the_circle_model_never_beats_the_map_on_a_real_map(tmp_path):
+    # the cover is Safe, so the circles' free space lies inside the map's: the circle model's
+    # optimum is never shorter than the map's own, and it never enters a cell
+    out = tmp_path / "tb3"
+    import_ros_map("tests/data/ros_maps/tb3_sandbox.yaml", out, n_queries=8, seed=2)
+    rows = [run_one(load_scenario(path), "optimal").result for path in sorted(out.glob("*-q*.yaml"))]
+    assert len(rows) == 8
+    for row in rows:
+        assert row.true_optimal_length_m is not None
+        assert row.model_cost >= 1.0 - 1e-9, row
+        assert row.true_min_clearance_m >= -1e-9, row
+    assert max(r.model_cost for r in rows) > 1.0 + 1e-4  # the model does cost something
