@@ -17,6 +17,7 @@ from planner.map_optimum import (
     CHORD_ERROR,
     map_geometry,
     path_clearance,
+    points_squares_distance,
     prepare_map,
     segments_squares_distance,
     true_min_clearance,
@@ -401,3 +402,27 @@ def test_map_is_prepared_once_for_many_queries(monkeypatch):
 )
 def test_true_optimum_within_shapely_bracket_many(occ, rho, data):
     test_true_optimum_within_shapely_bracket.hypothesis.inner_test(occ, rho, data)
+
+
+def test_segment_and_point_tests_match_brute_force():
+    # the bucket index must find every cell near a segment: compare with all cells
+    rng = np.random.default_rng(4)
+    occ = rng.random((60, 80)) < 0.005
+    res, rho = 0.05, 0.2
+    geometry = prepare_map(occ, res, (0.0, 0.0), rho)
+    h, w = occ.shape
+    grid = np.pad(occ[::-1], 1, constant_values=True)  # the extent's ring included
+    ks, cs = np.nonzero(grid)
+    x0, y0 = (cs - 1) * res, (ks - 1) * res
+    agree = free = 0
+    for _ in range(400):
+        a = rng.uniform((0, 0), (w * res, h * res))
+        b = a + rng.normal(0.0, rng.choice([0.1, 0.5, 2.0]), 2)
+        exact = segments_squares_distance(a[None], b[None], x0, y0, res).min() >= rho - 1e-9
+        assert geometry.segment_free(a, b) == exact, (a, b)
+        free += exact
+        inside = 0 <= a[0] <= w * res and 0 <= a[1] <= h * res
+        point = inside and points_squares_distance([a[0]], [a[1]], x0, y0, res).min() >= rho - 1e-9
+        assert geometry.point_free(*a) == point, a
+        agree += 1
+    assert 20 < free < 380  # both outcomes were tried
