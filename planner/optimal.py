@@ -23,6 +23,15 @@ with A* (Euclidean heuristic), built lazily:
 - Segment blocking ("closer to a centre than ``R - TOL``") is decided eagerly with numpy for
   segments near their circle and lazily, through a uniform grid (`planner.spatial`), for long
   ones.
+- Visibility-limited departures (`OptimalPlanner.visibility`): a tangent segment leaves circle
+  i along the tangent ray at its departure angle. Each disk near circle i blocks the tangent
+  rays of an interval of departure angles (per orientation) within a known distance; the disks
+  are taken ring by ring of cells around circle i until these intervals cover every angle,
+  which bounds the circles visible from i. Only tangents to those circles are made, tested
+  exactly against the disks of that neighbourhood, and kept for the world (they do not
+  depend on the query; the goal's two tangents are added per query). The blocked intervals
+  are shrunk by a margin far above rounding, so they drop only segments the exact test
+  blocks: the answers are those of the plain search.
 
 Disks of radius at most `TOL` block nothing and disks inside another disk change nothing, so
 both are dropped first. `waypoints` replaces each arc by a circumscribed polygon (every piece
@@ -78,12 +87,19 @@ class OptimalPlanner:
       rest lazily through the grid.
     - `local_reach`: metres beyond a circle within which its segments are checked eagerly
       on large maps (default: 4 times the largest radius).
+    - `visibility`: above `eager_disks`, a circle's departures go only towards circles that
+      can be visible from it (see the module docstring), found from cells around it and
+      kept for the world; off, towards every circle.
+    - `spatial_index`: the reduction and each circle's overlapping neighbours are found from
+      disks near it (a window in x, cells) instead of from every disk; same results.
     """
 
     name: ClassVar[str] = "optimal"
     max_arc_step: float = 0.2
     eager_disks: int = 40
     local_reach: float | None = None
+    visibility: bool = True
+    spatial_index: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -107,27 +123,47 @@ class OptimalPlanner:
             return Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
 
 
-def reduce_disks(centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+def reduce_disks(centres: np.ndarray, radii: np.ndarray, *, windowed: bool = True) -> np.ndarray:
     """Indices of the disks that matter: radius above `TOL` and not inside another disk
-    (of identical disks the first is kept)."""
+    (of identical disks the first is kept). `windowed`: each disk is compared only with the
+    disks whose centre's x is within the largest radius of its own (a disk inside another is
+    that close to it), instead of with every disk; the same result."""
     keep = np.flatnonzero(radii > TOL)
     c, r = centres[keep], radii[keep]
     n = len(keep)
     removed = np.zeros(n, dtype=bool)
     block = 512
+    if windowed and n > 4 * block:
+        order = np.argsort(c[:, 0], kind="stable")
+        xs = c[order, 0]
+        reach = float(r.max()) * (1.0 + 1e-9) + 1e-9
+        for lo in range(0, n, block):
+            hi = min(n, lo + block)
+            rows = order[lo:hi]
+            a = int(np.searchsorted(xs, xs[lo] - reach, side="left"))
+            b = int(np.searchsorted(xs, xs[hi - 1] + reach, side="right"))
+            cols = order[a:b]
+            removed[rows] = _contained(c, r, rows, cols)
+        return keep[~removed]
+    everything = np.arange(n)
     for lo in range(0, n, block):
         hi = min(n, lo + block)
-        d = np.hypot(c[lo:hi, None, 0] - c[None, :, 0], c[lo:hi, None, 1] - c[None, :, 1])  # (b, n)
-        # contains[a, k]: disk lo+a contains disk k; contained_by[a, k]: disk k contains lo+a
-        contains = d + r[None, :] <= r[lo:hi, None] + 1e-12
-        contained_by = d + r[lo:hi, None] <= r[None, :] + 1e-12
-        rows = np.arange(lo, hi)
-        contained_by[rows - lo, rows] = False
-        mutual = contained_by & contains
-        strict = contained_by & ~contains
-        earlier = np.arange(n)[None, :] < rows[:, None]
-        removed[lo:hi] = strict.any(axis=1) | (mutual & earlier).any(axis=1)
+        removed[lo:hi] = _contained(c, r, everything[lo:hi], everything)
     return keep[~removed]
+
+
+def _contained(c: np.ndarray, r: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """For each disk of `rows`: it lies strictly inside a disk of `cols`, or coincides with one
+    of lower index (indices into ``c (N, 2)``, ``r (N,)``)."""
+    d = np.hypot(c[rows, None, 0] - c[None, cols, 0], c[rows, None, 1] - c[None, cols, 1])  # (b, m)
+    # contains[a, k]: disk rows[a] contains disk cols[k]; contained_by[a, k]: cols[k] contains rows[a]
+    contains = d + r[None, cols] <= r[rows, None] + 1e-12
+    contained_by = d + r[rows, None] <= r[None, cols] + 1e-12
+    contained_by &= rows[:, None] != cols[None, :]
+    mutual = contained_by & contains
+    strict = contained_by & ~contains
+    earlier = cols[None, :] < rows[:, None]
+    return strict.any(axis=1) | (mutual & earlier).any(axis=1)
 
 
 @dataclass
@@ -150,10 +186,11 @@ class _Circle:
 class _Prepared:
     """What `optimal` derives from a world once and shares between its queries: the reduced
     disks (`reduce_disks`), their coordinates as plain lists, the neighbour cache of
-    `_Search.neighbours` and the uniform grid of long-segment blocking tests."""
+    `_Search.neighbours`, the uniform grid of long-segment blocking tests, the disks binned
+    by cell (`_Cells`) and each circle's visible departures (`_Search.visible_departures`)."""
 
-    def __init__(self, world: World) -> None:
-        index = reduce_disks(world.centres, world.radii)
+    def __init__(self, world: World, windowed: bool = True) -> None:
+        index = reduce_disks(world.centres, world.radii, windowed=windowed)
         self.index = index
         self.c = world.centres[index]
         self.r = world.radii[index]
@@ -163,17 +200,79 @@ class _Prepared:
         self.cy = self.c[:, 1].tolist()
         self.rl = self.r.tolist()
         self.neighbours: dict[int, tuple] = {}
+        self.departures: dict[int, tuple] = {}
         self._grid: DiskGrid | None = None
+        self._cells: _Cells | None = None
 
     @classmethod
-    def of(cls, world: World) -> _Prepared:
-        return world.derived("optimal.prepared", cls)
+    def of(cls, world: World, spatial_index: bool = True) -> _Prepared:
+        if spatial_index:
+            return world.derived("optimal.prepared", cls)
+        return world.derived("optimal.prepared.plain", lambda w: cls(w, windowed=False))
 
     def grid(self) -> DiskGrid:
         """The uniform grid over the reduced disks (built on first use)."""
         if self._grid is None:
             self._grid = DiskGrid.build(self.c, self.r)
         return self._grid
+
+    def cells(self) -> _Cells:
+        """The reduced disks binned by the cell of their centre (built on first use)."""
+        if self._cells is None:
+            self._cells = _Cells(self.c, self.r)
+        return self._cells
+
+
+class _Cells:
+    """Disks binned by the square cell (side `h`, metres) holding their centre, each disk in
+    one cell, for the disks near a point: `square` (centres within a Chebyshev distance of
+    cells) and `ring` (exactly that distance)."""
+
+    def __init__(self, centres: np.ndarray, radii: np.ndarray) -> None:
+        n = len(radii)
+        span = np.ptp(centres, axis=0) + 2.0 * float(radii.max())
+        spacing = math.sqrt(max(float(span[0] * span[1]), 1e-12) / n)
+        self.h = max(2.0 * float(radii.max()), spacing, 1e-6)
+        self.x0, self.y0 = float(centres[:, 0].min()), float(centres[:, 1].min())
+        ij = np.floor((centres - [self.x0, self.y0]) / self.h).astype(np.int64)
+        self.nx, self.ny = int(ij[:, 0].max()) + 1, int(ij[:, 1].max()) + 1
+        flat = ij[:, 0] * self.ny + ij[:, 1]
+        self.order = np.argsort(flat, kind="stable")
+        self.starts = np.searchsorted(flat[self.order], np.arange(self.nx * self.ny + 1)).tolist()
+
+    def cell(self, x: float, y: float) -> tuple[int, int]:
+        return math.floor((x - self.x0) / self.h), math.floor((y - self.y0) / self.h)
+
+    def max_ring(self, ix: int, iy: int) -> int:
+        """The Chebyshev distance (cells) from cell ``(ix, iy)`` beyond which there is no disk."""
+        return max(ix, self.nx - 1 - ix, iy, self.ny - 1 - iy, 0)
+
+    def _columns(self, ix_lo: int, ix_hi: int, iy_lo: int, iy_hi: int) -> list:
+        iy_lo, iy_hi = max(iy_lo, 0), min(iy_hi, self.ny - 1)
+        if iy_lo > iy_hi:
+            return []
+        starts, order, ny = self.starts, self.order, self.ny
+        out = []
+        for ix in range(max(ix_lo, 0), min(ix_hi, self.nx - 1) + 1):
+            a, b = starts[ix * ny + iy_lo], starts[ix * ny + iy_hi + 1]
+            if b > a:
+                out.append(order[a:b])
+        return out
+
+    def square(self, ix: int, iy: int, m: int) -> np.ndarray:
+        """Sorted indices of the disks whose centre cell is within `m` cells of ``(ix, iy)``."""
+        parts = self._columns(ix - m, ix + m, iy - m, iy + m)
+        return np.sort(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+
+    def ring(self, ix: int, iy: int, m: int) -> np.ndarray:
+        """Indices of the disks whose centre cell is exactly `m` cells from ``(ix, iy)``."""
+        if m == 0:
+            parts = self._columns(ix, ix, iy, iy)
+        else:
+            parts = self._columns(ix - m, ix - m, iy - m, iy + m) + self._columns(ix + m, ix + m, iy - m, iy + m)
+            parts += self._columns(ix - m + 1, ix + m - 1, iy - m, iy - m)
+            parts += self._columns(ix - m + 1, ix + m - 1, iy + m, iy + m)
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
 class _Search:
@@ -188,7 +287,10 @@ class _Search:
         ends = (problem.start, problem.goal) if shared is None else (problem.goal, problem.start)
         self.start = np.array(ends[0], dtype=float)
         self.goal = np.array(ends[1], dtype=float)
-        prepared: _Prepared = _Prepared.of(problem.world) if shared is None else shared.prepared
+        if shared is None:
+            prepared = _Prepared.of(problem.world, planner.spatial_index)
+        else:
+            prepared = shared.prepared
         self.prepared: _Prepared = prepared
         self.index, self.c, self.r, self.n, self.rmax = (
             prepared.index,
@@ -217,6 +319,19 @@ class _Search:
         cached = self._neighbours.get(i)
         if cached is not None:
             return cached
+        if self.planner.spatial_index and not self.eager:
+            # only disks with a centre within R_i + R_max can overlap circle i
+            cells = self.prepared.cells()
+            near = cells.square(*cells.cell(self.cx[i], self.cy[i]), int((self.rl[i] + self.rmax) / cells.h) + 1)
+            rel = self.c[near] - self.c[i]
+            d = np.hypot(rel[:, 0], rel[:, 1])
+            mask = (np.abs(d - self.r[i]) < self.r[near] - TOL) & (near != i)
+            nb = near[mask]
+            rel = self.c[nb] - self.c[i]
+            mids = np.sort(np.mod(np.arctan2(rel[:, 1], rel[:, 0]), TWO_PI)).tolist()
+            result = (nb, mids + [m + TWO_PI for m in mids])
+            self._neighbours[i] = result
+            return result
         rel = self.c - self.c[i]
         d = np.hypot(rel[:, 0], rel[:, 1])
         mask = np.abs(d - self.r[i]) < self.r - TOL
@@ -263,9 +378,188 @@ class _Search:
 
     def make_circle(self, i: int) -> None:
         """Departures of circle i for both orientations (towards every other circle, with
-        both arrival orientations, and towards the goal), in one vectorised pass."""
+        both arrival orientations, and towards the goal). With `visibility` (above
+        `eager_disks`), the world's `visible_departures` of circle i and the goal's two."""
         self.made.add(i)
         self.stats["circles"] += 1
+        if self.eager or not self.planner.visibility:
+            self._make_circle_plain(i)
+            return
+        base = self.prepared.departures.get(i)
+        if base is None:
+            base = self.visible_departures(i)
+            self.prepared.departures[i] = base
+        columns, checked = base
+        self.stats["edges_checked"] += checked
+        goal = self._goal_departures(i)
+        for orientation in (1, -1):
+            cols = columns[orientation]
+            row = goal.get(orientation)
+            if row is not None:  # after departures at the same angle, as a stable sort puts it
+                k = bisect.bisect_right(cols[0], row[0])
+                cols = tuple(col[:k] + [value] + col[k:] for col, value in zip(cols, row))
+            self.circles[(i, orientation)] = _Circle(*cols)
+            self.stats["nodes"] += len(cols[0])
+
+    def _near(self, i: int, reach: float) -> np.ndarray:
+        """Sorted indices of the disks whose centre is within `reach` (m) of circle i's centre
+        (and possibly a few more), from the cells."""
+        cells = self.prepared.cells()
+        return cells.square(*cells.cell(self.cx[i], self.cy[i]), int(reach / cells.h) + 1)
+
+    def _goal_departures(self, i: int) -> dict:
+        """The departures of circle i towards the goal (one per orientation, if free of the
+        disks circle i enters), as `_Circle` rows: blocking tested against the disks near
+        circle i now, and through the grid when popped if the segment is longer."""
+        ci, ri = self.c[i], float(self.r[i])
+        valid, phi1, phi2, p1, p2 = directed_tangents(
+            ci, ri, np.array([1, -1]), np.tile(self.goal, (2, 1)), np.zeros(2), np.array([1, 1])
+        )
+        nb = self.neighbours(i)[0]
+        if len(nb):
+            dx = p1[:, 0, None] - self.c[nb, 0][None, :]
+            dy = p1[:, 1, None] - self.c[nb, 1][None, :]
+            limit = self.r[nb] - TOL
+            valid &= ~(dx * dx + dy * dy < (limit * limit)[None, :]).any(axis=1)
+        rows = np.flatnonzero(valid)
+        if len(rows) == 0:
+            return {}
+        p1, p2 = p1[rows], p2[rows]
+        near = self._near(i, ri + self.reach + self.rmax)
+        rel = self.c[near] - ci
+        local = near[np.hypot(rel[:, 0], rel[:, 1]) - self.r[near] < ri + self.reach]
+        free = _segments_free(p1, p2, self.c[local], self.r[local] - TOL)
+        self.stats["edges_checked"] += len(rows)
+        verified = np.hypot(p2[:, 0] - ci[0], p2[:, 1] - ci[1]) <= ri + self.reach
+        seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
+        out = {}
+        for k in np.flatnonzero(free).tolist():
+            row = rows[k]
+            out[1 if row == 0 else -1] = (
+                float(np.mod(phi1[row], TWO_PI)),
+                -1,
+                1,
+                float(p1[k, 0]),
+                float(p1[k, 1]),
+                float(p2[k, 0]),
+                float(p2[k, 1]),
+                float(np.mod(phi2[row], TWO_PI)),
+                float(seglen[k]),
+                bool(verified[k]),
+            )
+        return out
+
+    def visible_departures(self, i: int):
+        """The departures of circle i towards the circles that can be visible from it (query
+        independent, kept for the world): per orientation the `_Circle` columns, sorted by
+        angle, and the number of segments tested.
+
+        Rings of cells around circle i give blockers whose blocked tangent-ray intervals
+        (`_blocked_intervals`) accumulate into levels ``(reach, intervals)``: a segment
+        arriving farther than `reach` from the centre and departing at an angle in the
+        intervals is blocked. Once the intervals cover every angle (both orientations), only
+        circles nearer than the last reach plus the largest radius are targets, and their
+        segments are tested exactly against every disk of that neighbourhood. Otherwise (the
+        edge of the map), every circle is a target and the survivors are tested as without
+        `visibility` (near disks now, long segments through the grid when popped)."""
+        c, r = self.c, self.r
+        ci, ri = c[i], float(r[i])
+        cells = self.prepared.cells()
+        ix, iy = cells.cell(self.cx[i], self.cy[i])
+        top = cells.max_ring(ix, iy)
+        merged = {s: (np.zeros(0), np.zeros(0)) for s in (1, -1)}
+        levels: list = []
+        reach = 0.0
+        covered = False
+        m = 0
+        while m <= top and not covered:
+            # the rings m .. last in one batch, then one level
+            last = min(top, m if m < 6 else int(1.25 * m))
+            ring = np.concatenate([cells.ring(ix, iy, k) for k in range(m, last + 1)])
+            ring = ring[ring != i]
+            m = last + 1
+            if len(ring) == 0:
+                continue
+            pieces: dict[int, tuple[list, list]] = {s: ([merged[s][0]], [merged[s][1]]) for s in (1, -1)}
+            reach = max(reach, _blocked_intervals(ci, ri, c[ring], r[ring], pieces))
+            merged = {s: _merge(*pieces[s]) for s in (1, -1)}
+            levels.append((reach + COVER_MARGIN, merged))
+            covered = all(_full(*merged[s]) for s in (1, -1))
+        if covered:
+            near = self._near(i, reach + COVER_MARGIN + self.rmax)
+        else:
+            near = np.arange(self.n)
+        cand = near[near != i]
+        k = len(cand)
+        tc = np.tile(c[cand], (4, 1))
+        tr = np.tile(r[cand], 4)
+        target = np.tile(cand, 4)
+        s1 = np.repeat([1, 1, -1, -1], k)
+        s2 = np.repeat([1, -1, 1, -1], k)
+        valid, phi1, phi2, p1, p2 = directed_tangents(ci, ri, s1, tc, tr, s2)
+        nb = self.neighbours(i)[0]
+        if len(nb):
+            # departures inside a disk that circle i enters are dropped
+            dx = p1[:, 0, None] - self.c[nb, 0][None, :]
+            dy = p1[:, 1, None] - self.c[nb, 1][None, :]
+            limit = self.r[nb] - TOL
+            valid &= ~(dx * dx + dy * dy < (limit * limit)[None, :]).any(axis=1)
+        rows = np.flatnonzero(valid)
+        angle = np.mod(phi1[rows], TWO_PI)
+        far = np.hypot(p2[rows, 0] - ci[0], p2[rows, 1] - ci[1])
+        blocked = np.zeros(len(rows), dtype=bool)
+        for level_reach, merged in levels:
+            beyond = far > level_reach
+            for orientation in (1, -1):
+                sel = np.flatnonzero(beyond & (s1[rows] == orientation) & ~blocked)
+                if len(sel):
+                    blocked[sel] = _inside(*merged[orientation], angle[sel])
+        rows = rows[~blocked]
+        p1, p2 = p1[rows], p2[rows]
+        if covered:
+            # exactly, against the disks a segment can reach: by groups of growing length
+            free = np.ones(len(rows), dtype=bool)
+            far = np.hypot(p2[:, 0] - ci[0], p2[:, 1] - ci[1])
+            bound = ri + cells.h
+            done = np.zeros(len(rows), dtype=bool)
+            while not done.all():
+                group = np.flatnonzero(~done & (far <= bound))
+                if len(group):
+                    local = self._near(i, bound + self.rmax)
+                    free[group] = _segments_free(p1[group], p2[group], c[local], r[local] - TOL)
+                    done[group] = True
+                bound *= 2.0
+            verified = np.ones(len(rows), dtype=bool)
+        else:
+            rel = c - ci
+            local = np.flatnonzero(np.hypot(rel[:, 0], rel[:, 1]) - r < ri + self.reach)
+            free = _segments_free(p1, p2, c[local], r[local] - TOL)
+            verified = np.hypot(p2[:, 0] - ci[0], p2[:, 1] - ci[1]) <= ri + self.reach
+        keep = np.flatnonzero(free)
+        rows, p1, p2, verified = rows[keep], p1[keep], p2[keep], verified[keep]
+        angles = np.mod(phi1[rows], TWO_PI)
+        arrive = np.mod(phi2[rows], TWO_PI)
+        seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
+        columns = {}
+        for orientation in (1, -1):
+            part = np.flatnonzero(s1[rows] == orientation)
+            order = part[np.argsort(angles[part], kind="stable")]
+            columns[orientation] = (
+                angles[order].tolist(),
+                target[rows[order]].tolist(),
+                s2[rows[order]].tolist(),
+                p1[order, 0].tolist(),
+                p1[order, 1].tolist(),
+                p2[order, 0].tolist(),
+                p2[order, 1].tolist(),
+                arrive[order].tolist(),
+                seglen[order].tolist(),
+                verified[order].tolist(),
+            )
+        return columns, len(rows) + int(blocked.sum())
+
+    def _make_circle_plain(self, i: int) -> None:
+        """`make_circle` towards every circle (small maps, or `visibility` off)."""
         ci, ri = self.c[i], float(self.r[i])
         # combinations (s1, s2) = (+,+), (+,-), (-,+), (-,-) over every circle (circle i
         # itself gives no tangent: coincident centre), then the goal (a point) once per s1
@@ -579,6 +873,85 @@ class _Search:
             psi = sorted(set(psi) | new, reverse=arc.sweep < 0)
             points = _tangent_polygon(centre, radius, psi)
         raise RuntimeError("circumscribed polygon could not be kept outside the neighbouring disks")
+
+
+COVER_MARGIN = 1e-6
+"""Metres added to a level's reach: a segment must arrive this much farther to be dropped."""
+COVER_ANGLE = 1e-7
+"""Radians by which every blocked interval of departure angles is shrunk at both ends (far
+above the rounding of ``arccos`` near +-1)."""
+
+
+def _blocked_intervals(ci: np.ndarray, ri: float, c: np.ndarray, r: np.ndarray, pieces: dict) -> float:
+    """Append to ``pieces[s] = (starts, ends)`` the open intervals of departure angles
+    ``theta`` on circle ``(ci, ri)`` whose tangent ray (orientation s: from
+    ``ci + ri u(theta)`` along ``u(theta + s pi / 2)``) enters a disk ``c (K, 2), r (K,)``
+    by a margin: the foot of the disk's centre on the ray lies on it (or the departure point
+    itself is inside) and is closer to the centre than ``R - TOL`` minus the margin. Angles
+    are in ``[0, 2 pi)``; an interval across 0 is split into two pieces reaching 1 radian
+    past the ends. Returns the largest distance (m) from ``ci`` of such a blocking point
+    (``d + R``), 0 if none."""
+    rel = c - ci
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    beta = np.arctan2(rel[:, 1], rel[:, 0])
+    rho = r - TOL - (1e-6 + 1e-8 * d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo_c = (ri + rho) / d  # relative angle psi = theta - beta: cos(psi) in (lo_c', hi_c')
+        hi_c = (ri - rho) / d
+        inside_c = (ri * ri + d * d - rho * rho) / (2.0 * ri * d)
+    ok = (rho > 0.0) & (d > 0.0)
+    foot = ok & (hi_c < 1.0) & (lo_c > -1.0)
+    lo = np.arccos(np.clip(np.where(foot, lo_c, 1.0), -1.0, 1.0)) + COVER_ANGLE
+    hi = np.arccos(np.clip(np.where(foot, hi_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
+    foot &= hi > lo
+    start = ok & (ri > 0.0) & (inside_c < 1.0)
+    half = np.arccos(np.clip(np.where(start, inside_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
+    start &= half > 0.0
+    if not (foot.any() or start.any()):
+        return 0.0
+    for s in (1, -1):
+        # s = -1: psi in [0, pi]; s = +1: psi in [-pi, 0]; the departure point inside: |psi| < half
+        a = np.concatenate([(beta - hi if s > 0 else beta + lo)[foot], (beta - half)[start]])
+        b = np.concatenate([(beta - lo if s > 0 else beta + hi)[foot], (beta + half)[start]])
+        shift = np.floor(a / TWO_PI) * TWO_PI
+        a, b = a - shift, b - shift
+        wrap = b > TWO_PI
+        starts, ends = pieces[s]
+        starts.append(np.concatenate([a, np.full(int(wrap.sum()), -1.0)]))
+        ends.append(np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]))
+    return float(np.max(np.concatenate([(d + rho)[foot], np.full(int(start.any()), ri)])))
+
+
+def _merge(starts: list, ends: list) -> tuple[np.ndarray, np.ndarray]:
+    """The union of open intervals (lists of arrays of starts and ends) as sorted disjoint
+    open intervals ``(starts, ends)``."""
+    if not starts:
+        return np.zeros(0), np.zeros(0)
+    s = np.concatenate(starts)
+    e = np.concatenate(ends)
+    if len(s) == 0:
+        return s, e
+    order = np.argsort(s, kind="stable")
+    s, e = s[order], e[order]
+    run = np.maximum.accumulate(e)
+    new = np.ones(len(s), dtype=bool)
+    new[1:] = s[1:] >= run[:-1]
+    first = np.flatnonzero(new)
+    return s[first], np.maximum.reduceat(e, first)
+
+
+def _full(starts: np.ndarray, ends: np.ndarray) -> bool:
+    """The intervals `_merge` gave cover every angle of ``[0, 2 pi]``."""
+    return len(starts) > 0 and starts[0] < 0.0 and ends[0] > TWO_PI
+
+
+def _inside(starts: np.ndarray, ends: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``x`` lies strictly inside one of the sorted disjoint open intervals."""
+    if len(starts) == 0:
+        return np.zeros(len(x), dtype=bool)
+    k = np.searchsorted(starts, x, side="right") - 1
+    kk = np.maximum(k, 0)
+    return (k >= 0) & (x > starts[kk]) & (x < ends[kk])
 
 
 def _segments_free(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np.ndarray) -> np.ndarray:
