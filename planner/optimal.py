@@ -133,7 +133,7 @@ def reduce_disks(centres: np.ndarray, radii: np.ndarray, *, windowed: bool = Tru
     n = len(keep)
     removed = np.zeros(n, dtype=bool)
     block = 512
-    if windowed and n > 4 * block:
+    if windowed and n > block:
         order = np.argsort(c[:, 0], kind="stable")
         xs = c[order, 0]
         reach = float(r.max()) * (1.0 + 1e-9) + 1e-9
@@ -234,8 +234,12 @@ class _Cells:
         spacing = math.sqrt(max(float(span[0] * span[1]), 1e-12) / n)
         self.h = max(2.0 * float(radii.max()), spacing, 1e-6)
         self.x0, self.y0 = float(centres[:, 0].min()), float(centres[:, 1].min())
+        lo = (centres - radii[:, None]).min(axis=0) - 1e-6
+        hi = (centres + radii[:, None]).max(axis=0) + 1e-6
+        self.box = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
         ij = np.floor((centres - [self.x0, self.y0]) / self.h).astype(np.int64)
         self.nx, self.ny = int(ij[:, 0].max()) + 1, int(ij[:, 1].max()) + 1
+        self.ix, self.iy = ij[:, 0], ij[:, 1]
         flat = ij[:, 0] * self.ny + ij[:, 1]
         self.order = np.argsort(flat, kind="stable")
         self.starts = np.searchsorted(flat[self.order], np.arange(self.nx * self.ny + 1)).tolist()
@@ -263,6 +267,19 @@ class _Cells:
         """Sorted indices of the disks whose centre cell is within `m` cells of ``(ix, iy)``."""
         parts = self._columns(ix - m, ix + m, iy - m, iy + m)
         return np.sort(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+
+    def rings(self, ix: int, iy: int, m0: int, m1: int) -> np.ndarray:
+        """Indices of the disks whose centre cell is `m0` to `m1` cells from ``(ix, iy)``."""
+        if m0 == m1:
+            return self.ring(ix, iy, m0)
+        parts = self._columns(ix - m1, ix + m1, iy - m1, iy + m1)
+        if not parts:
+            return np.zeros(0, dtype=np.int64)
+        found = np.concatenate(parts)
+        if m0 == 0:
+            return found
+        cheb = np.maximum(np.abs(self.ix[found] - ix), np.abs(self.iy[found] - iy))
+        return found[cheb >= m0]
 
     def ring(self, ix: int, iy: int, m: int) -> np.ndarray:
         """Indices of the disks whose centre cell is exactly `m` cells from ``(ix, iy)``."""
@@ -466,25 +483,7 @@ class _Search:
         ci, ri = c[i], float(r[i])
         cells = self.prepared.cells()
         ix, iy = cells.cell(self.cx[i], self.cy[i])
-        top = cells.max_ring(ix, iy)
-        merged = {s: (np.zeros(0), np.zeros(0)) for s in (1, -1)}
-        levels: list = []
-        reach = 0.0
-        covered = False
-        m = 0
-        while m <= top and not covered:
-            # the rings m .. last in one batch, then one level
-            last = min(top, m if m < 6 else int(1.25 * m))
-            ring = np.concatenate([cells.ring(ix, iy, k) for k in range(m, last + 1)])
-            ring = ring[ring != i]
-            m = last + 1
-            if len(ring) == 0:
-                continue
-            pieces: dict[int, tuple[list, list]] = {s: ([merged[s][0]], [merged[s][1]]) for s in (1, -1)}
-            reach = max(reach, _blocked_intervals(ci, ri, c[ring], r[ring], pieces))
-            merged = {s: _merge(*pieces[s]) for s in (1, -1)}
-            levels.append((reach + COVER_MARGIN, merged))
-            covered = all(_full(*merged[s]) for s in (1, -1))
+        levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i)
         if covered:
             near = self._near(i, reach + COVER_MARGIN + self.rmax)
         else:
@@ -517,18 +516,19 @@ class _Search:
         rows = rows[~blocked]
         p1, p2 = p1[rows], p2[rows]
         if covered:
-            # exactly, against the disks a segment can reach: by groups of growing length
+            # exactly, against every disk of the neighbourhood whose bounding box meets the
+            # bounding box of the segments of one sector of directions from the centre
             free = np.ones(len(rows), dtype=bool)
-            far = np.hypot(p2[:, 0] - ci[0], p2[:, 1] - ci[1])
-            bound = ri + cells.h
-            done = np.zeros(len(rows), dtype=bool)
-            while not done.all():
-                group = np.flatnonzero(~done & (far <= bound))
-                if len(group):
-                    local = self._near(i, bound + self.rmax)
-                    free[group] = _segments_free(p1[group], p2[group], c[local], r[local] - TOL)
-                    done[group] = True
-                bound *= 2.0
+            nc, nr = c[near], r[near]
+            sector = np.floor(np.mod(np.arctan2(p2[:, 1] - ci[1], p2[:, 0] - ci[0]), TWO_PI) * (SECTORS / TWO_PI))
+            for k in np.unique(sector).tolist():
+                group = np.flatnonzero(sector == k)
+                ends = np.concatenate([p1[group], p2[group]])
+                lo, hi = ends.min(axis=0), ends.max(axis=0)
+                local = np.flatnonzero(
+                    (nc[:, 0] + nr >= lo[0]) & (nc[:, 0] - nr <= hi[0]) & (nc[:, 1] + nr >= lo[1]) & (nc[:, 1] - nr <= hi[1])
+                )
+                free[group] = _segments_free(p1[group], p2[group], nc[local], nr[local] - TOL)
             verified = np.ones(len(rows), dtype=bool)
         else:
             rel = c - ci
@@ -557,6 +557,37 @@ class _Search:
                 verified[order].tolist(),
             )
         return columns, len(rows) + int(blocked.sum())
+
+    def _cover_levels(self, centre: np.ndarray, radius: float, ix: int, iy: int, exclude: int):
+        """Levels ``(reach, {s: intervals})`` of blocked tangent-ray departure angles of the
+        circle ``(centre, radius)`` (a point for radius 0) in cell ``(ix, iy)``, from rings of
+        cells around it (disk `exclude` left out), until the intervals cover every angle for
+        both orientations or the rings hold no more disks. Returns the levels, whether they
+        cover every angle, and the last reach (m)."""
+        c, r = self.c, self.r
+        cells = self.prepared.cells()
+        top = cells.max_ring(ix, iy)
+        merged = {s: (np.zeros(0), np.zeros(0)) for s in (1, -1)}
+        levels: list = []
+        reach = 0.0
+        covered = False
+        m = 0
+        while m <= top and not covered:
+            # the rings m .. last in one batch, then one level
+            last = min(top, m if m < 6 else int(1.25 * m))
+            ring = cells.rings(ix, iy, m, last)
+            m = last + 1
+            if exclude >= 0:
+                ring = ring[ring != exclude]
+            if len(ring) == 0:
+                continue
+            pieces: dict[int, tuple[list, list]] = {s: ([merged[s][0]], [merged[s][1]]) for s in (1, -1)}
+            reach = max(reach, _blocked_intervals(centre, radius, c[ring], r[ring], pieces))
+            _exit_intervals(centre, radius, reach, cells.box, pieces)
+            merged = {s: _merge(*pieces[s]) for s in (1, -1)}
+            levels.append((reach + COVER_MARGIN, merged))
+            covered = all(_full(*merged[s]) for s in (1, -1))
+        return levels, covered, reach
 
     def _make_circle_plain(self, i: int) -> None:
         """`make_circle` towards every circle (small maps, or `visibility` off)."""
@@ -670,6 +701,20 @@ class _Search:
         valid, _, phi2, _, p2 = directed_tangents(start, 0.0, 1, np.tile(self.c, (2, 1)), np.tile(self.r, 2), orient)
         sx, sy = float(start[0]), float(start[1])
         rows = np.flatnonzero(valid)
+        if not self.eager and self.planner.visibility:
+            # drop the segments whose direction a nearer disk blocks (`_cover_levels` of the
+            # start as a circle of radius 0: direction = departure angle + pi / 2)
+            cells = self.prepared.cells()
+            levels, _covered, _reach = self._cover_levels(start, 0.0, *cells.cell(sx, sy), -1)
+            ends = p2[rows]
+            angle = np.mod(np.arctan2(ends[:, 1] - sy, ends[:, 0] - sx) - 0.5 * math.pi, TWO_PI)
+            far = np.hypot(ends[:, 0] - sx, ends[:, 1] - sy)
+            blocked = np.zeros(len(rows), dtype=bool)
+            for level_reach, merged in levels:
+                sel = np.flatnonzero((far > level_reach) & ~blocked)
+                if len(sel):
+                    blocked[sel] = _inside(*merged[1], angle[sel])
+            rows = rows[~blocked]
         # eager blocking test against the disks near the start (all disks on small maps)
         if self.eager:
             local = np.arange(self.n)
@@ -875,6 +920,8 @@ class _Search:
         raise RuntimeError("circumscribed polygon could not be kept outside the neighbouring disks")
 
 
+SECTORS = 16
+"""Sectors of directions by which a circle's candidate segments are grouped for the exact test."""
 COVER_MARGIN = 1e-6
 """Metres added to a level's reach: a segment must arrive this much farther to be dropped."""
 COVER_ANGLE = 1e-7
@@ -920,6 +967,36 @@ def _blocked_intervals(ci: np.ndarray, ri: float, c: np.ndarray, r: np.ndarray, 
         starts.append(np.concatenate([a, np.full(int(wrap.sum()), -1.0)]))
         ends.append(np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]))
     return float(np.max(np.concatenate([(d + rho)[foot], np.full(int(start.any()), ri)])))
+
+
+def _exit_intervals(ci: np.ndarray, ri: float, reach: float, box: tuple, pieces: dict) -> None:
+    """Append to `pieces` (as `_blocked_intervals`) the departure angles whose tangent ray
+    is outside `box` ``(x_lo, y_lo, x_hi, y_hi)`` (which holds every disk and circle i) at
+    distance `reach` (m) from ``ci``: past it the ray never comes back into the box, so it
+    arrives on no circle farther away."""
+    if reach <= ri:
+        return
+    alpha = math.acos(ri / reach)  # the ray's point at distance `reach` is at angle theta + s alpha
+    lo_x, lo_y, hi_x, hi_y = box
+    cx, cy = float(ci[0]), float(ci[1])
+    arcs = []  # angles phi of the points ci + reach u(phi) outside the box, per side
+    for centre, ratio in ((0.0, (hi_x - cx) / reach), (math.pi, (cx - lo_x) / reach),
+                          (0.5 * math.pi, (hi_y - cy) / reach), (-0.5 * math.pi, (cy - lo_y) / reach)):
+        if ratio < 1.0:
+            half = math.acos(max(ratio, -1.0)) - COVER_ANGLE
+            if half > 0.0:
+                arcs.append((centre - half, centre + half))
+    if not arcs:
+        return
+    for s in (1, -1):
+        a = np.array([lo for lo, _ in arcs]) - s * alpha
+        b = np.array([hi for _, hi in arcs]) - s * alpha
+        shift = np.floor(a / TWO_PI) * TWO_PI
+        a, b = a - shift, b - shift
+        wrap = b > TWO_PI
+        starts, ends = pieces[s]
+        starts.append(np.concatenate([a, np.full(int(wrap.sum()), -1.0)]))
+        ends.append(np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]))
 
 
 def _merge(starts: list, ends: list) -> tuple[np.ndarray, np.ndarray]:
