@@ -942,7 +942,7 @@ def _blocked_intervals(ci: np.ndarray, ri: float, c: np.ndarray, r: np.ndarray, 
     d = np.hypot(rel[:, 0], rel[:, 1])
     beta = np.arctan2(rel[:, 1], rel[:, 0])
     rho = r - TOL - (1e-6 + 1e-8 * d)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lo_c = (ri + rho) / d  # relative angle psi = theta - beta: cos(psi) in (lo_c', hi_c')
         hi_c = (ri - rho) / d
         inside_c = (ri * ri + d * d - rho * rho) / (2.0 * ri * d)

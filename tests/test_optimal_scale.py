@@ -1,0 +1,146 @@
+"""`optimal`'s accelerations for large maps give the plain search's answers.
+
+`visibility` (departures only towards circles that can be visible, from blocked tangent-ray
+intervals) and `spatial_index` (reduction and neighbours from nearby disks) must not change
+any answer: each map is planned with both on and with both off, on one shared world for the
+accelerated planner (two queries, so the second reuses the first's departures) and on a
+fresh world for the plain one.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from archie_sim.scenario.generate import generate_scenarios
+from planner import optimal as optimal_module
+from planner.geometry import segments_enter_disks
+from planner.optimal import OptimalPlanner, reduce_disks
+from planner.problem import TOL, Problem, Query, World
+
+FAST = OptimalPlanner()
+PLAIN = OptimalPlanner(visibility=False, spatial_index=False)
+
+
+def compare_on_maps(count: int, n_disks: int, seed: int) -> None:
+    worst = 0.0
+    for clusters in (0, 5):
+        for scenario in generate_scenarios(count // 2, n_disks, clusters=clusters, seed=seed):
+            problem = scenario.problem()
+            world = World(problem.centres, problem.radii)
+            for start, goal in ((problem.start, problem.goal), (problem.goal, problem.start)):
+                fast = FAST.plan(Problem(world=world, query=Query(start, goal)))
+                plain = PLAIN.plan(Problem(world=World(problem.centres, problem.radii), query=Query(start, goal)))
+                assert fast.status is plain.status, (scenario.name, fast.message, plain.message)
+                if plain.solved:
+                    rel = abs(fast.length - plain.length) / plain.length
+                    worst = max(worst, rel)
+                    assert rel <= 1e-9, (scenario.name, fast.length, plain.length)
+            # the accelerated search made fewer departures than the plain one
+            assert fast.stats["expanded"] <= plain.stats["expanded"]
+    assert worst <= 1e-9
+
+
+def test_accelerations_change_no_answer_300_disks():
+    compare_on_maps(10, 300, seed=12)
+
+
+@pytest.mark.slow
+def test_accelerations_change_no_answer_2000_disks():
+    compare_on_maps(10, 2000, seed=12)
+
+
+def test_windowed_reduction_is_the_plain_one():
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(0, 30, (3000, 2))
+    radii = rng.uniform(0.0, 1.5, 3000)
+    centres[100:200] = centres[:100] + rng.uniform(-0.2, 0.2, (100, 2))  # nested and near-nested pairs
+    centres[200:210], radii[200:210] = centres[:10], radii[:10]  # identical disks
+    fast = reduce_disks(centres, radii)
+    assert np.array_equal(fast, reduce_disks(centres, radii, windowed=False))
+    assert len(fast) < 3000 - 10
+
+
+def test_neighbours_from_cells_are_every_disk_entered():
+    rng = np.random.default_rng(5)
+    centres = rng.uniform(0, 20, (400, 2))
+    radii = rng.uniform(0.2, 1.2, 400)
+    problem = Problem((-1.0, -1.0), (21.0, 21.0), centres, radii)
+    fast = optimal_module._Search(FAST, problem)
+    plain = optimal_module._Search(PLAIN, problem)
+    plain._neighbours = {}  # its own cache, not the world's
+    for i in range(fast.n):
+        a, b = fast.neighbours(i), plain.neighbours(i)
+        assert a[0].tolist() == b[0].tolist() and a[1] == b[1]
+
+
+def tangent_ray_enters(ci, ri, theta: float, s: int, length: float, centre, radius: float) -> bool:
+    """The tangent ray of circle (ci, ri) at departure angle theta, orientation s, over
+    `length` metres, enters the disk (centre, radius) by the segment kernel."""
+    p = np.asarray(ci) + ri * np.array([math.cos(theta), math.sin(theta)])
+    u = np.array([math.cos(theta + s * math.pi / 2), math.sin(theta + s * math.pi / 2)])
+    return bool(segments_enter_disks(p[None, :], (p + length * u)[None, :], np.asarray(centre)[None, :], [radius - TOL])[0, 0])
+
+
+coord = st.floats(-5.0, 5.0, allow_nan=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    cx=coord,
+    cy=coord,
+    ri=st.floats(0.0, 2.0),
+    kx=coord,
+    ky=coord,
+    rk=st.floats(0.01, 2.0),
+    fractions=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8),
+)
+def test_blocked_intervals_hold_only_blocked_rays(cx, cy, ri, kx, ky, rk, fractions):
+    ci = np.array([cx, cy])
+    pieces = {1: ([], []), -1: ([], [])}
+    reach = optimal_module._blocked_intervals(ci, ri, np.array([[kx, ky]]), np.array([rk]), pieces)
+    for s in (1, -1):
+        starts, ends = optimal_module._merge(*pieces[s])
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            for f in fractions:
+                theta = a + f * (b - a)
+                if not (a < theta < b) or not (0.0 <= theta <= 2 * math.pi):
+                    continue
+                # blocked within the reported reach: a ray long enough to get that far
+                assert tangent_ray_enters(ci, ri, theta, s, reach + 1e-3, (kx, ky), rk)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    cx=st.floats(0.5, 9.5),
+    cy=st.floats(0.5, 9.5),
+    ri=st.floats(0.0, 0.5),
+    reach=st.floats(0.6, 30.0),
+    fractions=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8),
+)
+def test_exit_intervals_hold_only_rays_out_of_the_box(cx, cy, ri, reach, fractions):
+    box = (0.0, 0.0, 10.0, 10.0)
+    pieces = {1: ([], []), -1: ([], [])}
+    optimal_module._exit_intervals(np.array([cx, cy]), ri, reach, box, pieces)
+    t = math.sqrt(max(reach * reach - ri * ri, 0.0))
+    for s in (1, -1):
+        starts, ends = optimal_module._merge(*pieces[s])
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            for f in fractions:
+                theta = a + f * (b - a)
+                if not (a < theta < b) or not (0.0 <= theta <= 2 * math.pi):
+                    continue  # pieces reach past [0, 2 pi]: departure angles never do
+                x = cx + ri * math.cos(theta) + t * math.cos(theta + s * math.pi / 2)
+                y = cy + ri * math.sin(theta) + t * math.sin(theta + s * math.pi / 2)
+                assert not (0.0 <= x <= 10.0 and 0.0 <= y <= 10.0)
+
+
+def test_merge_and_inside_open_intervals():
+    starts, ends = optimal_module._merge([np.array([0.5, 0.1, 2.0, 1.0])], [np.array([1.0, 0.6, 3.0, 1.5])])
+    assert starts.tolist() == [0.1, 1.0, 2.0] and ends.tolist() == [1.0, 1.5, 3.0]  # 1.0 itself is not covered
+    inside = optimal_module._inside(starts, ends, np.array([0.1, 0.3, 1.0, 1.2, 1.5, 2.5, 3.5]))
+    assert inside.tolist() == [False, True, False, True, False, True, False]
+    assert not optimal_module._full(starts, ends)
+    assert optimal_module._full(*optimal_module._merge([np.array([-1.0, 3.0])], [np.array([3.5, 2 * math.pi + 1])]))
