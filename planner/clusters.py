@@ -27,9 +27,12 @@ class DiskClusters:
     the components it has found stay valid for every later query on the same disks.
     """
 
-    def __init__(self, centres: np.ndarray, radii: np.ndarray) -> None:
+    def __init__(self, centres: np.ndarray, radii: np.ndarray, around=None) -> None:
+        """`around(i)`, if given: sorted indices of a superset of the disks that can overlap
+        disk i (e.g. from a spatial index), tested instead of every disk; the same clusters."""
         self.centres = np.asarray(centres, dtype=float).reshape(-1, 2)
         self.radii = np.asarray(radii, dtype=float).reshape(-1)
+        self.around = around
         self._label = np.full(len(self.radii), -1, dtype=int)
         self._members: list[np.ndarray] = []
 
@@ -59,8 +62,14 @@ class DiskClusters:
         centres, radii = self.centres, self.radii
         while stack:
             i = stack.pop()
-            gap = np.hypot(centres[:, 0] - centres[i, 0], centres[:, 1] - centres[i, 1]) - (radii + radii[i])
-            new = np.flatnonzero((gap < -TOL) & (self._label < 0))
+            if self.around is not None:
+                near = self.around(i)
+                gap = np.hypot(centres[near, 0] - centres[i, 0], centres[near, 1] - centres[i, 1])
+                gap -= radii[near] + radii[i]
+                new = near[(gap < -TOL) & (self._label[near] < 0)]
+            else:
+                gap = np.hypot(centres[:, 0] - centres[i, 0], centres[:, 1] - centres[i, 1]) - (radii + radii[i])
+                new = np.flatnonzero((gap < -TOL) & (self._label < 0))
             if len(new):
                 self._label[new] = label
                 stack.extend(new.tolist())

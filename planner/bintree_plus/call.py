@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.bintree_plus.avoidance import Avoidance
-from planner.bintree_plus.disks import DiskSet
+from planner.bintree_plus.disks import GRID_AROUND, DiskArrays, DiskSet
 from planner.bintree_plus.polygons import PolygonCache, Polygons
 from planner.bintree_plus.search import SearchFailure, TreeSearch
 from planner.bintree_plus.tighten import Tightener
@@ -21,7 +21,9 @@ from planner.problem import Plan, PlanStatus, Problem, World, polyline_length
 
 
 def _clusters(world: World) -> DiskClusters:
-    return DiskClusters(world.centres, world.radii)
+    arrays = DiskArrays.of(world)
+    around = (lambda i: arrays.around_disk(i, 0.0)) if arrays.n >= GRID_AROUND else None
+    return DiskClusters(world.centres, world.radii, around=around)
 
 
 class PlanningCall:

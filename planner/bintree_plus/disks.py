@@ -34,15 +34,47 @@ class DiskArrays:
         self.cy = self.centres[:, 1].copy()
         self.cxl, self.cyl, self.liml = self.cx.tolist(), self.cy.tolist(), limits.tolist()
         self.rl = self.radii.tolist()
+        self.rmax = float(self.radii.max()) if self.n else 0.0
+        self._grid: DiskGrid | None = None
 
     @classmethod
     def of(cls, world: World) -> DiskArrays:
         return world.derived("bintree_plus.disks", cls)
 
+    def grid(self) -> DiskGrid:
+        """The uniform grid over the disks (built on first use)."""
+        if self._grid is None:
+            self._grid = DiskGrid.build(self.centres, self.radii)
+        return self._grid
+
+    def around(self, x: float, y: float, reach: float) -> np.ndarray | None:
+        """Sorted indices of the disks whose bounding box meets the square of half-side
+        `reach` (m) around ``(x, y)``, from the grid (a superset of the disks whose centre
+        is within `reach`); None on maps below `GRID_AROUND` disks (then: every disk)."""
+        if self.n < GRID_AROUND:
+            return None
+        grid = self.grid()
+        h, (ox, oy), cells = grid.cell, grid.origin, grid.cells
+        found: set = set()
+        for ix in range(math.floor((x - reach - ox) / h), math.floor((x + reach - ox) / h) + 1):
+            for iy in range(math.floor((y - reach - oy) / h), math.floor((y + reach - oy) / h) + 1):
+                members = cells.get((ix, iy))
+                if members:
+                    found.update(members)
+        return np.array(sorted(found), dtype=np.int64)
+
+    def around_disk(self, i: int, extra: float) -> np.ndarray | None:
+        """`around` the centre of disk i with reach ``R_i + extra + R_max`` (every disk that
+        comes within `extra` of disk i), or None on small maps."""
+        return self.around(self.cxl[i], self.cyl[i], self.rl[i] + extra + self.rmax)
+
+
+GRID_AROUND = 256
+"""From this many disks on, the disks near a disk are found through the grid."""
+
 
 def _grid(world: World) -> DiskGrid:
-    arrays = DiskArrays.of(world)
-    return DiskGrid.build(arrays.centres, arrays.radii)
+    return DiskArrays.of(world).grid()
 
 
 class DiskSet:

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from planner.bintree_plus.disks import DiskSet
+from planner.bintree_plus.disks import GRID_AROUND, DiskSet
 from planner.clusters import TWO_PI, DiskClusters
 from planner.problem import TOL
 
@@ -80,9 +80,14 @@ class Polygons:
         out = self._near.get(disk)
         if out is None:
             d = self.disks
-            gap = np.hypot(d.cx - d.cx[disk], d.cy - d.cy[disk]) - d.radii - self.rho[disk]
-            gap[disk] = 1.0
-            out = np.flatnonzero(gap < 0.0).tolist()
+            cand = d.arrays.around_disk(disk, float(self.rho[disk] - d.radii[disk]))
+            if cand is None:
+                gap = np.hypot(d.cx - d.cx[disk], d.cy - d.cy[disk]) - d.radii - self.rho[disk]
+                gap[disk] = 1.0
+                out = np.flatnonzero(gap < 0.0).tolist()
+            else:
+                gap = np.hypot(d.cx[cand] - d.cx[disk], d.cy[cand] - d.cy[disk]) - d.radii[cand] - self.rho[disk]
+                out = cand[(gap < 0.0) & (cand != disk)].tolist()
             self._near[disk] = out
         return out
 
@@ -182,19 +187,28 @@ class Polygons:
             return
         d = self.disks
         rows = np.array(todo)
-        gap = np.hypot(d.cx[rows, None] - d.cx[None, :], d.cy[rows, None] - d.cy[None, :])
-        gap -= d.radii[None, :] + self.rho[rows, None]
-        gap[np.arange(len(rows)), rows] = 1.0
+        arrays = d.arrays
+        if arrays.n >= GRID_AROUND:  # the disks near the members: a square around them
+            lo = (d.centres[rows] - self.rho[rows, None]).min(axis=0)
+            hi = (d.centres[rows] + self.rho[rows, None]).max(axis=0)
+            mid, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
+            universe = arrays.around(float(mid[0]), float(mid[1]), half + arrays.rmax)
+        else:
+            universe = np.arange(d.n)
+        gap = np.hypot(d.cx[rows, None] - d.cx[None, universe], d.cy[rows, None] - d.cy[None, universe])
+        gap -= d.radii[None, universe] + self.rho[rows, None]
+        gap[rows[:, None] == universe[None, :]] = 1.0
         close = gap < 0.0
-        cols = np.flatnonzero(close.any(axis=0))
+        cols = universe[np.flatnonzero(close.any(axis=0))]
+        close = close[:, np.flatnonzero(close.any(axis=0))]
         verts = d.centres[rows][:, None, :] + self.rho[rows][:, None, None] * self.unit[None, :, :]
         if len(cols):
             dist = np.hypot(verts[:, :, None, 0] - d.cx[cols], verts[:, :, None, 1] - d.cy[cols])
-            inside = (dist < d.limits[cols]) & close[:, cols][:, None, :]
+            inside = (dist < d.limits[cols]) & close[:, None, :]
             ok_all = ~inside.any(axis=2)
         else:
             ok_all = np.ones((len(rows), self.m), dtype=bool)
         for k, i in enumerate(todo):
             self._vertices[i] = verts[k]
-            self._near[i] = np.flatnonzero(close[k]).tolist()
+            self._near[i] = cols[np.flatnonzero(close[k])].tolist()
             self._valid[i] = ok_all[k]

@@ -178,9 +178,12 @@ class Tightener:
             d = self.disks
             r = d.rl[disk]
             reach = r / math.cos(self.tight_step / 2) - r
-            gap = np.hypot(d.cx - d.cx[disk], d.cy - d.cy[disk]) - d.radii - r
-            gap[disk] = math.inf
-            near = np.flatnonzero((gap >= -TOL) & (gap < reach) & (d.radii > TOL))
+            cand = d.arrays.around_disk(disk, reach)
+            if cand is None:
+                cand = np.arange(d.n)
+            gap = np.hypot(d.cx[cand] - d.cx[disk], d.cy[cand] - d.cy[disk]) - d.radii[cand] - r
+            gap[cand == disk] = math.inf
+            near = cand[(gap >= -TOL) & (gap < reach) & (d.radii[cand] > TOL)]
             out = [math.atan2(d.cyl[k] - d.cyl[disk], d.cxl[k] - d.cxl[disk]) for k in near.tolist()]
             self._gaps[disk] = out
         return out
