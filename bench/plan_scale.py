@@ -1,0 +1,189 @@
+"""`optimal` and `bintree-plus` at building scale: per-world preparation and per-query time.
+
+    python bench/plan_scale.py [--sizes 1000,5000,10000] [--maps 3] [--queries 3]
+                               [--kinds uniform,clusters] [--planners optimal,bintree-plus]
+
+Maps come from `archie_sim.scenario.generate` (``archie-sim generate --count MAPS --obstacles N
+[--clusters 5] --seed 7``). For each map a fresh `World` is *prepared* (what every query on it
+shares: for `optimal` the reduction, the grid and the cells; for `bintree-plus` the disk arrays,
+the grid and the cluster finder), then `--queries` queries are planned on it: the map's own
+start -> goal, its reverse and the other diagonal (corner to corner, where both ends are
+free). Each query is timed twice: *first* (it may fill per-world caches, e.g. `optimal`'s
+visible departures of the circles it reaches) and *again* (everything cached). Each size runs
+in a subprocess, whose peak resident memory is printed. Times are wall-clock medians in
+milliseconds; the fitted exponent is the slope of log(median) against log(disks) from the
+smallest to the largest size. Quality of `bintree-plus` against `optimal` on the same queries
+is printed with and without the queries where it fell back to `optimal`.
+
+Runs against whatever `planner` is on the path (also an older checkout: preparation then
+times what exists there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+
+def prepare(name: str, world) -> None:
+    """Build what `name` derives from `world` once (each piece if this checkout has it)."""
+    if name == "optimal":
+        from planner import optimal
+
+        prepared = optimal._Prepared.of(world)
+        if prepared.n > OptimalEager():
+            prepared.grid()
+            if hasattr(prepared, "cells"):
+                prepared.cells()
+    else:
+        from planner.bintree_plus import call, disks
+
+        arrays = disks.DiskArrays.of(world)
+        world.derived("bintree_plus.grid", disks._grid)
+        world.derived("bintree_plus.clusters", call._clusters)
+        del arrays
+
+
+def OptimalEager() -> int:  # noqa: N802 - a constant read from the planner
+    from planner.optimal import OptimalPlanner
+
+    return OptimalPlanner().eager_disks
+
+
+def queries_of(problem, count: int) -> list:
+    start, goal = np.array(problem.start), np.array(problem.goal)
+    out = [(start, goal), (goal, start)]
+    other = (np.array([start[0], goal[1]]), np.array([goal[0], start[1]]))
+    if not problem.world.inside(other[0]) and not problem.world.inside(other[1]):
+        out.append(other)
+    return out[:count]
+
+
+def run_size(n: int, kind: str, maps: int, queries: int, planners: list) -> dict:
+    from archie_sim.scenario.generate import generate_scenarios
+    from planner import registry
+    from planner.check import polyline_clearance
+    from planner.problem import Problem, Query, World
+
+    made = {name: registry.make(name) for name in planners}
+    scenarios = generate_scenarios(maps, n, clusters=5 if kind == "clusters" else 0, seed=7)
+    rows: dict = {name: {"prepare": [], "first": [], "again": [], "plans": []} for name in planners}
+    for scenario in scenarios:
+        problem = scenario.problem()
+        pairs = queries_of(problem, queries)
+        for name in planners:
+            world = World(problem.centres, problem.radii)
+            t0 = time.perf_counter()
+            prepare(name, world)
+            rows[name]["prepare"].append(time.perf_counter() - t0)
+            for start, goal in pairs:
+                query = Problem(world=world, query=Query(start, goal))
+                t0 = time.perf_counter()
+                plan = made[name].plan(query)
+                rows[name]["first"].append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                made[name].plan(query)
+                rows[name]["again"].append(time.perf_counter() - t0)
+                collides = bool(plan.solved and polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides)
+                rows[name]["plans"].append(
+                    {
+                        "status": str(plan.status),
+                        "length": plan.length,
+                        "collides": collides,
+                        "fallback": int(plan.stats.get("fallback", 0)),
+                    }
+                )
+    rows["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return rows
+
+
+def quantile(values: list, q: float) -> float:
+    return float(np.quantile(np.array(values), q)) if values else float("nan")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--sizes", default="1000,5000,10000")
+    parser.add_argument("--maps", type=int, default=3)
+    parser.add_argument("--queries", type=int, default=3)
+    parser.add_argument("--kinds", default="uniform,clusters")
+    parser.add_argument("--planners", default="optimal,bintree-plus")
+    parser.add_argument("--one", default=None, help=argparse.SUPPRESS)  # internal: "n,kind" in this process
+    args = parser.parse_args(argv)
+    planners = args.planners.split(",")
+    if args.one:
+        n, kind = args.one.split(",")
+        print(json.dumps(run_size(int(n), kind, args.maps, args.queries, planners)))
+        return 0
+    sizes = [int(s) for s in args.sizes.split(",")]
+    kinds = args.kinds.split(",")
+    results: dict = {}
+    for kind in kinds:
+        for n in sizes:
+            cmd = [sys.executable, __file__, "--one", f"{n},{kind}", "--maps", str(args.maps)]
+            cmd += ["--queries", str(args.queries), "--planners", args.planners]
+            out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+            results[(kind, n)] = json.loads(out.splitlines()[-1])
+            print(f"# done {kind} {n}", file=sys.stderr, flush=True)
+    head = (
+        f"{'planner':<13} {'kind':<9} {'disks':>6} {'queries':>7} {'prepare ms':>10} {'first ms':>9} "
+        f"{'again ms':>9} {'max first':>9} {'peak MB':>8}"
+    )
+    print(head)
+    print("-" * len(head))
+    for name in planners:
+        for kind in kinds:
+            for n in sizes:
+                row = results[(kind, n)][name]
+                print(
+                    f"{name:<13} {kind:<9} {n:>6} {len(row['first']):>7} {1000 * statistics.median(row['prepare']):>10.1f} "
+                    f"{1000 * statistics.median(row['first']):>9.1f} {1000 * statistics.median(row['again']):>9.1f} "
+                    f"{1000 * max(row['first']):>9.1f} {results[(kind, n)]['peak_mb']:>8.0f}"
+                )
+            if len(sizes) > 1:
+                lo, hi = sizes[0], sizes[-1]
+                for what in ("first", "again"):
+                    a = statistics.median(results[(kind, lo)][name][what])
+                    b = statistics.median(results[(kind, hi)][name][what])
+                    slope = math.log(b / a) / math.log(hi / lo)
+                    nlogn = math.log((hi * math.log(hi)) / (lo * math.log(lo))) / math.log(hi / lo)
+                    print(f"  {name} {kind} {what}: fitted exponent {slope:.2f} ({lo} -> {hi}; n log n would be {nlogn:.2f})")
+    if "optimal" in planners and "bintree-plus" in planners:
+        print()
+        head = (
+            f"{'kind':<9} {'disks':>6} {'queries':>7} {'opt solved':>10} {'bp solved':>9} {'collides':>8} {'fallback':>8} "
+            f"{'median':>8} {'p95':>8} {'median nf':>9} {'p95 nf':>8}"
+        )
+        print("bintree-plus / optimal length ratio (nf: without the queries that fell back)")
+        print(head)
+        print("-" * len(head))
+        for kind in kinds:
+            for n in sizes:
+                opt = results[(kind, n)]["optimal"]["plans"]
+                bp = results[(kind, n)]["bintree-plus"]["plans"]
+                ratios, ratios_nf = [], []
+                for a, b in zip(opt, bp):
+                    if a["status"] == "solved" and b["status"] == "solved" and a["length"] > 0:
+                        ratios.append(b["length"] / a["length"])
+                        if not b["fallback"]:
+                            ratios_nf.append(b["length"] / a["length"])
+                print(
+                    f"{kind:<9} {n:>6} {len(opt):>7} {sum(p['status'] == 'solved' for p in opt):>10} "
+                    f"{sum(p['status'] == 'solved' and not p['fallback'] for p in bp):>9} "
+                    f"{sum(p['collides'] for p in bp):>8} {sum(p['fallback'] for p in bp):>8} "
+                    f"{quantile(ratios, 0.5):>8.5f} {quantile(ratios, 0.95):>8.5f} "
+                    f"{quantile(ratios_nf, 0.5):>9.5f} {quantile(ratios_nf, 0.95):>8.5f}"
+                )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
