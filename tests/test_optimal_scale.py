@@ -48,6 +48,7 @@ def test_accelerations_change_no_answer_300_disks():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)
 def test_accelerations_change_no_answer_2000_disks():
     compare_on_maps(10, 2000, seed=12)
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from planner.bintree_plus.avoidance import Avoidance
-from planner.bintree_plus.disks import GRID_AROUND, DiskArrays, DiskSet
+from planner.bintree_plus import disks as disks_module
+from planner.bintree_plus.disks import DiskArrays, DiskSet
 from planner.bintree_plus.polygons import PolygonCache, Polygons
 from planner.bintree_plus.search import SearchFailure, TreeSearch
 from planner.bintree_plus.tighten import Tightener
@@ -22,7 +23,7 @@ from planner.problem import Plan, PlanStatus, Problem, World, polyline_length
 
 def _clusters(world: World) -> DiskClusters:
     arrays = DiskArrays.of(world)
-    around = (lambda i: arrays.around_disk(i, 0.0)) if arrays.n >= GRID_AROUND else None
+    around = (lambda i: arrays.around_disk(i, 0.0)) if arrays.n >= disks_module.GRID_AROUND else None
     return DiskClusters(world.centres, world.radii, around=around)
 
 

@@ -51,7 +51,7 @@ class DiskArrays:
         """Sorted indices of the disks whose bounding box meets the square of half-side
         `reach` (m) around ``(x, y)``, from the grid (a superset of the disks whose centre
         is within `reach`); None on maps below `GRID_AROUND` disks (then: every disk)."""
-        if self.n < GRID_AROUND:
+        if self.n < GRID_AROUND or self.n == 0:
             return None
         grid = self.grid()
         h, (ox, oy), cells = grid.cell, grid.origin, grid.cells

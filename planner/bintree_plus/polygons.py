@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from planner.bintree_plus.disks import GRID_AROUND, DiskSet
+from planner.bintree_plus.disks import DiskSet
 from planner.clusters import TWO_PI, DiskClusters
 from planner.problem import TOL
 
@@ -188,12 +188,12 @@ class Polygons:
         d = self.disks
         rows = np.array(todo)
         arrays = d.arrays
-        if arrays.n >= GRID_AROUND:  # the disks near the members: a square around them
-            lo = (d.centres[rows] - self.rho[rows, None]).min(axis=0)
-            hi = (d.centres[rows] + self.rho[rows, None]).max(axis=0)
-            mid, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
-            universe = arrays.around(float(mid[0]), float(mid[1]), half + arrays.rmax)
-        else:
+        # the disks near the members (a square around them, from the grid), or every disk
+        lo = (d.centres[rows] - self.rho[rows, None]).min(axis=0)
+        hi = (d.centres[rows] + self.rho[rows, None]).max(axis=0)
+        mid, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
+        universe = arrays.around(float(mid[0]), float(mid[1]), half + arrays.rmax)
+        if universe is None:
             universe = np.arange(d.n)
         gap = np.hypot(d.cx[rows, None] - d.cx[None, universe], d.cy[rows, None] - d.cy[None, universe])
         gap -= d.radii[None, universe] + self.rho[rows, None]

@@ -1,0 +1,75 @@
+"""bintree-plus's neighbour lookups through the grid (maps of `GRID_AROUND` disks or more)
+find exactly what a pass over every disk finds: clusters, polygon neighbours and validity,
+and the tightening gaps."""
+
+import numpy as np
+
+from archie_sim.scenario.generate import generate_scenarios
+from planner.bintree_plus import BintreePlusPlanner
+from planner.bintree_plus import disks as bp_disks
+from planner.bintree_plus.disks import GRID_AROUND, DiskArrays, DiskSet
+from planner.bintree_plus.polygons import Polygons
+from planner.bintree_plus.tighten import Tightener
+from planner.clusters import DiskClusters
+from planner.problem import Problem, World
+
+
+def field(n: int, seed: int, touching: int = 0) -> Problem:
+    """A generated field of n disks with clusters, plus `touching` disks each 10 micrometres
+    from one of the first disks (narrow gaps, as tightening looks for)."""
+    problem = generate_scenarios(1, n, clusters=5, seed=seed)[0].problem()
+    centres, radii = np.array(problem.centres), np.array(problem.radii)
+    extra_c, extra_r = [], []
+    for k in range(touching):
+        u = np.array([np.cos(k), np.sin(k)])
+        extra_r.append(0.4)
+        extra_c.append(centres[k] + (radii[k] + 0.4 + 1e-5) * u)
+    if touching:
+        centres, radii = np.vstack([centres, extra_c]), np.concatenate([radii, extra_r])
+    return Problem(problem.start, problem.goal, centres, radii)
+
+
+def parts(problem: Problem, monkeypatch=None):
+    world = World(problem.centres, problem.radii)
+    params = BintreePlusPlanner()
+    disks = DiskSet(Problem(world=world, query=problem.query), params.first_entered, params.grid_from)
+    around = (lambda i: disks.arrays.around_disk(i, 0.0)) if disks.n >= bp_disks.GRID_AROUND else None
+    clusters = DiskClusters(world.centres, world.radii, around=around)
+    return disks, clusters, Polygons(disks, clusters, params.polygon_sides, True), Tightener(disks, params.tight_step)
+
+
+def lookups(problem: Problem) -> dict:
+    """Everything the grid lookups feed, for every disk (computed at once: the parts are lazy)."""
+    disks, clusters, polygons, tightener = parts(problem)
+    n = problem.n_disks
+    labels = [clusters.label(i) for i in range(n)]
+    members = [clusters.members(k).tolist() for k in range(clusters.found)]
+    for i in range(0, n, 7):  # the batch preparation of a cluster first, then one-disk lookups
+        polygons.group_vertices(i)
+    near = [polygons.near(i) for i in range(n)]
+    valid = [polygons.valid(i).tolist() for i in range(n)]
+    gaps = [tightener.gaps(i) for i in range(n)]
+    return {"labels": labels, "members": members, "near": near, "valid": valid, "gaps": gaps}
+
+
+def test_grid_lookups_equal_a_pass_over_every_disk(monkeypatch):
+    problem = field(600, seed=4, touching=12)
+    assert problem.n_disks >= GRID_AROUND
+    fast = lookups(problem)
+    monkeypatch.setattr(bp_disks, "GRID_AROUND", 10**9)
+    monkeypatch.setattr(DiskArrays, "around", lambda self, x, y, reach: None)
+    plain = lookups(problem)
+    for key in fast:
+        assert fast[key] == plain[key], key
+    assert sum(len(near) for near in fast["near"]) > 0 and sum(len(g) for g in fast["gaps"]) > 0
+    assert max(len(m) for m in fast["members"]) > 1  # the field has clusters
+
+
+def test_plans_on_a_large_map_equal_those_without_the_grid_lookups(monkeypatch):
+    problem = field(400, seed=9)
+    fast = BintreePlusPlanner().plan(Problem(world=World(problem.centres, problem.radii), query=problem.query))
+    monkeypatch.setattr(bp_disks, "GRID_AROUND", 10**9)
+    monkeypatch.setattr(DiskArrays, "around", lambda self, x, y, reach: None)
+    plain = BintreePlusPlanner().plan(Problem(world=World(problem.centres, problem.radii), query=problem.query))
+    assert fast.status is plain.status and fast.length == plain.length
+    assert np.array_equal(fast.waypoints, plain.waypoints)
