@@ -6,11 +6,11 @@ import numpy as np
 
 from archie_sim.scenario.generate import generate_scenarios
 from planner.bintree_plus import BintreePlusPlanner
+from planner.bintree_plus import call as bp_call
 from planner.bintree_plus import disks as bp_disks
 from planner.bintree_plus.disks import GRID_AROUND, DiskArrays, DiskSet
 from planner.bintree_plus.polygons import Polygons
 from planner.bintree_plus.tighten import Tightener
-from planner.clusters import DiskClusters
 from planner.problem import Problem, World
 
 
@@ -33,23 +33,35 @@ def parts(problem: Problem, monkeypatch=None):
     world = World(problem.centres, problem.radii)
     params = BintreePlusPlanner()
     disks = DiskSet(Problem(world=world, query=problem.query), params.first_entered, params.grid_from)
-    around = (lambda i: disks.arrays.around_disk(i, 0.0)) if disks.n >= bp_disks.GRID_AROUND else None
-    clusters = DiskClusters(world.centres, world.radii, around=around)
+    clusters = bp_call._clusters(world)
     return disks, clusters, Polygons(disks, clusters, params.polygon_sides, True), Tightener(disks, params.tight_step)
 
 
 def lookups(problem: Problem) -> dict:
-    """Everything the grid lookups feed, for every disk (computed at once: the parts are lazy)."""
+    """Everything the grid lookups feed, for every disk (computed at once: the parts are lazy):
+    polygon neighbours and validity one disk at a time, and again through the batch
+    preparation of each cluster (`group_vertices`) on fresh caches."""
     disks, clusters, polygons, tightener = parts(problem)
     n = problem.n_disks
     labels = [clusters.label(i) for i in range(n)]
     members = [clusters.members(k).tolist() for k in range(clusters.found)]
-    for i in range(0, n, 7):  # the batch preparation of a cluster first, then one-disk lookups
-        polygons.group_vertices(i)
     near = [polygons.near(i) for i in range(n)]
     valid = [polygons.valid(i).tolist() for i in range(n)]
     gaps = [tightener.gaps(i) for i in range(n)]
-    return {"labels": labels, "members": members, "near": near, "valid": valid, "gaps": gaps}
+    batch = parts(problem)[2]
+    for i in range(n):
+        batch.group_vertices(i)
+    near_batch = [batch.near(i) for i in range(n)]
+    valid_batch = [batch.valid(i).tolist() for i in range(n)]
+    return {
+        "labels": labels,
+        "members": members,
+        "near": near,
+        "valid": valid,
+        "gaps": gaps,
+        "near_batch": near_batch,
+        "valid_batch": valid_batch,
+    }
 
 
 def test_grid_lookups_equal_a_pass_over_every_disk(monkeypatch):
