@@ -410,11 +410,11 @@ class _Search:
         self.stats["edges_checked"] += checked
         goal = self._goal_departures(i)
         for orientation in (1, -1):
-            cols = columns[orientation]
+            cols = [col.tolist() for col in columns[orientation]]  # the world keeps arrays (less memory)
             row = goal.get(orientation)
             if row is not None:  # after departures at the same angle, as a stable sort puts it
                 k = bisect.bisect_right(cols[0], row[0])
-                cols = tuple(col[:k] + [value] + col[k:] for col, value in zip(cols, row))
+                cols = [col[:k] + [value] + col[k:] for col, value in zip(cols, row)]
             self.circles[(i, orientation)] = _Circle(*cols)
             self.stats["nodes"] += len(cols[0])
 
@@ -468,8 +468,8 @@ class _Search:
 
     def visible_departures(self, i: int):
         """The departures of circle i towards the circles that can be visible from it (query
-        independent, kept for the world): per orientation the `_Circle` columns, sorted by
-        angle, and the number of segments tested.
+        independent, kept for the world): per orientation the `_Circle` columns as arrays,
+        sorted by angle, and the number of segments tested.
 
         Rings of cells around circle i give blockers whose blocked tangent-ray intervals
         (`_blocked_intervals`) accumulate into levels ``(reach, intervals)``: a segment
@@ -545,16 +545,16 @@ class _Search:
             part = np.flatnonzero(s1[rows] == orientation)
             order = part[np.argsort(angles[part], kind="stable")]
             columns[orientation] = (
-                angles[order].tolist(),
-                target[rows[order]].tolist(),
-                s2[rows[order]].tolist(),
-                p1[order, 0].tolist(),
-                p1[order, 1].tolist(),
-                p2[order, 0].tolist(),
-                p2[order, 1].tolist(),
-                arrive[order].tolist(),
-                seglen[order].tolist(),
-                verified[order].tolist(),
+                angles[order],
+                target[rows[order]],
+                s2[rows[order]],
+                p1[order, 0],
+                p1[order, 1],
+                p2[order, 0],
+                p2[order, 1],
+                arrive[order],
+                seglen[order],
+                verified[order],
             )
         return columns, len(rows) + int(blocked.sum())
 
