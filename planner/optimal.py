@@ -425,45 +425,32 @@ class _Search:
         return cells.square(*cells.cell(self.cx[i], self.cy[i]), int(reach / cells.h) + 1)
 
     def _goal_departures(self, i: int) -> dict:
-        """The departures of circle i towards the goal (one per orientation, if free of the
-        disks circle i enters), as `_Circle` rows: blocking tested against the disks near
-        circle i now, and through the grid when popped if the segment is longer."""
+        """The departures of circle i towards the goal (one per orientation, if its point is
+        free of the disks circle i enters and the segment of every disk, through the grid),
+        as `_Circle` rows."""
         ci, ri = self.c[i], float(self.r[i])
         valid, phi1, phi2, p1, p2 = directed_tangents(
             ci, ri, np.array([1, -1]), np.tile(self.goal, (2, 1)), np.zeros(2), np.array([1, 1])
         )
-        nb = self.neighbours(i)[0]
-        if len(nb):
-            dx = p1[:, 0, None] - self.c[nb, 0][None, :]
-            dy = p1[:, 1, None] - self.c[nb, 1][None, :]
-            limit = self.r[nb] - TOL
-            valid &= ~(dx * dx + dy * dy < (limit * limit)[None, :]).any(axis=1)
-        rows = np.flatnonzero(valid)
-        if len(rows) == 0:
-            return {}
-        p1, p2 = p1[rows], p2[rows]
-        near = self._near(i, ri + self.reach + self.rmax)
-        rel = self.c[near] - ci
-        local = near[np.hypot(rel[:, 0], rel[:, 1]) - self.r[near] < ri + self.reach]
-        free = _segments_free(p1, p2, self.c[local], self.r[local] - TOL)
-        self.stats["edges_checked"] += len(rows)
-        verified = np.hypot(p2[:, 0] - ci[0], p2[:, 1] - ci[1]) <= ri + self.reach
-        seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
+        seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1]).tolist()
+        angles, arrive = np.mod(phi1, TWO_PI).tolist(), np.mod(phi2, TWO_PI).tolist()
+        p1l, p2l = p1.tolist(), p2.tolist()
+        nb = self.neighbours(i)[0].tolist()
+        cx, cy, rl = self.cx, self.cy, self.rl
         out = {}
-        for k in np.flatnonzero(free).tolist():
-            row = rows[k]
-            out[1 if row == 0 else -1] = (
-                float(np.mod(phi1[row], TWO_PI)),
-                -1,
-                1,
-                float(p1[k, 0]),
-                float(p1[k, 1]),
-                float(p2[k, 0]),
-                float(p2[k, 1]),
-                float(np.mod(phi2[row], TWO_PI)),
-                float(seglen[k]),
-                bool(verified[k]),
-            )
+        for row, ok in enumerate(valid.tolist()):
+            if not ok:
+                continue
+            (x1, y1), (x2, y2) = p1l[row], p2l[row]
+            inside = False
+            for k in nb:  # departures inside a disk that circle i enters are dropped
+                dx, dy, limit = x1 - cx[k], y1 - cy[k], rl[k] - TOL
+                if dx * dx + dy * dy < limit * limit:
+                    inside = True
+                    break
+            if inside or not self.segment_free((x1, y1), (x2, y2), (i,)):
+                continue
+            out[1 if row == 0 else -1] = (angles[row], -1, 1, x1, y1, x2, y2, arrive[row], seglen[row], True)
         return out
 
     def visible_departures(self, i: int):
