@@ -32,6 +32,10 @@ import time
 
 import numpy as np
 
+CLOCK = time.process_time
+"""Seconds of CPU time of this process: on a shared machine wall-clock time measures the load
+(`--wall` switches to it)."""
+
 
 def prepare(name: str, world) -> None:
     """Build what `name` derives from `world` once (each piece if this checkout has it)."""
@@ -52,7 +56,7 @@ def prepare(name: str, world) -> None:
         del arrays
 
 
-def OptimalEager() -> int:  # noqa: N802 - a constant read from the planner
+def OptimalEager() -> int:
     from planner.optimal import OptimalPlanner
 
     return OptimalPlanner().eager_disks
@@ -81,18 +85,20 @@ def run_size(n: int, kind: str, maps: int, queries: int, planners: list) -> dict
         pairs = queries_of(problem, queries)
         for name in planners:
             world = World(problem.centres, problem.radii)
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             prepare(name, world)
-            rows[name]["prepare"].append(time.perf_counter() - t0)
+            rows[name]["prepare"].append(CLOCK() - t0)
             for start, goal in pairs:
                 query = Problem(world=world, query=Query(start, goal))
-                t0 = time.perf_counter()
+                t0 = CLOCK()
                 plan = made[name].plan(query)
-                rows[name]["first"].append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
+                rows[name]["first"].append(CLOCK() - t0)
+                t0 = CLOCK()
                 made[name].plan(query)
-                rows[name]["again"].append(time.perf_counter() - t0)
-                collides = bool(plan.solved and polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides)
+                rows[name]["again"].append(CLOCK() - t0)
+                collides = bool(
+                    plan.solved and polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides
+                )
                 rows[name]["plans"].append(
                     {
                         "status": str(plan.status),
@@ -116,9 +122,13 @@ def main(argv=None) -> int:
     parser.add_argument("--queries", type=int, default=3)
     parser.add_argument("--kinds", default="uniform,clusters")
     parser.add_argument("--planners", default="optimal,bintree-plus")
+    parser.add_argument("--wall", action="store_true", help="time with the wall clock instead of CPU time")
     parser.add_argument("--one", default=None, help=argparse.SUPPRESS)  # internal: "n,kind" in this process
     args = parser.parse_args(argv)
     planners = args.planners.split(",")
+    if args.wall:
+        global CLOCK
+        CLOCK = time.perf_counter
     if args.one:
         n, kind = args.one.split(",")
         print(json.dumps(run_size(int(n), kind, args.maps, args.queries, planners)))
@@ -129,10 +139,11 @@ def main(argv=None) -> int:
     for kind in kinds:
         for n in sizes:
             cmd = [sys.executable, __file__, "--one", f"{n},{kind}", "--maps", str(args.maps)]
-            cmd += ["--queries", str(args.queries), "--planners", args.planners]
+            cmd += ["--queries", str(args.queries), "--planners", args.planners] + (["--wall"] if args.wall else [])
             out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
             results[(kind, n)] = json.loads(out.splitlines()[-1])
             print(f"# done {kind} {n}", file=sys.stderr, flush=True)
+    print(f"times: medians in ms of {'wall-clock' if args.wall else 'CPU'} time")
     head = (
         f"{'planner':<13} {'kind':<9} {'disks':>6} {'queries':>7} {'prepare ms':>10} {'first ms':>9} "
         f"{'again ms':>9} {'max first':>9} {'peak MB':>8}"
@@ -155,7 +166,9 @@ def main(argv=None) -> int:
                     b = statistics.median(results[(kind, hi)][name][what])
                     slope = math.log(b / a) / math.log(hi / lo)
                     nlogn = math.log((hi * math.log(hi)) / (lo * math.log(lo))) / math.log(hi / lo)
-                    print(f"  {name} {kind} {what}: fitted exponent {slope:.2f} ({lo} -> {hi}; n log n would be {nlogn:.2f})")
+                    print(
+                        f"  {name} {kind} {what}: fitted exponent {slope:.2f} ({lo} -> {hi}; n log n would be {nlogn:.2f})"
+                    )
     if "optimal" in planners and "bintree-plus" in planners:
         print()
         head = (

@@ -499,7 +499,8 @@ class _Search:
             for orientation in (1, -1):
                 sel = np.flatnonzero(beyond & (s1[rows] == orientation) & ~blocked)
                 if len(sel):
-                    blocked[sel] = _inside(*merged[orientation], angle[sel])
+                    starts, ends = merged[orientation]
+                    blocked[sel] = _inside(starts, ends, angle[sel])
         rows = rows[~blocked]
         p1, p2 = p1[rows], p2[rows]
         if covered:
@@ -513,7 +514,10 @@ class _Search:
                 ends = np.concatenate([p1[group], p2[group]])
                 lo, hi = ends.min(axis=0), ends.max(axis=0)
                 local = np.flatnonzero(
-                    (nc[:, 0] + nr >= lo[0]) & (nc[:, 0] - nr <= hi[0]) & (nc[:, 1] + nr >= lo[1]) & (nc[:, 1] - nr <= hi[1])
+                    (nc[:, 0] + nr >= lo[0])
+                    & (nc[:, 0] - nr <= hi[0])
+                    & (nc[:, 1] + nr >= lo[1])
+                    & (nc[:, 1] - nr <= hi[1])
                 )
                 free[group] = _segments_free(p1[group], p2[group], nc[local], nr[local] - TOL)
             verified = np.ones(len(rows), dtype=bool)
@@ -700,7 +704,8 @@ class _Search:
             for level_reach, merged in levels:
                 sel = np.flatnonzero((far > level_reach) & ~blocked)
                 if len(sel):
-                    blocked[sel] = _inside(*merged[1], angle[sel])
+                    starts, ends = merged[1]
+                    blocked[sel] = _inside(starts, ends, angle[sel])
             rows = rows[~blocked]
         # eager blocking test against the disks near the start (all disks on small maps)
         if self.eager:
@@ -967,8 +972,12 @@ def _exit_intervals(ci: np.ndarray, ri: float, reach: float, box: tuple, pieces:
     lo_x, lo_y, hi_x, hi_y = box
     cx, cy = float(ci[0]), float(ci[1])
     arcs = []  # angles phi of the points ci + reach u(phi) outside the box, per side
-    for centre, ratio in ((0.0, (hi_x - cx) / reach), (math.pi, (cx - lo_x) / reach),
-                          (0.5 * math.pi, (hi_y - cy) / reach), (-0.5 * math.pi, (cy - lo_y) / reach)):
+    for centre, ratio in (
+        (0.0, (hi_x - cx) / reach),
+        (math.pi, (cx - lo_x) / reach),
+        (0.5 * math.pi, (hi_y - cy) / reach),
+        (-0.5 * math.pi, (cy - lo_y) / reach),
+    ):
         if ratio < 1.0:
             half = math.acos(max(ratio, -1.0)) - COVER_ANGLE
             if half > 0.0:

@@ -82,7 +82,9 @@ def tangent_ray_enters(ci, ri, theta: float, s: int, length: float, centre, radi
     `length` metres, enters the disk (centre, radius) by the segment kernel."""
     p = np.asarray(ci) + ri * np.array([math.cos(theta), math.sin(theta)])
     u = np.array([math.cos(theta + s * math.pi / 2), math.sin(theta + s * math.pi / 2)])
-    return bool(segments_enter_disks(p[None, :], (p + length * u)[None, :], np.asarray(centre)[None, :], [radius - TOL])[0, 0])
+    return bool(
+        segments_enter_disks(p[None, :], (p + length * u)[None, :], np.asarray(centre)[None, :], [radius - TOL])[0, 0]
+    )
 
 
 coord = st.floats(-5.0, 5.0, allow_nan=False)

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planner.bintree_plus.avoidance import Avoidance
 from planner.bintree_plus import disks as disks_module
+from planner.bintree_plus.avoidance import Avoidance
 from planner.bintree_plus.disks import DiskArrays, DiskSet
 from planner.bintree_plus.polygons import PolygonCache, Polygons
 from planner.bintree_plus.search import SearchFailure, TreeSearch
