@@ -106,3 +106,60 @@ def pieces_clearance(pieces, centres, radii) -> Clearance:
         if gaps[disk] < best.value:
             best = Clearance(float(gaps[disk]), disk, index)
     return Clearance(best.value, best.disk, best.element, slack)
+
+
+@dataclass(frozen=True)
+class Entry:
+    """Where a polyline first enters a planning disk: `point` ``(x, y)`` (metres) on that
+    disk's boundary circle (the segment's first point when it starts inside the disk),
+    `disk` its index and `element` the index of the segment."""
+
+    point: tuple[float, float]
+    disk: int
+    element: int
+
+
+def first_entry(waypoints, centres, radii) -> Entry | None:
+    """The first place, walking the polyline ``(K, 2)`` from its start, where it enters a disk
+    of ``(N, 2)``/``(N,)`` in the sense of `polyline_clearance` (deeper than ``TOL + slack``,
+    a clearance that is not a finite number counting as an entry): the first segment that
+    collides with some disk, and on it the earliest crossing of the boundary circle of the
+    disks it collides with. None exactly when `polyline_clearance` says the path does not
+    collide."""
+    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    if len(radii) == 0 or len(waypoints) == 0:
+        return None
+    if len(waypoints) == 1:
+        waypoints = np.vstack([waypoints, waypoints])
+    slack = _slack(waypoints)
+    local, centres = _local(waypoints, centres, radii)
+    gaps = segments_points_distance(local[:-1], local[1:], centres) - radii[None, :]
+    entered = ~(gaps >= -(TOL + slack))  # NaN enters: fails closed, as `Clearance.collides`
+    hit = np.flatnonzero(entered.any(axis=1))
+    if len(hit) == 0:
+        return None
+    element = int(hit[0])
+    a, d = local[element], local[element + 1] - local[element]
+    best_t, best_disk = math.inf, -1
+    for disk in np.flatnonzero(entered[element]).tolist():
+        t = _entry_parameter(a, d, centres[disk], float(radii[disk]))
+        if t < best_t:
+            best_t, best_disk = t, disk
+    start, end = waypoints[element], waypoints[element + 1]
+    point = start + best_t * (end - start)
+    return Entry((float(point[0]), float(point[1])), int(best_disk), element)
+
+
+def _entry_parameter(a: np.ndarray, d: np.ndarray, centre: np.ndarray, radius: float) -> float:
+    """The smallest t in [0, 1] where ``a + t d`` reaches the circle (`centre`, `radius`):
+    0 when `a` lies inside it; the foot of the perpendicular when rounding leaves the
+    segment just short of the circle."""
+    f = a - centre
+    ff, dd = float(f @ f), float(d @ d)
+    if not ff > radius * radius or dd == 0.0:
+        return 0.0
+    b = float(f @ d)
+    disc = b * b - dd * (ff - radius * radius)
+    t = -b / dd if not disc > 0.0 else (-b - math.sqrt(disc)) / dd
+    return min(max(t, 0.0), 1.0)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from archie_sim.cli._args import positive_int
+
 
 class _ReportConstant:
     """A constant of `archie_sim.report.build`, read only when argparse needs it (for --help,
@@ -64,6 +66,9 @@ def register(subparsers) -> None:
     )
     parser.add_argument("dir", type=Path, metavar="DIR", help="a sweep's output folder")
     add_report_options(parser)
+    parser.add_argument(
+        "--jobs", type=positive_int, default=None, help="processes drawing the pictures (default: number of cores)"
+    )
     parser.set_defaults(func=run)
 
 
@@ -75,7 +80,7 @@ def run(args) -> int:
     options = {} if args.plots is None else {"plots": args.plots}
     if args.single_file:
         options["single_file"] = True
-    write_report(sweep, tree=args.tree, **options)
+    write_report(sweep, tree=args.tree, jobs=args.jobs, **options)
     print(f"report: {sweep.index}", file=sys.stderr)
     if args.single_file:
         print(f"report in one file: {sweep.single_file}", file=sys.stderr)

@@ -13,6 +13,7 @@ lines, and each picture reads its scenario's lines back, draws and lets them go.
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -27,19 +28,29 @@ PLOT_MODES = ("none", "failures", "all", "auto")
 
 
 def write_report(
-    sweep: SweepDir | Path | str, plots: str = "auto", tree: bool = False, stream=None, single_file: bool = False
+    sweep: SweepDir | Path | str,
+    plots: str = "auto",
+    tree: bool = False,
+    stream=None,
+    single_file: bool = False,
+    jobs: int | None = None,
+    progress_stream=None,
 ) -> list:
-    """Write the report into the sweep folder, print the summary table and return it; with
-    `single_file`, also report.html, the whole report in one file with its pictures embedded."""
+    """Write the report into the sweep folder, print the summary table on `stream` and return
+    it; with `single_file`, also report.html, the whole report in one file with its pictures
+    embedded. The pictures are drawn by `jobs` worker processes (default: the number of
+    cores; 1: in this process), with their progress on `progress_stream` (default stderr)."""
     from archie_sim.report import plots as report_plots
+    from archie_sim.report.drawing import draw_all
     from archie_sim.report.html import write_site
     from archie_sim.report.scenario_plot import (
         TREE_MAX_NODES,
         TREE_NOTE,
-        draw_scenario,
         legend_text,
         needs_attention,
         planner_colours,
+        save_picture,
+        scenario_picture,
     )
 
     if not isinstance(sweep, SweepDir):
@@ -69,53 +80,74 @@ def write_report(
     sweep.plots.mkdir(parents=True, exist_ok=True)
 
     margins = index.margins
-    summary_plots = []
+    summary_plots: list = []
+    summary_tasks: list = []
     if rows:
-        summary_plots = [
+        for title, file, function, args in (
             (
                 "Ratio to the optimum per scenario and planner",
-                report_plots.plot_ratio(sweep.plots / "summary-ratio.png", rows, planners, colours),
+                "summary-ratio.png",
+                report_plots.plot_ratio,
+                (rows, planners, colours),
             ),
             (
                 "Planning time against number of obstacles (log-log)",
-                report_plots.plot_time(sweep.plots / "summary-time.png", rows, planners, colours),
+                "summary-time.png",
+                report_plots.plot_time,
+                (rows, planners, colours),
             ),
             (
                 "Physical clearance per planner",
-                report_plots.plot_clearance(sweep.plots / "summary-clearance.png", rows, planners, margins),
+                "summary-clearance.png",
+                report_plots.plot_clearance,
+                (rows, planners, margins),
             ),
             (
                 "Pareto: ratio against planning time per planner config",
-                report_plots.plot_pareto(sweep.plots / "summary-pareto.png", table),
+                "summary-pareto.png",
+                report_plots.plot_pareto,
+                (table,),
             ),
-        ]
+        ):
+            summary_plots.append((title, sweep.plots / file))
+            summary_tasks.append((function, (sweep.plots / file, *args)))
 
     scenario_plots = []
     missing = 0
-    for name in drawn:
-        group = by_scenario[name]
-        artifacts = index.artifacts(name)  # this scenario's lines of paths.jsonl only
-        scenario = artifacts.scenarios.get(name)
-        if scenario is None:
-            missing += 1
-            continue
-        trajectories = {}
-        for row in group:
-            file = sweep.trajectory_file(name, row.planner)
-            if file.exists():
-                trajectories[row.planner] = read_trajectory(file)
-        png = draw_scenario(
-            sweep.scenario_plot(name),
-            scenario,
-            group,
-            artifacts.paths.get(name, {}),
-            artifacts.references.get(name),
-            colours,
-            trajectories,
-            tree=tree,
-        )
-        caption = "; ".join(legend_text(r) for r in group)
-        scenario_plots.append((name, png, caption))
+
+    def picture_tasks():
+        """The drawing tasks, built one at a time as the pool takes them: the summary plots,
+        then one `Picture` per drawn scenario (its lines of paths.jsonl and its trajectories
+        are read here, in this process, and let go once the picture is handed over)."""
+        nonlocal missing
+        yield from summary_tasks
+        for name in drawn:
+            group = by_scenario[name]
+            artifacts = index.artifacts(name)  # this scenario's lines of paths.jsonl only
+            scenario = artifacts.scenarios.get(name)
+            if scenario is None:
+                missing += 1
+                continue
+            trajectories = {}
+            for row in group:
+                file = sweep.trajectory_file(name, row.planner)
+                if file.exists():
+                    trajectories[row.planner] = read_trajectory(file)
+            picture = scenario_picture(
+                scenario,
+                group,
+                artifacts.paths.get(name, {}),
+                artifacts.references.get(name),
+                colours,
+                trajectories,
+                tree=tree,
+            )
+            png = sweep.scenario_plot(name)
+            scenario_plots.append((name, png, "; ".join(legend_text(r) for r in group)))
+            yield save_picture, (picture, png)
+
+    total = len(summary_tasks) + sum(1 for name in drawn if name in index)
+    draw_all(picture_tasks(), total, jobs=jobs or os.cpu_count() or 1, stream=progress_stream)
     note = ""
     if missing:
         note = f"{missing} scenarios have no stored geometry in paths.jsonl and are not drawn."

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from archie_sim.report.scenario_plot import pyplot
+from archie_sim.report.scenario_plot import DPI, pyplot
 from archie_sim.report.summary import PlannerSummary
 from archie_sim.results import RunResult
 
@@ -22,7 +22,7 @@ MAX_SCENARIO_AXIS = 60  # beyond this many scenarios the ratio plot shows sorted
 
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, bbox_inches="tight")
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return path
 
 
@@ -89,8 +89,8 @@ def plot_ratio(path: Path, rows: Sequence[RunResult], planners: Sequence[str], c
                     lw=1.4,
                 )
             ax.set_xlabel("fraction of scenarios (sorted by ratio)")
-        ax.axhline(1.0, color="black", lw=0.6)
-        ax.axhline(fail_y, color="#d32f2f", lw=0.5, ls=":")
+        ax.axhline(1.0, color="black", lw=0.6, label="ratio 1: the optimum")
+        ax.axhline(fail_y, color="#d32f2f", lw=0.5, ls=":", label="failed runs are drawn at this height")
         ax.text(ax.get_xlim()[0], fail_y, " failed", color="#d32f2f", va="bottom", fontsize=8)
         ax.set_ylabel("path length / optimum")
         ax.set_title("Ratio to the optimum (x: failed; red edge: path collides)", fontsize=10)
@@ -159,11 +159,34 @@ def plot_clearance(path: Path, rows: Sequence[RunResult], planners: Sequence[str
         ax.boxplot(data, showfliers=True)
         ax.set_xticks(range(1, len(labels) + 1))
         ax.set_xticklabels(labels, fontsize=8)
-        ax.axhline(0.0, color="#d32f2f", lw=0.8, ls="--")
+        zero = ax.axhline(0.0, color="#d32f2f", lw=0.8, ls="--", label="0 m: touching (below: contact)")
         source = "PyBullet closest points" if simulated else "plan: clearance to planning disk + margin"
         ax.set_ylabel("physical clearance (m)")
         ax.set_title(f"Smallest robot-obstacle distance per run ({source}); below 0: contact", fontsize=10)
         ax.grid(True, axis="y", lw=0.3, alpha=0.5)
+        from matplotlib.lines import Line2D
+
+        ax.legend(
+            handles=[
+                zero,
+                Line2D(
+                    [],
+                    [],
+                    color="black",
+                    lw=1.0,
+                    marker="s",
+                    mfc="none",
+                    ms=7,
+                    ls="-",
+                    label="box: quartiles, orange line: median, whiskers: 1.5 IQR",
+                ),
+                Line2D([], [], ls="none", marker="o", mfc="none", mec="black", ms=5, label="outlier"),
+            ],
+            fontsize=7,
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            frameon=False,
+        )
         return _save(fig, path)
     finally:
         plt.close(fig)
@@ -213,7 +236,8 @@ def plot_pareto(path: Path, table: Sequence[PlannerSummary]) -> Path:
                         xytext=(3, 3),
                         textcoords="offset points",
                     )
-        ax.axhline(fail_y, color="#d32f2f", lw=0.5, ls=":")
+        if any(p[1] == fail_y for points in families.values() for p in points):
+            ax.axhline(fail_y, color="#d32f2f", lw=0.5, ls=":", label="failed (median ratio inf): drawn at this height")
         ax.set_xscale("log")
         ax.set_xlabel("planning time, median over runs (ms)")
         ax.set_ylabel("ratio to optimum, median (failures = inf)")

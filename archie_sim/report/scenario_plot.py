@@ -1,12 +1,26 @@
-"""One picture per scenario: obstacles, planning radii, every planner's path, the optimum,
-executed trajectories, start and goal; the legend gives each planner's ratio or failure.
+"""One picture per scenario: obstacles, planning radii, the map's occupancy image (map
+scenarios), every planner's path, the optimum (and the map's true optimum when stored),
+executed trajectories with the robot's footprint, where a path first enters a planning disk
+and where the robot first touched an obstacle, start and goal; the legend gives each planner's
+ratio or failure and explains every line and marker. One picture per map shows all of its
+queries (`map_picture`, `render_map`).
 
-matplotlib is imported inside the functions (Agg backend), never at module import.
+Drawing is split in two: `scenario_picture` gathers everything a picture shows as plain data
+(a `Picture`: numbers, arrays, strings; cheap, in the report's process), and `save_picture`
+draws it (matplotlib, Agg backend), so whole pictures can be drawn in worker processes
+(`archie_sim.report.drawing`). Every drawn artist that stands for a fact carries a `gid`
+(``path:<planner>``, ``entry:<planner>``, ``contact:<planner>``, ``footprint:<planner>``,
+``trajectory:<planner>``, ``optimum``, ``true-optimum``, ``map-image``, ``obstacles``,
+``disks``) so that the figure can be checked artist by artist.
+
+Units: metres; matplotlib is imported inside the functions, never at module import.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +32,25 @@ from planner.problem import PlanStatus
 
 OPTIMAL_LABEL = "optimal"
 TREE_MAX_NODES = 5000  # the drawn tree is grown to at most this many nodes
+DPI = 150
+AXES_WIDTH_IN = 5.0  # the map's axes box (inches) before the legend; its height follows the data
+MIN_AXES_HEIGHT_IN = 3.2  # flat maps get at least this much height (the box then shows more y)
+MAX_AXES_HEIGHT_IN = 6.5
+FOOTPRINT_FRACTIONS = (0.25, 0.5, 0.75, 1.0)  # of the executed path's duration: footprints drawn
+CONTACT_COLOUR = "#d50000"
+OPTIMUM_WIDTH = 7.0
+TRUE_OPTIMUM_WIDTH = 10.0
+PATH_WIDTHS = (3.4, 1.0)  # first planner's line width, last planner's: thin lines lie on thick ones
+PATH_STYLES = (
+    "-",
+    (0, (6, 2)),
+    (0, (4, 1.5, 1, 1.5)),
+    (0, (8, 2, 1, 2, 1, 2)),
+    (0, (10, 3)),
+    (0, (3, 1, 1, 1, 1, 1)),
+)
+TRAJECTORY_STYLE = (0, (1, 1.5))  # dotted: no planner path uses it
+MAP_COLOURS = {0: (1.0, 1.0, 1.0), 1: (0.19, 0.19, 0.19), 2: (0.63, 0.63, 0.63)}  # free, occupied, unknown
 
 
 def pyplot():
@@ -81,6 +114,587 @@ def tree_edges(scenario: Scenario, max_nodes: int = TREE_MAX_NODES) -> tuple[lis
     return edges, growth.status is PlanStatus.LIMIT
 
 
+# ---------------------------------------------------------------------------------------------
+# What a picture shows, as plain data
+
+
+@dataclass(frozen=True)
+class Line:
+    """A polyline ``(K, 2)`` (metres) and its legend text."""
+
+    points: np.ndarray
+    label: str
+
+
+@dataclass(frozen=True)
+class PlannerLayer:
+    """One planner's part of a scenario picture.
+
+    `points`: its waypoints ``(K, 2)`` (None when it found no path); `width` (points) and
+    `style` (a matplotlib dash pattern) and `rank` (drawing order: higher is drawn later, on
+    top) keep coinciding paths visible; `entry`: where the path first enters a planning disk
+    (`planner.check.first_entry`), or None; `trajectory`: the executed base path ``(T, 2)`` or
+    None; `footprints`: base positions ``(F, 2)`` where the footprint circle is drawn;
+    `contact`: ``(x, y, t)`` of the base at the simulation's first contact (t in simulated
+    seconds), or None."""
+
+    planner: str
+    label: str
+    colour: str
+    width: float
+    style: object
+    rank: int
+    points: np.ndarray | None = None
+    entry: tuple[float, float] | None = None
+    trajectory: np.ndarray | None = None
+    footprints: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    contact: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class MapImage:
+    """A map scenario's ROS map: the `path` of its YAML file (read again, once per process,
+    by the drawing) and how unknown cells count."""
+
+    path: str
+    unknown: str = "occupied"
+
+
+@dataclass(frozen=True)
+class Picture:
+    """Everything one scenario picture shows (see the module docstring)."""
+
+    name: str
+    title: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    obstacles: np.ndarray  # (N, 3): x, y, physical radius r
+    inflation: float  # planning radius R = r + inflation
+    footprint_radius: float  # the simulated robot's footprint (m)
+    planners: tuple[PlannerLayer, ...] = ()
+    optimum: Line | None = None  # the optimum on the circles (None: not stored)
+    optimum_note: str = ""  # legend text when the optimum has no path (e.g. "optimum: no_path")
+    true_optimum: Line | None = None  # the map's own optimum, when stored
+    true_optimum_note: str = ""
+    map: MapImage | None = None
+    tree_of: Scenario | None = None  # regrow bintree's tree on this scenario and draw it
+
+
+def path_styles(planners: Sequence[str]) -> dict[str, tuple[float, object, int]]:
+    """(line width in points, dash pattern, drawing rank) per planner label, in the order
+    given: widths fall from the first planner to the last and the later ones are drawn on top,
+    so paths that coincide stay visible as thin lines on thick ones."""
+    n = len(planners)
+    wide, thin = PATH_WIDTHS
+    styles = {}
+    for k, label in enumerate(planners):
+        width = wide - (wide - thin) * (k / (n - 1) if n > 1 else 0.0)
+        styles[label] = (round(width, 3), PATH_STYLES[k % len(PATH_STYLES)], k)
+    return styles
+
+
+def footprint_points(trajectory: np.ndarray, fractions=FOOTPRINT_FRACTIONS) -> np.ndarray:
+    """Base positions ``(F, 2)`` of `trajectory` (rows t, x, y, ...) at the given fractions of
+    its duration (the sample at or after each time)."""
+    trajectory = np.asarray(trajectory, dtype=float)
+    if len(trajectory) == 0:
+        return np.zeros((0, 2))
+    t = trajectory[:, 0]
+    times = t[0] + (t[-1] - t[0]) * np.asarray(fractions, dtype=float)
+    rows = np.minimum(np.searchsorted(t, times - 1e-9), len(t) - 1)
+    return trajectory[np.unique(rows), 1:3].copy()
+
+
+def contact_pose(trajectory: np.ndarray, t_contact: float | None) -> tuple[float, float, float] | None:
+    """``(x, y, t)`` of the base at simulated time `t_contact`: the stored sample at that time
+    (the sweep keeps it, `archie_sim.sweep.folder.write_trajectory`), else interpolated
+    between the samples around it (trajectories written before it was kept)."""
+    if t_contact is None or trajectory is None or len(trajectory) == 0 or not math.isfinite(t_contact):
+        return None
+    t = trajectory[:, 0]
+    k = int(np.argmin(np.abs(t - t_contact)))
+    if abs(t[k] - t_contact) <= 1e-4:
+        return (float(trajectory[k, 1]), float(trajectory[k, 2]), float(t_contact))
+    x = float(np.interp(t_contact, t, trajectory[:, 1]))
+    y = float(np.interp(t_contact, t, trajectory[:, 2]))
+    return (x, y, float(t_contact))
+
+
+def _reference_line(reference: dict | None, key: str | None, name: str) -> tuple[Line | None, str]:
+    """The optimum (``key`` None: the reference record itself) or the true optimum
+    (``reference[key]``) as a `Line`, or a legend note when it has no path."""
+    if not reference:
+        return None, ""
+    record = reference if key is None else reference.get(key)
+    if not isinstance(record, dict):
+        return None, ""
+    status = record.get("status", "?")
+    points = record.get("waypoints") or []
+    length = record.get("length")
+    if status == PlanStatus.SOLVED and len(points) >= 2 and isinstance(length, (int, float)):
+        text = f"{name}: {length:.3f} m"
+        if key is not None:
+            bracket = record.get("bracket")
+            if record.get("exact") is False and isinstance(bracket, (list, tuple)) and len(bracket) == 2:
+                text += f" (bracket {bracket[0]:.4f}-{bracket[1]:.4f} m)"
+            elif record.get("exact"):
+                text += " (exact)"
+        return Line(np.asarray(points, dtype=float).reshape(-1, 2), text), ""
+    return None, f"{name}: {status}"
+
+
+def scenario_picture(
+    scenario: Scenario,
+    rows: Sequence[RunResult],
+    paths: dict[str, list],
+    reference: dict | None,
+    colours: dict[str, str],
+    trajectories: dict[str, np.ndarray] | None = None,
+    tree: bool = False,
+) -> Picture:
+    """The `Picture` of one scenario from a sweep's stored data: its `rows` of results.csv,
+    each planner's waypoints (`paths`), the reference record of paths.jsonl (optimum, and
+    ``true_optimum`` on map scenarios when stored), the planners' fixed `colours` (their order
+    sets widths and drawing order, `path_styles`) and the executed `trajectories` ``(T, 4)``."""
+    from archie_sim.sim.robot import physical_footprint_radius
+    from planner.check import first_entry
+
+    styles = path_styles(list(dict.fromkeys(list(colours) + [r.planner for r in rows])))
+    world = scenario.world()
+    layers = []
+    for row in rows:
+        width, style, rank = styles[row.planner]
+        points = paths.get(row.planner) or []
+        pts = np.asarray(points, dtype=float).reshape(-1, 2) if len(points) >= 2 else None
+        entry = None
+        if pts is not None and row.solved:
+            found = first_entry(pts, world.centres, world.radii)
+            if found is not None and all(math.isfinite(v) for v in found.point):
+                entry = found.point
+        trajectory = (trajectories or {}).get(row.planner)
+        walked, feet, contact = None, np.zeros((0, 2)), None
+        if trajectory is not None and len(trajectory):
+            trajectory = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+            walked = trajectory[:, 1:3].copy()
+            feet = footprint_points(trajectory)
+            if row.sim_touched:
+                contact = contact_pose(trajectory, row.sim_first_contact_s)
+        layers.append(
+            PlannerLayer(
+                planner=row.planner,
+                label=legend_text(row),
+                colour=colours.get(row.planner, "#333333"),
+                width=width,
+                style=style,
+                rank=rank,
+                points=pts,
+                entry=entry,
+                trajectory=walked,
+                footprints=feet,
+                contact=contact,
+            )
+        )
+    layers.sort(key=lambda layer: layer.rank)
+    optimum, optimum_note = _reference_line(reference, None, "optimum on the circles")
+    true_optimum, true_note = _reference_line(reference, "true_optimum", "true optimum (map)")
+    map_image = None
+    title = f"{scenario.name}: {scenario.n_obstacles} obstacles"
+    if scenario.map is not None:
+        map_image = MapImage(path=str(scenario.map.path), unknown=scenario.map.unknown)
+        title += f" on map {Path(scenario.map.path).stem}"
+    draws_tree = tree and any(row.planner.split(":")[0] == "bintree" for row in rows)
+    return Picture(
+        name=scenario.name,
+        title=title,
+        start=tuple(scenario.start),
+        goal=tuple(scenario.goal),
+        obstacles=np.asarray(scenario.obstacles, dtype=float).reshape(-1, 3),
+        inflation=scenario.inflation,
+        footprint_radius=physical_footprint_radius(scenario.hip_length),
+        planners=tuple(layers),
+        optimum=optimum,
+        optimum_note=optimum_note,
+        true_optimum=true_optimum,
+        true_optimum_note=true_note,
+        map=map_image,
+        tree_of=scenario if draws_tree else None,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Drawing
+
+
+def _bounds(picture: Picture, grid_extent) -> tuple[float, float, float, float]:
+    """(xmin, ymin, xmax, ymax) of what the picture shows, metres."""
+    xs = [picture.start[0], picture.goal[0]]
+    ys = [picture.start[1], picture.goal[1]]
+    if len(picture.obstacles):
+        reach = picture.obstacles[:, 2] + picture.inflation
+        xs += [float((picture.obstacles[:, 0] - reach).min()), float((picture.obstacles[:, 0] + reach).max())]
+        ys += [float((picture.obstacles[:, 1] - reach).min()), float((picture.obstacles[:, 1] + reach).max())]
+    for layer in picture.planners:
+        for pts in (layer.points, layer.trajectory):
+            if pts is not None and len(pts):
+                finite = pts[np.all(np.isfinite(pts), axis=1)]
+                if len(finite):
+                    xs += [float(finite[:, 0].min()), float(finite[:, 0].max())]
+                    ys += [float(finite[:, 1].min()), float(finite[:, 1].max())]
+    if grid_extent is not None:
+        xs += [grid_extent[0], grid_extent[2]]
+        ys += [grid_extent[1], grid_extent[3]]
+    xmin, xmax, ymin, ymax = min(xs), max(xs), min(ys), max(ys)
+    pad = 0.04 * max(xmax - xmin, ymax - ymin, 1e-6) + picture.footprint_radius
+    return xmin - pad, ymin - pad, xmax + pad, ymax + pad
+
+
+def axes_size(width_m: float, height_m: float) -> tuple[float, float]:
+    """The axes box (inches) for data of `width_m` x `height_m`: `AXES_WIDTH_IN` wide and as
+    tall as the data's aspect asks, within [`MIN_AXES_HEIGHT_IN`, `MAX_AXES_HEIGHT_IN`] (tall
+    data narrow the box instead, down to the minimum). With equal aspect the data limits then
+    grow to fill the box, so a flat map is never a thin strip."""
+    aspect = height_m / width_m if width_m > 0 else 1.0
+    width, height = AXES_WIDTH_IN, AXES_WIDTH_IN * aspect
+    if height > MAX_AXES_HEIGHT_IN:
+        height = MAX_AXES_HEIGHT_IN
+        width = max(MIN_AXES_HEIGHT_IN, MAX_AXES_HEIGHT_IN / aspect)
+    return width, max(height, MIN_AXES_HEIGHT_IN)
+
+
+MARGINS_IN = (0.65, 0.5, 0.35, 0.15)  # left (tick labels), bottom (x label), top (title), right
+
+
+def _figure(plt, box_w: float, box_h: float):
+    """A figure holding one axes box of `box_w` x `box_h` inches and its margins (the
+    legend's room is added by `_fit_legend` once the legend exists)."""
+    left, bottom, top, right = MARGINS_IN
+    fw, fh = left + box_w + right, bottom + box_h + top
+    fig = plt.figure(figsize=(fw, fh), dpi=DPI)
+    ax = fig.add_axes((left / fw, bottom / fh, box_w / fw, box_h / fh))
+    return fig, ax
+
+
+def _fit_legend(fig, ax, legend, box_w: float, box_h: float) -> None:
+    """Widen the figure by the legend's measured width (and heighten it when the legend is
+    taller than the box), keeping the axes box's size, so that nothing is cut off without
+    ``bbox_inches='tight'`` (which would draw every picture twice)."""
+    left, bottom, top, right = MARGINS_IN
+    box = legend.get_window_extent(fig.canvas.get_renderer())
+    legend_w, legend_h = box.width / fig.dpi, box.height / fig.dpi
+    fw = left + box_w + 0.02 * box_w + legend_w + right
+    fh = max(bottom + box_h + top, top + legend_h + 0.1)
+    fig.set_size_inches(fw, fh)
+    ax.set_position((left / fw, (fh - top - box_h) / fh, box_w / fw, box_h / fh))
+
+
+def fill_box(bounds, box_w: float, box_h: float) -> tuple[float, float, float, float]:
+    """`bounds` (xmin, ymin, xmax, ymax) grown about their centre along x or y until their
+    aspect is the box's (`box_w` x `box_h`), so equal-aspect data fill the box exactly."""
+    xmin, ymin, xmax, ymax = bounds
+    w, h = xmax - xmin, ymax - ymin
+    if h * box_w < w * box_h:
+        grow = (w * box_h / box_w - h) / 2
+        ymin, ymax = ymin - grow, ymax + grow
+    else:
+        grow = (h * box_w / box_h - w) / 2
+        xmin, xmax = xmin - grow, xmax + grow
+    return xmin, ymin, xmax, ymax
+
+
+def map_rgb(occupancy: np.ndarray, unknown: str = "occupied") -> np.ndarray:
+    """``(H, W, 3)`` float image of a `RosMap.occupancy` array: free white, occupied dark
+    grey, unknown mid grey (drawn as such even where it counts as occupied; as free with
+    ``unknown='free'``)."""
+    lut = np.array([MAP_COLOURS[0], MAP_COLOURS[1], MAP_COLOURS[2]], dtype=float)
+    if unknown == "free":
+        lut[2] = (0.85, 0.85, 0.85)
+    return lut[np.minimum(np.asarray(occupancy), 2)]
+
+
+def load_map(image: MapImage | None):
+    """The `RosMap` of `image` (read once per process), or None when there is none or it
+    cannot be read any more (the rest of the picture is still drawn)."""
+    from archie_sim.errors import ScenarioError
+    from archie_sim.scenario.map_ref import cached_map
+
+    if image is None:
+        return None
+    try:
+        return cached_map(image.path)
+    except (ScenarioError, OSError):
+        return None
+
+
+def _draw_map(ax, grid, unknown: str) -> None:
+    """The occupancy image under everything (zorder 0), placed by the map's origin and resolution."""
+    xmin, ymin, xmax, ymax = grid.extent
+    ax.imshow(
+        map_rgb(grid.occupancy, unknown),
+        extent=(xmin, xmax, ymin, ymax),
+        origin="upper",
+        interpolation="nearest",
+        zorder=0,
+        gid="map-image",
+    )
+
+
+def _circles(ax, obstacles: np.ndarray, inflation: float, *, light: bool = False) -> None:
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Circle
+
+    if not len(obstacles):
+        return
+    physical = PatchCollection(
+        [Circle((x, y), r) for x, y, r in obstacles],
+        facecolor="#9e9e9e",
+        edgecolor="#616161",
+        linewidths=0.6,
+        alpha=0.55 if light else 1.0,
+        zorder=1,
+    )
+    physical.set_gid("obstacles")
+    ax.add_collection(physical)
+    disks = PatchCollection(
+        [Circle((x, y), r + inflation) for x, y, r in obstacles],
+        facecolor="none",
+        edgecolor="#616161",
+        linewidths=0.6,
+        linestyle="--",
+        zorder=1,
+    )
+    disks.set_gid("disks")
+    ax.add_collection(disks)
+
+
+def render(picture: Picture):
+    """The matplotlib figure of `picture` (the caller closes it: `save_picture` does)."""
+    plt = pyplot()
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, Patch
+
+    grid = load_map(picture.map)
+    grid_extent = grid.extent if grid is not None else None
+    handles: list = []
+    fig = None
+    try:
+        xmin, ymin, xmax, ymax = _bounds(picture, grid_extent)
+        box_w, box_h = axes_size(xmax - xmin, ymax - ymin)
+        xmin, ymin, xmax, ymax = fill_box((xmin, ymin, xmax, ymax), box_w, box_h)
+        fig, ax = _figure(plt, box_w, box_h)
+        if grid is not None:
+            _draw_map(ax, grid, picture.map.unknown)
+            handles += [
+                Patch(facecolor=MAP_COLOURS[1], label="occupied (map)"),
+                Patch(facecolor=MAP_COLOURS[2], label="unknown (map)"),
+            ]
+        _circles(ax, picture.obstacles, picture.inflation, light=picture.map is not None)
+        if len(picture.obstacles):
+            handles += [
+                Patch(facecolor="#9e9e9e", edgecolor="#616161", label="obstacle (physical radius r)"),
+                Patch(
+                    facecolor="none",
+                    edgecolor="#616161",
+                    ls="--",
+                    label=f"planning disk (r + hip/2 + margin = r + {picture.inflation:.3g} m)",
+                ),
+            ]
+        if picture.tree_of is not None:
+            edges, cut = tree_edges(picture.tree_of)
+            if edges:
+                ax.add_collection(LineCollection(edges, colors="#c8c8c8", linewidths=0.6, zorder=2, gid="tree"))
+                ends = np.array([b for _, b in edges])
+                (dots,) = ax.plot(
+                    ends[:, 0],
+                    ends[:, 1],
+                    ".",
+                    color="#b0b0b0",
+                    ms=3,
+                    zorder=2,
+                    label=f"{TREE_NOTE} ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})",
+                )
+                handles.append(dots)
+        if picture.true_optimum is not None:
+            pts = picture.true_optimum.points
+            (line,) = ax.plot(
+                pts[:, 0],
+                pts[:, 1],
+                color="#ffb300",
+                lw=TRUE_OPTIMUM_WIDTH,
+                alpha=0.5,
+                solid_capstyle="round",
+                zorder=2.8,
+                gid="true-optimum",
+                label=picture.true_optimum.label,
+            )
+            handles.append(line)
+        elif picture.true_optimum_note:
+            handles.append(
+                Line2D([], [], color="#ffb300", lw=TRUE_OPTIMUM_WIDTH, alpha=0.5, label=picture.true_optimum_note)
+            )
+        if picture.optimum is not None:
+            pts = picture.optimum.points
+            (line,) = ax.plot(
+                pts[:, 0],
+                pts[:, 1],
+                color="black",
+                lw=OPTIMUM_WIDTH,
+                alpha=0.22,
+                solid_capstyle="round",
+                zorder=3,
+                gid="optimum",
+                label=picture.optimum.label + " (wide grey)",
+            )
+            handles.append(line)
+        elif picture.optimum_note:
+            handles.append(Line2D([], [], color="black", lw=OPTIMUM_WIDTH, alpha=0.22, label=picture.optimum_note))
+        entries = contacts = footprints = walked = False
+        for layer in picture.planners:
+            z = 4 + 0.01 * layer.rank
+            if layer.points is not None:
+                pts = layer.points
+                (line,) = ax.plot(
+                    pts[:, 0],
+                    pts[:, 1],
+                    color=layer.colour,
+                    lw=layer.width,
+                    ls=layer.style,
+                    zorder=z,
+                    gid=f"path:{layer.planner}",
+                    label=layer.label,
+                )
+                if len(pts) > 2:
+                    ax.plot(pts[1:-1, 0], pts[1:-1, 1], "o", color=layer.colour, ms=2.5, zorder=z)
+                handles.append(line)
+            else:
+                handles.append(Line2D([], [], ls="none", marker="x", color=layer.colour, label=layer.label))
+            if layer.trajectory is not None:
+                ax.plot(
+                    layer.trajectory[:, 0],
+                    layer.trajectory[:, 1],
+                    color=layer.colour,
+                    lw=1.0,
+                    ls=TRAJECTORY_STYLE,
+                    zorder=6,
+                    gid=f"trajectory:{layer.planner}",
+                )
+                walked = True
+            if len(layer.footprints):
+                feet = PatchCollection(
+                    [Circle((x, y), picture.footprint_radius) for x, y in layer.footprints],
+                    facecolor="none",
+                    edgecolor=layer.colour,
+                    linewidths=0.8,
+                    alpha=0.8,
+                    zorder=6,
+                )
+                feet.set_gid(f"footprint:{layer.planner}")
+                ax.add_collection(feet)
+                footprints = True
+            if layer.contact is not None:
+                x, y, _ = layer.contact
+                ax.add_patch(
+                    Circle(
+                        (x, y),
+                        picture.footprint_radius,
+                        facecolor=CONTACT_COLOUR,
+                        alpha=0.35,
+                        edgecolor=CONTACT_COLOUR,
+                        lw=1.8,
+                        zorder=9,
+                        gid=f"contact:{layer.planner}",
+                    )
+                )
+                ax.plot([x], [y], "+", color=CONTACT_COLOUR, ms=8, mew=1.6, zorder=9)
+                contacts = True
+            if layer.entry is not None:
+                ax.plot(
+                    [layer.entry[0]],
+                    [layer.entry[1]],
+                    "X",
+                    color=layer.colour,
+                    mec="black",
+                    mew=0.8,
+                    ms=9,
+                    zorder=9.5,
+                    gid=f"entry:{layer.planner}",
+                )
+                entries = True
+        if walked:
+            handles.append(
+                Line2D([], [], color="#333333", lw=1.0, ls=TRAJECTORY_STYLE, label="executed trajectory (sim), dotted")
+            )
+        if footprints:
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    ls="none",
+                    marker="o",
+                    mfc="none",
+                    mec="#333333",
+                    ms=8,
+                    label=f"robot footprint (radius {picture.footprint_radius:.3g} m) along it",
+                )
+            )
+        if contacts:
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    ls="none",
+                    marker="o",
+                    mfc=CONTACT_COLOUR,
+                    mec=CONTACT_COLOUR,
+                    alpha=0.6,
+                    ms=9,
+                    label="robot at its first contact (sim)",
+                )
+            )
+        if entries:
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    ls="none",
+                    marker="X",
+                    mfc="#bdbdbd",
+                    mec="black",
+                    ms=9,
+                    label="path first enters a planning disk",
+                )
+            )
+        handles.append(ax.plot(*picture.start, "o", color="#2e7d32", ms=9, zorder=10, label="start")[0])
+        handles.append(ax.plot(*picture.goal, "*", color="#c62828", ms=13, zorder=10, label="goal")[0])
+        ax.set_xlim(xmin, xmax)
+        ax.set_ylim(ymin, ymax)
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(True, lw=0.3, alpha=0.5)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(picture.title, fontsize=9)
+        legend = ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
+        _fit_legend(fig, ax, legend, box_w, box_h)
+        return fig
+    except BaseException:
+        if fig is not None:
+            plt.close(fig)
+        raise
+
+
+def save_picture(picture: Picture, path: Path) -> Path:
+    """Draw `picture` into the PNG `path` (`DPI` dots per inch) and return `path`."""
+    plt = pyplot()
+    fig = render(picture)
+    try:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return path
+
+
 def draw_scenario(
     path: Path,
     scenario: Scenario,
@@ -91,78 +705,8 @@ def draw_scenario(
     trajectories: dict[str, np.ndarray] | None = None,
     tree: bool = False,
 ) -> Path:
-    """Write the scenario's PNG to `path` and return it."""
-    plt = pyplot()
-    from matplotlib.patches import Circle
-
-    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=100)
-    try:
-        inflation = scenario.inflation
-        for x, y, r in scenario.obstacles:
-            ax.add_patch(Circle((x, y), r, facecolor="#9e9e9e", edgecolor="#616161", lw=0.8, zorder=1))
-            ax.add_patch(Circle((x, y), r + inflation, fill=False, edgecolor="#616161", lw=0.7, ls="--", zorder=1))
-        if tree and any(row.planner.split(":")[0] == "bintree" for row in rows):
-            from matplotlib.collections import LineCollection
-
-            edges, cut = tree_edges(scenario)
-            if edges:
-                ax.add_collection(LineCollection(edges, colors="#c8c8c8", linewidths=0.6, zorder=2))
-                ends = np.array([b for _, b in edges])
-                ax.plot(
-                    ends[:, 0],
-                    ends[:, 1],
-                    ".",
-                    color="#b0b0b0",
-                    ms=3,
-                    zorder=2,
-                    label=f"{TREE_NOTE} ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})",
-                )
-        if reference and reference.get("waypoints") and reference.get("status") == PlanStatus.SOLVED:
-            ref = np.asarray(reference["waypoints"], dtype=float)
-            ax.plot(
-                ref[:, 0],
-                ref[:, 1],
-                color="black",
-                lw=2.6,
-                alpha=0.45,
-                zorder=3,
-                label=f"optimum: {reference['length']:.3f} m",
-            )
-        elif reference:
-            ax.plot([], [], color="black", lw=2.6, alpha=0.45, label=f"optimum: {reference.get('status', '?')}")
-        for row in rows:
-            colour = colours.get(row.planner, "#333333")
-            points = paths.get(row.planner) or []
-            label = legend_text(row)
-            if row.planner == OPTIMAL_LABEL and reference and reference.get("status") == PlanStatus.SOLVED:
-                ax.plot([], [], color=colour, lw=1.4, label=label)  # drawn as the optimum
-            elif len(points) >= 2:
-                pts = np.asarray(points, dtype=float)
-                ax.plot(pts[:, 0], pts[:, 1], "-", color=colour, lw=1.4, zorder=4, label=label)
-                ax.plot(pts[1:-1, 0], pts[1:-1, 1], "o", color=colour, ms=3, zorder=4)
-            else:
-                ax.plot([], [], ls="none", marker="x", color=colour, label=label)
-            trajectory = (trajectories or {}).get(row.planner)
-            if trajectory is not None and len(trajectory):
-                ax.plot(trajectory[:, 1], trajectory[:, 2], ":", color=colour, lw=1.2, zorder=5)
-        if trajectories:
-            ax.plot([], [], ":", color="#333333", lw=1.2, label="executed trajectory (sim)")
-        ax.plot(*scenario.start, "o", color="#2e7d32", ms=9, zorder=6, label="start")
-        ax.plot(*scenario.goal, "*", color="#c62828", ms=13, zorder=6, label="goal")
-        ax.set_aspect("equal")
-        ax.autoscale_view()
-        ax.grid(True, lw=0.3, alpha=0.5)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title(
-            f"{scenario.name}: {scenario.n_obstacles} obstacles (filled: physical, dashed: planning radius)", fontsize=9
-        )
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, bbox_inches="tight")
-    finally:
-        plt.close(fig)
-    return path
+    """Write the scenario's PNG to `path` and return it (`scenario_picture` then `save_picture`)."""
+    return save_picture(scenario_picture(scenario, rows, paths, reference, colours, trajectories, tree), path)
 
 
 def needs_attention(rows: Sequence[RunResult]) -> bool:

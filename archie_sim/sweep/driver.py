@@ -250,7 +250,11 @@ def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
             }
         )
         if run.trajectory is not None and len(run.trajectory):
-            write_trajectory(sweep.trajectory_file(output.scenario, run.result.planner), run.trajectory)
+            write_trajectory(
+                sweep.trajectory_file(output.scenario, run.result.planner),
+                run.trajectory,
+                keep_times=(run.result.sim_first_contact_s,),  # the report marks the contact there
+            )
     append_jsonl(sweep.paths, records)
 
 
@@ -385,5 +389,5 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         extra = {} if options.plots is None else {"plots": options.plots}
         if options.single_file:
             extra["single_file"] = True
-        report(sweep, tree=options.tree, **extra)
+        report(sweep, tree=options.tree, jobs=options.jobs, **extra)
     return SweepOutcome(sweep, rows, ran, skipped, time.perf_counter() - began)

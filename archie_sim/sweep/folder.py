@@ -211,8 +211,9 @@ def copy_clean_jsonl(path: Path) -> None:
 TRAJECTORY_DT = 0.02  # seconds between stored trajectory samples (the first and last are kept)
 
 
-def decimate(trajectory, min_dt: float = TRAJECTORY_DT) -> np.ndarray:
-    """Keep samples at least `min_dt` seconds apart (by the t column), plus the last one."""
+def decimate(trajectory, min_dt: float = TRAJECTORY_DT, keep_times=()) -> np.ndarray:
+    """Keep samples at least `min_dt` seconds apart (by the t column), plus the last one and
+    the samples at the times of `keep_times` (seconds; e.g. the first contact's tick)."""
     array = np.asarray(trajectory, dtype=float).reshape(-1, 4)
     if len(array) <= 2 or min_dt <= 0:
         return array
@@ -222,14 +223,19 @@ def decimate(trajectory, min_dt: float = TRAJECTORY_DT) -> np.ndarray:
             keep.append(i)
     if keep[-1] != len(array) - 1:
         keep.append(len(array) - 1)
+    wanted = [t for t in keep_times if t is not None]
+    if wanted:
+        rows = np.searchsorted(array[:, 0], np.asarray(wanted, dtype=float) - 1e-9)
+        keep = sorted(set(keep) | {int(r) for r in rows if r < len(array)})
     return array[keep]
 
 
-def write_trajectory(path: Path, trajectory, min_dt: float = TRAJECTORY_DT) -> None:
+def write_trajectory(path: Path, trajectory, min_dt: float = TRAJECTORY_DT, keep_times=()) -> None:
     """A (T, 4) array of t (s), x, y (m), yaw (rad) as CSV with a header, thinned to one
-    sample per `min_dt` seconds (every sample when `min_dt` is 0)."""
+    sample per `min_dt` seconds (every sample when `min_dt` is 0) but keeping the samples at
+    `keep_times` (seconds): the sweep keeps the first contact's pose this way."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    array = decimate(trajectory, min_dt)
+    array = decimate(trajectory, min_dt, keep_times)
     np.savetxt(path, array, fmt="%.5f", delimiter=",", header="t,x,y,yaw", comments="")
 
 
