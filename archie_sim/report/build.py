@@ -17,11 +17,14 @@ import os
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from archie_sim.errors import ResultsError
+from archie_sim.names import safe_name
 from archie_sim.report.summary import format_table, summarize, write_summary_csv
 from archie_sim.results import read_results
 from archie_sim.sweep import provenance
-from archie_sim.sweep.folder import ArtifactIndex, SweepDir, read_trajectory
+from archie_sim.sweep.folder import ArtifactIndex, SweepDir, map_plot_files, read_trajectory
 
 AUTO_ALL_LIMIT = 200  # --plots auto: every scenario up to this many, else failures only
 PLOT_MODES = ("none", "failures", "all", "auto")
@@ -46,9 +49,13 @@ def write_report(
     from archie_sim.report.scenario_plot import (
         TREE_MAX_NODES,
         TREE_NOTE,
+        MapImage,
+        MapPicture,
         legend_text,
         needs_attention,
         planner_colours,
+        query_layer,
+        save_map_picture,
         save_picture,
         scenario_picture,
     )
@@ -146,7 +153,36 @@ def write_report(
             scenario_plots.append((name, png, "; ".join(legend_text(r) for r in group)))
             yield save_picture, (picture, png)
 
-    total = len(summary_tasks) + sum(1 for name in drawn if name in index)
+        for file, names in map_groups.items():
+            queries, first = [], None
+            for name in names:
+                artifacts = index.artifacts(name)
+                scenario = artifacts.scenarios.get(name)
+                if scenario is None:
+                    continue
+                first = first or scenario
+                queries.append(query_layer(scenario, by_scenario[name], artifacts.references.get(name)))
+            if first is None:
+                continue
+            picture = MapPicture(
+                name=Path(file).stem,
+                map=MapImage(path=file, unknown=first.map.unknown if first.map else "occupied"),
+                obstacles=np.asarray(first.obstacles, dtype=float).reshape(-1, 3),
+                inflation=first.inflation,
+                queries=tuple(queries),
+            )
+            yield save_map_picture, (picture, sweep.plots / map_files[file])
+
+    # One picture per map: every query of each map named by the sweep's map scenarios.
+    map_groups: dict[str, list[str]] = {}
+    for name, file in index.maps.items():
+        if name in by_scenario:
+            map_groups.setdefault(file, []).append(name)
+    map_files = map_plot_files({file: safe_name(Path(file).stem) for file in map_groups})
+    for file, names in map_groups.items():
+        title = f"Map {Path(file).stem}: its {len(names)} queries"
+        summary_plots.append((title, sweep.plots / map_files[file]))
+    total = len(summary_tasks) + sum(1 for name in drawn if name in index) + len(map_groups)
     draw_all(picture_tasks(), total, jobs=jobs or os.cpu_count() or 1, stream=progress_stream)
     note = ""
     if missing:

@@ -325,11 +325,25 @@ def scenario_picture(
 # Drawing
 
 
+def known_extent(grid) -> tuple[float, float, float, float]:
+    """(xmin, ymin, xmax, ymax), metres, of the cells of a `RosMap` that are not unknown (the
+    whole image when all are unknown): what a map picture frames."""
+    known = grid.occupancy != 2
+    rows, cols = np.flatnonzero(known.any(axis=1)), np.flatnonzero(known.any(axis=0))
+    if not len(rows):
+        return grid.extent
+    x0, _, _, y1 = grid.cell_square(int(rows[0]), int(cols[0]))
+    _, y0, x1, _ = grid.cell_square(int(rows[-1]), int(cols[-1]))
+    return (x0, y0, x1, y1)
+
+
 def _bounds(picture: Picture, grid_extent) -> tuple[float, float, float, float]:
-    """(xmin, ymin, xmax, ymax) of what the picture shows, metres."""
+    """(xmin, ymin, xmax, ymax) of what the picture shows, metres: start, goal, paths and
+    trajectories, and either the map's known cells (`grid_extent`, map scenarios: circles far
+    out in the unknown are cut off) or every planning disk."""
     xs = [picture.start[0], picture.goal[0]]
     ys = [picture.start[1], picture.goal[1]]
-    if len(picture.obstacles):
+    if len(picture.obstacles) and grid_extent is None:
         reach = picture.obstacles[:, 2] + picture.inflation
         xs += [float((picture.obstacles[:, 0] - reach).min()), float((picture.obstacles[:, 0] + reach).max())]
         ys += [float((picture.obstacles[:, 1] - reach).min()), float((picture.obstacles[:, 1] + reach).max())]
@@ -361,7 +375,7 @@ def axes_size(width_m: float, height_m: float) -> tuple[float, float]:
     return width, max(height, MIN_AXES_HEIGHT_IN)
 
 
-MARGINS_IN = (0.65, 0.5, 0.35, 0.15)  # left (tick labels), bottom (x label), top (title), right
+MARGINS_IN = (0.85, 0.5, 0.35, 0.15)  # left (tick labels), bottom (x label), top (title), right
 
 
 def _figure(plt, box_w: float, box_h: float):
@@ -474,7 +488,7 @@ def render(picture: Picture):
     from matplotlib.patches import Circle, Patch
 
     grid = load_map(picture.map)
-    grid_extent = grid.extent if grid is not None else None
+    grid_extent = known_extent(grid) if grid is not None else None
     handles: list = []
     fig = None
     try:
@@ -707,6 +721,184 @@ def draw_scenario(
 ) -> Path:
     """Write the scenario's PNG to `path` and return it (`scenario_picture` then `save_picture`)."""
     return save_picture(scenario_picture(scenario, rows, paths, reference, colours, trajectories, tree), path)
+
+
+# ---------------------------------------------------------------------------------------------
+# One picture per map: all of its queries
+
+MAP_LEGEND_QUERIES = 20  # up to this many queries are named one by one in the legend
+QUERY_COLOURS = (
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#17becf",
+    "#bcbd22",
+    "#7f7f7f",
+    "#393b79",
+)
+
+
+@dataclass(frozen=True)
+class QueryLayer:
+    """One query of a map: start and goal (metres), its reference path ``(K, 2)`` (the map's
+    true optimum when stored, else the optimum on the circles; None when neither has one) and
+    which of the two it is, and `trouble`: some planner failed, collided, touched or did not
+    reach the goal on it (`needs_attention`), said in `verdict`."""
+
+    name: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    path: np.ndarray | None
+    path_kind: str
+    trouble: bool
+    verdict: str
+
+
+@dataclass(frozen=True)
+class MapPicture:
+    """Everything a map-wide picture shows: the map (`MapImage`), its circle model (the first
+    query's obstacles ``(N, 3)``, metres, and the planning inflation) and every query."""
+
+    name: str
+    map: MapImage
+    obstacles: np.ndarray
+    inflation: float
+    queries: tuple[QueryLayer, ...] = ()
+
+
+def query_layer(scenario: Scenario, rows: Sequence[RunResult], reference: dict | None) -> QueryLayer:
+    """The `QueryLayer` of one map scenario from its rows and stored reference record."""
+    true_line, _ = _reference_line(reference, "true_optimum", "true optimum")
+    line, _ = _reference_line(reference, None, "optimum")
+    chosen, kind = (true_line, "true optimum") if true_line is not None else (line, "optimum on the circles")
+    trouble = needs_attention(rows)
+    clean = sum(1 for r in rows if r.solved and not r.collides and not r.sim_touched)
+    verdict = f"{clean}/{len(rows)} planners solved it cleanly"
+    return QueryLayer(
+        name=scenario.name,
+        start=tuple(scenario.start),
+        goal=tuple(scenario.goal),
+        path=chosen.points if chosen is not None else None,
+        path_kind=kind if chosen is not None else "no path",
+        trouble=trouble,
+        verdict=verdict,
+    )
+
+
+def render_map(picture: MapPicture):
+    """The matplotlib figure of a `MapPicture` (the caller closes it: `save_map_picture` does)."""
+    plt = pyplot()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    grid = load_map(picture.map)
+    fig = None
+    try:
+        xs, ys = [], []
+        for q in picture.queries:
+            xs += [q.start[0], q.goal[0]]
+            ys += [q.start[1], q.goal[1]]
+        if grid is not None:
+            known = known_extent(grid)
+            xs += [known[0], known[2]]
+            ys += [known[1], known[3]]
+        elif len(picture.obstacles):
+            reach = picture.obstacles[:, 2] + picture.inflation
+            xs += [float((picture.obstacles[:, 0] - reach).min()), float((picture.obstacles[:, 0] + reach).max())]
+            ys += [float((picture.obstacles[:, 1] - reach).min()), float((picture.obstacles[:, 1] + reach).max())]
+        if not xs:
+            xs, ys = [0.0, 1.0], [0.0, 1.0]
+        pad = 0.03 * max(max(xs) - min(xs), max(ys) - min(ys), 1e-6)
+        bounds = (min(xs) - pad, min(ys) - pad, max(xs) + pad, max(ys) + pad)
+        box_w, box_h = axes_size(bounds[2] - bounds[0], bounds[3] - bounds[1])
+        xmin, ymin, xmax, ymax = fill_box(bounds, box_w, box_h)
+        fig, ax = _figure(plt, box_w, box_h)
+        handles: list = []
+        if grid is not None:
+            _draw_map(ax, grid, picture.map.unknown)
+            handles += [
+                Patch(facecolor=MAP_COLOURS[1], label="occupied (map)"),
+                Patch(facecolor=MAP_COLOURS[2], label="unknown (map)"),
+            ]
+        _circles(ax, picture.obstacles, picture.inflation, light=True)
+        if len(picture.obstacles):
+            handles += [
+                Patch(facecolor="#9e9e9e", edgecolor="#616161", alpha=0.55, label="circle model (physical)"),
+                Patch(
+                    facecolor="none",
+                    edgecolor="#616161",
+                    ls="--",
+                    label=f"planning disk (r + {picture.inflation:.3g} m)",
+                ),
+            ]
+        named = len(picture.queries) <= MAP_LEGEND_QUERIES
+        for k, q in enumerate(picture.queries):
+            colour = QUERY_COLOURS[k % len(QUERY_COLOURS)]
+            label = f"{k + 1}: {q.name} ({q.verdict})" if named else None
+            if q.path is not None:
+                (line,) = ax.plot(q.path[:, 0], q.path[:, 1], color=colour, lw=1.4, zorder=4, gid=f"query:{q.name}")
+            else:
+                (line,) = ax.plot([], [], color=colour, lw=1.4, gid=f"query:{q.name}")
+            if label:
+                line.set_label(label)
+                handles.append(line)
+            edge = CONTACT_COLOUR if q.trouble else "black"
+            ax.plot(*q.start, "o", color=colour, mec=edge, mew=1.4 if q.trouble else 0.6, ms=6, zorder=6)
+            ax.plot(*q.goal, "*", color=colour, mec=edge, mew=1.2 if q.trouble else 0.5, ms=10, zorder=6)
+            ax.annotate(str(k + 1), q.start, xytext=(4, 4), textcoords="offset points", fontsize=7, color=colour)
+        kinds = sorted({q.path_kind for q in picture.queries if q.path is not None})
+        if kinds:
+            explained = f"each query's {' or '.join(kinds)}" + ("" if named else ", one colour per query")
+            handles.append(Line2D([], [], color="#555555", lw=1.4, label=explained))
+        handles += [
+            Line2D([], [], ls="none", marker="o", color="#777777", mec="black", ms=6, label="start (numbered)"),
+            Line2D([], [], ls="none", marker="*", color="#777777", mec="black", ms=10, label="goal"),
+            Line2D(
+                [],
+                [],
+                ls="none",
+                marker="o",
+                color="#777777",
+                mec=CONTACT_COLOUR,
+                mew=1.4,
+                ms=6,
+                label="red edge: a planner failed, collided or touched",
+            ),
+        ]
+        ax.set_xlim(xmin, xmax)
+        ax.set_ylim(ymin, ymax)
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(True, lw=0.3, alpha=0.4)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        troubled = sum(1 for q in picture.queries if q.trouble)
+        ax.set_title(
+            f"map {picture.name}: {len(picture.queries)} queries, {troubled} with a failure, collision or contact",
+            fontsize=9,
+        )
+        legend = ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
+        _fit_legend(fig, ax, legend, box_w, box_h)
+        return fig
+    except BaseException:
+        if fig is not None:
+            plt.close(fig)
+        raise
+
+
+def save_map_picture(picture: MapPicture, path: Path) -> Path:
+    """Draw a `MapPicture` into the PNG `path` (`DPI`) and return `path`."""
+    plt = pyplot()
+    fig = render_map(picture)
+    try:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return path
 
 
 def needs_attention(rows: Sequence[RunResult]) -> bool:

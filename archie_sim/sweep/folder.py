@@ -134,17 +134,42 @@ def _names_in(sweep: SweepDir) -> tuple[set[str], set[str]]:
     return scenarios, planners
 
 
+def map_plot_names(sweep: SweepDir) -> set[str]:
+    """The file names ``map-<map>.png`` (``map-<map>-<k>.png`` for the k-th of maps whose
+    file names repeat) the report gives the maps that DIR's paths.jsonl scenarios name (streamed)."""
+    stems: dict[str, str] = {}
+    for record in read_jsonl(sweep.paths):
+        if isinstance(record, dict) and record.get("kind") == "scenario":
+            raw = (record.get("data") or {}).get("map")
+            if isinstance(raw, dict) and isinstance(raw.get("file"), str):
+                file = map_file_of(str(record.get("file") or ""), raw["file"])
+                stems.setdefault(file, safe_name(Path(file).stem))
+    return set(map_plot_files(stems).values())
+
+
+def map_plot_files(stems: dict[str, str]) -> dict[str, str]:
+    """Map YAML file -> the name of its map-wide picture, from each file's safe stem (in the
+    order given): ``map-<stem>.png``, then ``map-<stem>-2.png`` ... for stems that repeat."""
+    seen: dict[str, int] = {}
+    names = {}
+    for file, stem in stems.items():
+        seen[stem] = seen.get(stem, 0) + 1
+        names[file] = f"map-{stem}.png" if seen[stem] == 1 else f"map-{stem}-{seen[stem]}.png"
+    return names
+
+
 def written_files(sweep: SweepDir) -> list[Path]:
-    """The files of DIR that archie-sim wrote: the known files at the top, the summary and
-    scenario pictures in plots/ and the trajectories in trajectories/ whose names are those
+    """The files of DIR that archie-sim wrote: the known files at the top, the summary,
+    scenario and map pictures in plots/ and the trajectories in trajectories/ whose names are those
     archie-sim gives the scenarios and planners named in DIR's results.csv, paths.jsonl or
     meta.json. A file of any other name (a user's own) is never listed."""
     found = [sweep.root / name for name in TOP_FILES + TMP_FILES if (sweep.root / name).is_file()]
     scenarios, planners = _names_in(sweep)
     if sweep.plots.is_dir():
+        maps = map_plot_names(sweep)
         for file in sorted(sweep.plots.iterdir()):
             name = file.name
-            ours = name in SUMMARY_PLOTS or (
+            ours = name in SUMMARY_PLOTS or name in maps or (
                 name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios
             )
             if ours and file.is_file():
@@ -276,16 +301,27 @@ def read_artifacts(sweep: SweepDir) -> Artifacts:
     return found
 
 
+def map_file_of(source: str, file: str) -> str:
+    """The map YAML file a scenario's ``map.file`` names, resolved as the scenario reader does
+    (relative to the scenario file `source`'s folder) and normalised."""
+    path = Path(file)
+    if not path.is_absolute():
+        path = (Path(source).parent if not source.startswith("<") else Path(".")) / path
+    return os.path.normpath(path)
+
+
 class ArtifactIndex:
     """paths.jsonl read in one streamed pass that keeps, per scenario, only its margin and
     the byte offsets of its lines; `artifacts(name)` then reads that scenario's lines back
     (its geometry, optimum and paths). With `wanted`, offsets are kept for those scenarios
-    only. Memory: a float per scenario and a few integers per wanted one, whatever the size
+    and the map scenarios only (`maps`: map scenario -> its map YAML file, for the report's
+    map-wide pictures). Memory: a float per scenario and a few integers per wanted one, whatever the size
     of the file."""
 
     def __init__(self, sweep: SweepDir, wanted=None):
         self.path = Path(sweep.paths)
         self.margins: dict[str, float] = {}
+        self.maps: dict[str, str] = {}  # map scenario -> its map YAML file (resolved as the scenario reader does)
         self._offsets: dict[str, list[int]] = {}
         if not self.path.exists():
             return
@@ -300,7 +336,11 @@ class ArtifactIndex:
                 except ValueError:
                     continue
                 name = record.get("scenario", "")
-                if wanted is None or name in wanted:
+                if record.get("kind") == "scenario":
+                    raw_map = (record.get("data") or {}).get("map")
+                    if isinstance(raw_map, dict) and isinstance(raw_map.get("file"), str):
+                        self.maps[name] = map_file_of(record.get("file") or name, raw_map["file"])
+                if wanted is None or name in wanted or name in self.maps:
                     self._offsets.setdefault(name, []).append(start)
                 if record.get("kind") == "scenario":
                     margin = (record.get("data") or {}).get("robot", {}).get("margin")
