@@ -169,8 +169,10 @@ def written_files(sweep: SweepDir) -> list[Path]:
         maps = map_plot_names(sweep)
         for file in sorted(sweep.plots.iterdir()):
             name = file.name
-            ours = name in SUMMARY_PLOTS or name in maps or (
-                name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios
+            ours = (
+                name in SUMMARY_PLOTS
+                or name in maps
+                or (name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios)
             )
             if ours and file.is_file():
                 found.append(file)
