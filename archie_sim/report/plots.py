@@ -156,7 +156,9 @@ def plot_clearance(path: Path, rows: Sequence[RunResult], planners: Sequence[str
         labels.append(f"{label}\n(n={len(values)})")
     fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(labels) + 2), 4.5), dpi=100)
     try:
-        ax.boxplot(data, showfliers=True)
+        parts = ax.boxplot(data, showfliers=True)
+        for artist in (a for group in parts.values() for a in group):
+            artist.set_gid("boxplot")  # explained by the legend's box entry
         ax.set_xticks(range(1, len(labels) + 1))
         ax.set_xticklabels(labels, fontsize=8)
         zero = ax.axhline(0.0, color="#d32f2f", lw=0.8, ls="--", label="0 m: touching (below: contact)")
