@@ -3,6 +3,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from archie_sim.cli import main
@@ -46,12 +47,51 @@ def test_video_writes_an_animated_gif(short_scenario, tmp_path, capsys):
     from PIL import Image
 
     gif = tmp_path / "run.gif"
-    assert main(["run", str(short_scenario), "--planner", "optimal", "--video", str(gif)]) == 0
+    args = ["run", str(short_scenario), "--planner", "optimal", "--video", str(gif)]
+    assert main(args + ["--video-size", "200x150", "--video-fps", "5"]) == 0
     text = capsys.readouterr().out
     assert "simulation    reached" in text and f"video written to {gif}" in text
     with Image.open(gif) as image:
-        assert image.size == (320, 240)
-        assert 10 < image.n_frames <= 200
+        assert image.size == (200, 150)
+        assert image.info["duration"] == 200  # ms per frame at 5 frames per second
+        assert 5 < image.n_frames <= 200
+    for bad in (["--video-size", "200"], ["--video-size", "8x8"], ["--video-fps", "0"]):
+        with pytest.raises(SystemExit) as exit_:
+            main(args + bad)
+        assert exit_.value.code == 2
+        assert bad[0] in capsys.readouterr().err
+
+
+def test_video_shows_the_first_contact_and_a_legend(tmp_path, monkeypatch):
+    """A straight plan into an obstacle: the GIF gets the first contact's time and pose, and
+    every frame from then on draws the contact ring; the legend explains each mark."""
+    from archie_sim.sim import video
+    from archie_sim.sim.simulate import simulate_plan
+
+    seen = {}
+    real = video.frame_shapes
+    monkeypatch.setattr(video, "frame_shapes", lambda *a: seen.setdefault(a[2], real(*a)))
+    scenario = Scenario(name="bump", start=(0.0, 0.0), goal=(1.2, 0.0), obstacles=((0.6, 0.0, 0.15),))
+    gif = tmp_path / "bump.gif"
+    outcome = simulate_plan(
+        scenario, [[0.0, 0.0], [1.2, 0.0]], video=gif, video_options={"width": 160, "height": 120}, stall_s=1.0
+    )
+    assert outcome.first_contact_s is not None
+    times = sorted(seen)
+    assert outcome.first_contact_s in times  # the contact's own tick is a frame
+    for t in times:
+        shapes = seen[t]
+        rings = [s for s in shapes if s.kind == "ring" and s.colour == video.CONTACT_COLOUR and len(s.points) > 20]
+        assert len(rings) == (1 if t >= outcome.first_contact_s else 0), t
+        texts = [s.text for s in shapes if s.kind == "text"]
+        assert {"planned path", "walked so far", "start", "goal", "first contact (footprint)"} <= set(texts)
+        assert ("CONTACT at t = " in texts[0]) == (t >= outcome.first_contact_s)
+    # The ring lies around the base's pose at the first contact.
+    k = int(np.searchsorted(outcome.trajectory[:, 0], outcome.first_contact_s - 1e-9))
+    x, y = outcome.trajectory[k, 1:3]
+    centre = video.frame_camera(scenario, 160, 120).pixels([[x, y, 0.01]])[0]
+    (ring,) = [s for s in seen[times[-1]] if s.kind == "ring" and len(s.points) > 20]
+    assert np.allclose(np.mean(ring.points[:-1], axis=0), centre, atol=1.5)
 
 
 def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys):

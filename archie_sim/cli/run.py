@@ -1,5 +1,6 @@
 """`archie-sim run SCENARIO [--planner NAME] [--follower MODE] [--json] [--out DIR] [--gui]
-[--video FILE.gif] [--repeats N] [--timeout S]`: plan, then execute the plan in PyBullet.
+[--video FILE.gif [--video-size WxH] [--video-fps N]] [--repeats N] [--timeout S]`: plan, then
+execute the plan in PyBullet.
 
 Prints what physically happened (a readable summary, or with ``--json`` one JSON object with
 the results table's columns plus ``sim_message``), writes the executed trajectory
@@ -39,6 +40,20 @@ def register(subparsers) -> None:
     parser.add_argument("--out", metavar="DIR", help="write the trajectory CSV (t,x,y,yaw) into this folder")
     parser.add_argument("--gui", action="store_true", help="show the PyBullet window (needs a display)")
     parser.add_argument("--video", metavar="FILE.gif", help="render the run headless into an animated GIF")
+    parser.add_argument(
+        "--video-size",
+        type=video_size,
+        default=None,
+        metavar="WxH",
+        help="--video's size in pixels (default 640x480)",
+    )
+    parser.add_argument(
+        "--video-fps",
+        type=positive_float,
+        default=None,
+        metavar="N",
+        help="--video's frames per simulated second, also its playback rate (default 10)",
+    )
     parser.add_argument("--repeats", type=positive_int, default=1, help="planning calls to time (default: 1)")
     parser.add_argument(
         "--timeout",
@@ -48,6 +63,18 @@ def register(subparsers) -> None:
         help="simulated seconds before giving up (default: 3x the nominal time + 10 s)",
     )
     parser.set_defaults(func=run)
+
+
+def video_size(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT`` in pixels, each 16 to 4096."""
+    import argparse
+
+    width, sep, height = text.lower().partition("x")
+    if not (sep and width.isdigit() and height.isdigit() and 16 <= int(width) <= 4096 and 16 <= int(height) <= 4096):
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT in pixels (16 to 4096 each), e.g. 640x480, got {text!r}"
+        )
+    return int(width), int(height)
 
 
 def result_record(outcome) -> dict:
@@ -114,6 +141,15 @@ def run(args) -> int:
         options["timeout_s"] = args.timeout
     if args.video:
         options["video"] = Path(args.video)
+        video_options: dict = {}
+        if args.video_size:
+            video_options["width"], video_options["height"] = args.video_size
+        if args.video_fps:
+            if args.video_fps > 100:
+                print(f"archie-sim run: --video-fps: expected at most 100, got {args.video_fps:g}", file=sys.stderr)
+                return 2
+            video_options["fps"] = args.video_fps
+        options["video_options"] = video_options
     outcome = run_one(
         scenario, config, repeats=args.repeats, simulate=True, follower=args.follower, sim_options=options
     )

@@ -148,7 +148,7 @@ def simulate_plan(
         if video is not None and not run.error:
             from archie_sim.sim.video import render_gif
 
-            render_gif(scene, trajectory, points, video, **(video_options or {}))
+            render_gif(scene, trajectory, points, video, contact_s=run.first_contact_s, **(video_options or {}))
     xy = trajectory[:, 1:3].copy()  # local frame
     status, message = run.verdict(points)
     if np.any(origin != 0.0):
