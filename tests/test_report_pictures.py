@@ -306,7 +306,7 @@ def test_map_scenario_picture_draws_the_occupancy_image(tb3, figure):
     (image,) = _artists(fig, "map-image")
     grid = scenario.map.load()
     xmin, ymin, xmax, ymax = grid.extent
-    assert image.get_extent() == pytest.approx([xmin, xmax, ymin, ymax])
+    assert image.get_extent() == pytest.approx([xmin, xmax, ymin, ymax]) and image.origin == "upper"  # row 0 on top
     rgb = image.get_array()
     occupied, unknown, free = (np.argwhere(grid.occupancy == c)[0] for c in (Cell.OCCUPIED, Cell.UNKNOWN, Cell.FREE))
     assert rgb[tuple(occupied)].max() < 0.3 and 0.5 < rgb[tuple(unknown)].min() < 0.75 and rgb[tuple(free)].min() == 1
@@ -410,3 +410,37 @@ def test_report_and_sweep_pass_jobs_to_the_drawing(monkeypatch, tmp_path):
     monkeypatch.setattr("archie_sim.report.write_report", lambda sweep, **kw: seen.update(kw))
     report_cli.run(args)
     assert seen["jobs"] == 3
+
+
+@pytest.mark.sim
+def test_a_sweep_keeps_the_first_contact_pose_and_the_report_marks_it(tmp_path, testing_planners, monkeypatch):
+    from archie_sim.report import write_report
+    from archie_sim.results import read_results
+    from archie_sim.scenario import save_scenario
+    from archie_sim.sweep import SweepOptions, run_sweep
+    from archie_sim.sweep.folder import SweepDir, read_trajectory
+
+    bump = Scenario(name="bump", start=(0.0, 0.0), goal=(1.2, 0.0), obstacles=((0.6, 0.0, 0.15),))
+    save_scenario(bump, tmp_path / "maps" / "bump.yaml")
+    drawn = []
+    real = sp.render
+    monkeypatch.setattr(sp, "render", lambda picture: drawn.append(picture) or real(picture))
+    options = SweepOptions(
+        paths=(str(tmp_path / "maps"),),
+        planners=("testing-straight",),
+        out=tmp_path / "out",
+        simulate=True,
+        repeats=1,
+        jobs=1,
+        executor="serial",
+        plots="all",
+    )
+    run_sweep(options, report=lambda s, **k: write_report(s, stream=io.StringIO(), **k), stream=io.StringIO())
+    (row,) = read_results(tmp_path / "out" / "results.csv")
+    assert row.sim_touched and row.sim_first_contact_s is not None
+    trajectory = read_trajectory(SweepDir(tmp_path / "out").trajectory_file("bump", "testing-straight"))
+    (k,) = np.flatnonzero(np.isclose(trajectory[:, 0], row.sim_first_contact_s, atol=1e-5))
+    (picture,) = drawn
+    (layer,) = picture.planners
+    assert layer.contact == pytest.approx((trajectory[k, 1], trajectory[k, 2], row.sim_first_contact_s))
+    assert layer.entry == pytest.approx((0.6 - 0.15 - bump.inflation, 0.0))
