@@ -3,6 +3,7 @@ drawing (`Picture`) and the figure's artists (found by their gid), not by counti
 
 import io
 import math
+import os
 import shutil
 
 import numpy as np
@@ -99,8 +100,8 @@ def test_first_entry_worked_examples():
     # Two disks on the path: the earlier one along the path, not the lower index.
     entry = first_entry([[0, 0], [10, 0]], [[7.0, 0.0], [3.0, 0.0]], [1.0, 1.0])
     assert entry.disk == 1 and entry.point == pytest.approx((2.0, 0.0))
-    # Touching a disk (within TOL) is no entry; the second segment enters.
-    entry = first_entry([[0, 1.0], [4, 1.0], [4, 0]], [[2.0, 0.0], [4.0, -0.2]], [1.0, 0.5])
+    # Touching a disk (less than TOL deep) is no entry; the second segment enters.
+    entry = first_entry([[0, 1.0], [4, 1.0], [4, 0]], [[2.0, 0.0], [4.0, -0.2]], [1.0 + TOL / 2, 0.5])
     assert entry.element == 1 and entry.disk == 1 and entry.point == pytest.approx((4.0, 0.3))
     # A path that starts inside a disk enters it at its first point.
     assert first_entry([[2.0, 0.1], [5.0, 0.1]], [[2.0, 0.0]], [1.0]).point == pytest.approx((2.0, 0.1))
@@ -382,14 +383,15 @@ def test_pictures_drawn_by_the_pool_are_the_serial_ones(tmp_path, seed_scenarios
 
     serial = draw_all(tasks(tmp_path / "serial"), len(pictures), jobs=1, stream=io.StringIO())
     said = io.StringIO()
-    pooled = draw_all(tasks(tmp_path / "pool"), len(pictures), jobs=2, stream=said, tty=False)
+    pooled = draw_all(tasks(tmp_path / "pool") + [(os.getpid, ())], len(pictures) + 1, jobs=2, stream=said, tty=False)
+    assert pooled.pop() != os.getpid()  # drawn in a worker process
     assert [p.name for p in pooled] == [p.name for p in serial] == [f"{k}.png" for k in range(len(pictures))]
     for a, b in zip(serial, pooled):
         assert a.read_bytes() == b.read_bytes(), a.name
     lines = said.getvalue().splitlines()
-    assert lines[0] == "drawing 4 pictures with 2 processes ..."
-    assert lines[-1].startswith("drawing: 4 pictures in ") and lines[-1].endswith(" s")
-    assert any(line.startswith("drawing: 2/4 pictures (50 %)") for line in lines[1:-1])
+    assert lines[0] == "drawing 5 pictures with 2 processes ..."
+    assert lines[-1].startswith("drawing: 5 pictures in ") and lines[-1].endswith(" s")
+    assert any(line.startswith("drawing: 3/5 pictures (60 %)") for line in lines[1:-1])
 
 
 def test_a_failing_picture_fails_the_drawing(tmp_path):

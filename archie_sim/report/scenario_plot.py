@@ -206,15 +206,12 @@ def footprint_points(trajectory: np.ndarray, fractions=FOOTPRINT_FRACTIONS) -> n
 
 
 def contact_pose(trajectory: np.ndarray, t_contact: float | None) -> tuple[float, float, float] | None:
-    """``(x, y, t)`` of the base at simulated time `t_contact`: the stored sample at that time
-    (the sweep keeps it, `archie_sim.sweep.folder.write_trajectory`), else interpolated
-    between the samples around it (trajectories written before it was kept)."""
+    """``(x, y, t)`` of the base at simulated time `t_contact`, interpolated in time between
+    the samples around it: the stored sample itself when there is one at that time (the sweep
+    keeps it, `archie_sim.sweep.folder.write_trajectory`; older trajectories lack it)."""
     if t_contact is None or trajectory is None or len(trajectory) == 0 or not math.isfinite(t_contact):
         return None
     t = trajectory[:, 0]
-    k = int(np.argmin(np.abs(t - t_contact)))
-    if abs(t[k] - t_contact) <= 1e-4:
-        return (float(trajectory[k, 1]), float(trajectory[k, 2]), float(t_contact))
     x = float(np.interp(t_contact, t, trajectory[:, 1]))
     y = float(np.interp(t_contact, t, trajectory[:, 2]))
     return (x, y, float(t_contact))
@@ -696,14 +693,25 @@ def render(picture: Picture):
         raise
 
 
+def write_png(fig, path: Path) -> None:
+    """Draw `fig` (its own size, `DPI`) and write it as an RGB PNG with the dpi recorded; the
+    figure is opaque, so the alpha channel is dropped, and the quick zlib level keeps the
+    encoding a small part of the picture's cost (the files are a few per cent larger)."""
+    from PIL import Image
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.canvas.draw()
+    rgba = np.asarray(fig.canvas.buffer_rgba())
+    Image.fromarray(np.ascontiguousarray(rgba[..., :3])).save(path, format="png", compress_level=1, dpi=(DPI, DPI))
+
+
 def save_picture(picture: Picture, path: Path) -> Path:
     """Draw `picture` into the PNG `path` (`DPI` dots per inch) and return `path`."""
     plt = pyplot()
     fig = render(picture)
     try:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=DPI)
+        write_png(fig, path)
     finally:
         plt.close(fig)
     return path
@@ -893,9 +901,7 @@ def save_map_picture(picture: MapPicture, path: Path) -> Path:
     plt = pyplot()
     fig = render_map(picture)
     try:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=DPI)
+        write_png(fig, path)
     finally:
         plt.close(fig)
     return path
