@@ -131,6 +131,6 @@ def test_the_single_file_needs_nothing_else(site):
     text = site.single_file.read_text()
     tags = _tags(text)
     images = [r for r in tags.refs if r.startswith("data:")]
-    assert len(images) == len(list(site.plots.glob("*.png"))) == 4  # the summary plots
+    assert len(images) == len(list(site.plots.glob("*.png"))) == 5  # the summary plots and the map-wide picture
     assert all(r.startswith("data:image/png;base64,") or r.startswith("#") for r in tags.refs)
     assert {r[1:] for r in tags.refs if r.startswith("#")} <= tags.ids

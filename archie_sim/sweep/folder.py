@@ -51,6 +51,9 @@ __all__ = [
     "Artifacts",
     "read_artifacts",
     "ArtifactIndex",
+    "map_file_of",
+    "map_plot_files",
+    "map_plot_names",
 ]
 
 
