@@ -186,7 +186,7 @@ def path_styles(planners: Sequence[str]) -> dict[str, tuple[float, object, int]]
     so paths that coincide stay visible as thin lines on thick ones."""
     n = len(planners)
     wide, thin = PATH_WIDTHS
-    styles = {}
+    styles: dict[str, tuple[float, object, int]] = {}
     for k, label in enumerate(planners):
         width = wide - (wide - thin) * (k / (n - 1) if n > 1 else 0.0)
         styles[label] = (round(width, 3), PATH_STYLES[k % len(PATH_STYLES)], k)
@@ -303,8 +303,8 @@ def scenario_picture(
     return Picture(
         name=scenario.name,
         title=title,
-        start=tuple(scenario.start),
-        goal=tuple(scenario.goal),
+        start=(float(scenario.start[0]), float(scenario.start[1])),
+        goal=(float(scenario.goal[0]), float(scenario.goal[1])),
         obstacles=np.asarray(scenario.obstacles, dtype=float).reshape(-1, 3),
         inflation=scenario.inflation,
         footprint_radius=physical_footprint_radius(scenario.hip_length),
@@ -493,7 +493,7 @@ def render(picture: Picture):
         box_w, box_h = axes_size(xmax - xmin, ymax - ymin)
         xmin, ymin, xmax, ymax = fill_box((xmin, ymin, xmax, ymax), box_w, box_h)
         fig, ax = _figure(plt, box_w, box_h)
-        if grid is not None:
+        if grid is not None and picture.map is not None:
             _draw_map(ax, grid, picture.map.unknown)
             handles += [
                 Patch(facecolor=MAP_COLOURS[1], label="occupied (map)"),
@@ -787,8 +787,8 @@ def query_layer(scenario: Scenario, rows: Sequence[RunResult], reference: dict |
     verdict = f"{clean}/{len(rows)} planners solved it cleanly"
     return QueryLayer(
         name=scenario.name,
-        start=tuple(scenario.start),
-        goal=tuple(scenario.goal),
+        start=(float(scenario.start[0]), float(scenario.start[1])),
+        goal=(float(scenario.goal[0]), float(scenario.goal[1])),
         path=chosen.points if chosen is not None else None,
         path_kind=kind if chosen is not None else "no path",
         trouble=trouble,
@@ -825,7 +825,7 @@ def render_map(picture: MapPicture):
         xmin, ymin, xmax, ymax = fill_box(bounds, box_w, box_h)
         fig, ax = _figure(plt, box_w, box_h)
         handles: list = []
-        if grid is not None:
+        if grid is not None and picture.map is not None:
             _draw_map(ax, grid, picture.map.unknown)
             handles += [
                 Patch(facecolor=MAP_COLOURS[1], label="occupied (map)"),

@@ -143,8 +143,7 @@ def frame_shapes(
     shapes.append(Shape("dot", (tuple(planned_px[0]),), PLANNED_COLOUR, 2 * scale, 3 * scale))
     shapes.append(Shape("dot", (tuple(planned_px[-1]),), GOAL_COLOUR, 2 * scale, 3 * scale))
     title = f"{name}  t = {t:5.1f} s"
-    touched = contact is not None and t >= contact[2] - 1e-9
-    if touched:
+    if contact is not None and t >= contact[2] - 1e-9:
         shapes.append(Shape("ring", _ring(camera, contact[0], contact[1], footprint_radius), CONTACT_COLOUR, 2 * scale))
         title += f"   CONTACT at t = {contact[2]:.2f} s"
     shapes.append(Shape("text", (4 * scale, 4 * scale), (0, 0, 0), text=title, size=11 * scale))
