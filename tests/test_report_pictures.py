@@ -342,7 +342,12 @@ def test_report_of_a_map_sweep_draws_a_map_wide_picture(tb3, monkeypatch):
     (picture,) = drawn
     assert picture.name == "tb3_sandbox" and len(picture.queries) == 3
     assert {q.name for q in picture.queries} == {f"tb3_sandbox-q00{k}" for k in range(3)}
-    assert all(q.path is not None and q.path_kind == "optimum on the circles" for q in picture.queries)
+    from archie_sim.sweep.folder import SweepDir, read_artifacts
+
+    references = read_artifacts(SweepDir(tb3 / "out")).references  # the sweep stores each query's true optimum
+    for q in picture.queries:
+        assert q.path_kind == "true optimum"
+        assert np.allclose(q.path, references[q.name]["true_optimum"]["waypoints"])
     fig = real(picture)
     try:
         assert len(_artists(fig, "map-image")) == 1
@@ -351,7 +356,7 @@ def test_report_of_a_map_sweep_draws_a_map_wide_picture(tb3, monkeypatch):
         )
     finally:
         sp.pyplot().close(fig)
-    from archie_sim.sweep.folder import SweepDir, written_files
+    from archie_sim.sweep.folder import written_files
 
     assert tb3 / "out" / "plots" / "map-tb3_sandbox.png" in written_files(SweepDir(tb3 / "out"))
 
