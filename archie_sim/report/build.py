@@ -13,33 +13,51 @@ lines, and each picture reads its scenario's lines back, draws and lets them go.
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from archie_sim.errors import ResultsError
+from archie_sim.names import safe_name
 from archie_sim.report.summary import format_table, summarize, write_summary_csv
 from archie_sim.results import read_results
 from archie_sim.sweep import provenance
-from archie_sim.sweep.folder import ArtifactIndex, SweepDir, read_trajectory
+from archie_sim.sweep.folder import ArtifactIndex, SweepDir, map_plot_files, read_trajectory
 
 AUTO_ALL_LIMIT = 200  # --plots auto: every scenario up to this many, else failures only
 PLOT_MODES = ("none", "failures", "all", "auto")
 
 
 def write_report(
-    sweep: SweepDir | Path | str, plots: str = "auto", tree: bool = False, stream=None, single_file: bool = False
+    sweep: SweepDir | Path | str,
+    plots: str = "auto",
+    tree: bool = False,
+    stream=None,
+    single_file: bool = False,
+    jobs: int | None = None,
+    progress_stream=None,
 ) -> list:
-    """Write the report into the sweep folder, print the summary table and return it; with
-    `single_file`, also report.html, the whole report in one file with its pictures embedded."""
+    """Write the report into the sweep folder, print the summary table on `stream` and return
+    it; with `single_file`, also report.html, the whole report in one file with its pictures
+    embedded. The pictures are drawn by `jobs` worker processes (default: the number of
+    cores; 1: in this process), with their progress on `progress_stream` (default stderr)."""
     from archie_sim.report import plots as report_plots
+    from archie_sim.report.drawing import draw_all
     from archie_sim.report.html import write_site
     from archie_sim.report.scenario_plot import (
         TREE_MAX_NODES,
         TREE_NOTE,
-        draw_scenario,
+        MapImage,
+        MapPicture,
         legend_text,
         needs_attention,
         planner_colours,
+        query_layer,
+        save_map_picture,
+        save_picture,
+        scenario_picture,
     )
 
     if not isinstance(sweep, SweepDir):
@@ -69,53 +87,103 @@ def write_report(
     sweep.plots.mkdir(parents=True, exist_ok=True)
 
     margins = index.margins
-    summary_plots = []
+    summary_plots: list = []
+    summary_tasks: list = []
     if rows:
-        summary_plots = [
+        for title, file, function, args in (
             (
                 "Ratio to the optimum per scenario and planner",
-                report_plots.plot_ratio(sweep.plots / "summary-ratio.png", rows, planners, colours),
+                "summary-ratio.png",
+                report_plots.plot_ratio,
+                (rows, planners, colours),
             ),
             (
                 "Planning time against number of obstacles (log-log)",
-                report_plots.plot_time(sweep.plots / "summary-time.png", rows, planners, colours),
+                "summary-time.png",
+                report_plots.plot_time,
+                (rows, planners, colours),
             ),
             (
                 "Physical clearance per planner",
-                report_plots.plot_clearance(sweep.plots / "summary-clearance.png", rows, planners, margins),
+                "summary-clearance.png",
+                report_plots.plot_clearance,
+                (rows, planners, margins),
             ),
             (
                 "Pareto: ratio against planning time per planner config",
-                report_plots.plot_pareto(sweep.plots / "summary-pareto.png", table),
+                "summary-pareto.png",
+                report_plots.plot_pareto,
+                (table,),
             ),
-        ]
+        ):
+            summary_plots.append((title, sweep.plots / file))
+            summary_tasks.append((function, (sweep.plots / file, *args)))
 
     scenario_plots = []
     missing = 0
-    for name in drawn:
-        group = by_scenario[name]
-        artifacts = index.artifacts(name)  # this scenario's lines of paths.jsonl only
-        scenario = artifacts.scenarios.get(name)
-        if scenario is None:
-            missing += 1
-            continue
-        trajectories = {}
-        for row in group:
-            file = sweep.trajectory_file(name, row.planner)
-            if file.exists():
-                trajectories[row.planner] = read_trajectory(file)
-        png = draw_scenario(
-            sweep.scenario_plot(name),
-            scenario,
-            group,
-            artifacts.paths.get(name, {}),
-            artifacts.references.get(name),
-            colours,
-            trajectories,
-            tree=tree,
-        )
-        caption = "; ".join(legend_text(r) for r in group)
-        scenario_plots.append((name, png, caption))
+
+    def picture_tasks():
+        """The drawing tasks, built one at a time as the pool takes them: the summary plots,
+        then one `Picture` per drawn scenario (its lines of paths.jsonl and its trajectories
+        are read here, in this process, and let go once the picture is handed over)."""
+        nonlocal missing
+        yield from summary_tasks
+        for name in drawn:
+            group = by_scenario[name]
+            artifacts = index.artifacts(name)  # this scenario's lines of paths.jsonl only
+            scenario = artifacts.scenarios.get(name)
+            if scenario is None:
+                missing += 1
+                continue
+            trajectories = {}
+            for row in group:
+                file = sweep.trajectory_file(name, row.planner)
+                if file.exists():
+                    trajectories[row.planner] = read_trajectory(file)
+            picture = scenario_picture(
+                scenario,
+                group,
+                artifacts.paths.get(name, {}),
+                artifacts.references.get(name),
+                colours,
+                trajectories,
+                tree=tree,
+            )
+            png = sweep.scenario_plot(name)
+            scenario_plots.append((name, png, "; ".join(legend_text(r) for r in group)))
+            yield save_picture, (picture, png)
+
+        for file, names in map_groups.items():
+            queries, first = [], None
+            for name in names:
+                artifacts = index.artifacts(name)
+                scenario = artifacts.scenarios.get(name)
+                if scenario is None:
+                    continue
+                first = first or scenario
+                queries.append(query_layer(scenario, by_scenario[name], artifacts.references.get(name)))
+            if first is None:
+                continue
+            picture = MapPicture(
+                name=Path(file).stem,
+                map=MapImage(path=file, unknown=first.map.unknown if first.map else "occupied"),
+                obstacles=np.asarray(first.obstacles, dtype=float).reshape(-1, 3),
+                inflation=first.inflation,
+                queries=tuple(queries),
+            )
+            yield save_map_picture, (picture, sweep.plots / map_files[file])
+
+    # One picture per map: every query of each map named by the sweep's map scenarios.
+    map_groups: dict[str, list[str]] = {}
+    for name, file in index.maps.items():
+        if name in by_scenario:
+            map_groups.setdefault(file, []).append(name)
+    map_files = map_plot_files({file: safe_name(Path(file).stem) for file in map_groups})
+    for file, names in map_groups.items():
+        title = f"Map {Path(file).stem}: its {len(names)} queries"
+        summary_plots.append((title, sweep.plots / map_files[file]))
+    total = len(summary_tasks) + sum(1 for name in drawn if name in index) + len(map_groups)
+    draw_all(picture_tasks(), total, jobs=jobs or os.cpu_count() or 1, stream=progress_stream)
     note = ""
     if missing:
         note = f"{missing} scenarios have no stored geometry in paths.jsonl and are not drawn."

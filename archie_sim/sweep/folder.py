@@ -51,6 +51,9 @@ __all__ = [
     "Artifacts",
     "read_artifacts",
     "ArtifactIndex",
+    "map_file_of",
+    "map_plot_files",
+    "map_plot_names",
 ]
 
 
@@ -134,18 +137,45 @@ def _names_in(sweep: SweepDir) -> tuple[set[str], set[str]]:
     return scenarios, planners
 
 
+def map_plot_names(sweep: SweepDir) -> set[str]:
+    """The file names ``map-<map>.png`` (``map-<map>-<k>.png`` for the k-th of maps whose
+    file names repeat) the report gives the maps that DIR's paths.jsonl scenarios name (streamed)."""
+    stems: dict[str, str] = {}
+    for record in read_jsonl(sweep.paths):
+        if isinstance(record, dict) and record.get("kind") == "scenario":
+            raw = (record.get("data") or {}).get("map")
+            if isinstance(raw, dict) and isinstance(raw.get("file"), str):
+                file = map_file_of(str(record.get("file") or ""), raw["file"])
+                stems.setdefault(file, safe_name(Path(file).stem))
+    return set(map_plot_files(stems).values())
+
+
+def map_plot_files(stems: dict[str, str]) -> dict[str, str]:
+    """Map YAML file -> the name of its map-wide picture, from each file's safe stem (in the
+    order given): ``map-<stem>.png``, then ``map-<stem>-2.png`` ... for stems that repeat."""
+    seen: dict[str, int] = {}
+    names = {}
+    for file, stem in stems.items():
+        seen[stem] = seen.get(stem, 0) + 1
+        names[file] = f"map-{stem}.png" if seen[stem] == 1 else f"map-{stem}-{seen[stem]}.png"
+    return names
+
+
 def written_files(sweep: SweepDir) -> list[Path]:
-    """The files of DIR that archie-sim wrote: the known files at the top, the summary and
-    scenario pictures in plots/ and the trajectories in trajectories/ whose names are those
+    """The files of DIR that archie-sim wrote: the known files at the top, the summary,
+    scenario and map pictures in plots/ and the trajectories in trajectories/ whose names are those
     archie-sim gives the scenarios and planners named in DIR's results.csv, paths.jsonl or
     meta.json. A file of any other name (a user's own) is never listed."""
     found = [sweep.root / name for name in TOP_FILES + TMP_FILES if (sweep.root / name).is_file()]
     scenarios, planners = _names_in(sweep)
     if sweep.plots.is_dir():
+        maps = map_plot_names(sweep)
         for file in sorted(sweep.plots.iterdir()):
             name = file.name
-            ours = name in SUMMARY_PLOTS or (
-                name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios
+            ours = (
+                name in SUMMARY_PLOTS
+                or name in maps
+                or (name.startswith("scenario-") and name.endswith(".png") and name[9:-4] in scenarios)
             )
             if ours and file.is_file():
                 found.append(file)
@@ -211,8 +241,9 @@ def copy_clean_jsonl(path: Path) -> None:
 TRAJECTORY_DT = 0.02  # seconds between stored trajectory samples (the first and last are kept)
 
 
-def decimate(trajectory, min_dt: float = TRAJECTORY_DT) -> np.ndarray:
-    """Keep samples at least `min_dt` seconds apart (by the t column), plus the last one."""
+def decimate(trajectory, min_dt: float = TRAJECTORY_DT, keep_times=()) -> np.ndarray:
+    """Keep samples at least `min_dt` seconds apart (by the t column), plus the last one and
+    the samples at the times of `keep_times` (seconds; e.g. the first contact's tick)."""
     array = np.asarray(trajectory, dtype=float).reshape(-1, 4)
     if len(array) <= 2 or min_dt <= 0:
         return array
@@ -222,14 +253,19 @@ def decimate(trajectory, min_dt: float = TRAJECTORY_DT) -> np.ndarray:
             keep.append(i)
     if keep[-1] != len(array) - 1:
         keep.append(len(array) - 1)
+    wanted = [t for t in keep_times if t is not None]
+    if wanted:
+        rows = np.searchsorted(array[:, 0], np.asarray(wanted, dtype=float) - 1e-9)
+        keep = sorted(set(keep) | {int(r) for r in rows if r < len(array)})
     return array[keep]
 
 
-def write_trajectory(path: Path, trajectory, min_dt: float = TRAJECTORY_DT) -> None:
+def write_trajectory(path: Path, trajectory, min_dt: float = TRAJECTORY_DT, keep_times=()) -> None:
     """A (T, 4) array of t (s), x, y (m), yaw (rad) as CSV with a header, thinned to one
-    sample per `min_dt` seconds (every sample when `min_dt` is 0)."""
+    sample per `min_dt` seconds (every sample when `min_dt` is 0) but keeping the samples at
+    `keep_times` (seconds): the sweep keeps the first contact's pose this way."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    array = decimate(trajectory, min_dt)
+    array = decimate(trajectory, min_dt, keep_times)
     np.savetxt(path, array, fmt="%.5f", delimiter=",", header="t,x,y,yaw", comments="")
 
 
@@ -270,16 +306,27 @@ def read_artifacts(sweep: SweepDir) -> Artifacts:
     return found
 
 
+def map_file_of(source: str, file: str) -> str:
+    """The map YAML file a scenario's ``map.file`` names, resolved as the scenario reader does
+    (relative to the scenario file `source`'s folder) and normalised."""
+    path = Path(file)
+    if not path.is_absolute():
+        path = (Path(source).parent if not source.startswith("<") else Path(".")) / path
+    return os.path.normpath(path)
+
+
 class ArtifactIndex:
     """paths.jsonl read in one streamed pass that keeps, per scenario, only its margin and
     the byte offsets of its lines; `artifacts(name)` then reads that scenario's lines back
     (its geometry, optimum and paths). With `wanted`, offsets are kept for those scenarios
-    only. Memory: a float per scenario and a few integers per wanted one, whatever the size
+    and the map scenarios only (`maps`: map scenario -> its map YAML file, for the report's
+    map-wide pictures). Memory: a float per scenario and a few integers per wanted one, whatever the size
     of the file."""
 
     def __init__(self, sweep: SweepDir, wanted=None):
         self.path = Path(sweep.paths)
         self.margins: dict[str, float] = {}
+        self.maps: dict[str, str] = {}  # map scenario -> its map YAML file (resolved as the scenario reader does)
         self._offsets: dict[str, list[int]] = {}
         if not self.path.exists():
             return
@@ -294,7 +341,11 @@ class ArtifactIndex:
                 except ValueError:
                     continue
                 name = record.get("scenario", "")
-                if wanted is None or name in wanted:
+                if record.get("kind") == "scenario":
+                    raw_map = (record.get("data") or {}).get("map")
+                    if isinstance(raw_map, dict) and isinstance(raw_map.get("file"), str):
+                        self.maps[name] = map_file_of(record.get("file") or name, raw_map["file"])
+                if wanted is None or name in wanted or name in self.maps:
                     self._offsets.setdefault(name, []).append(start)
                 if record.get("kind") == "scenario":
                     margin = (record.get("data") or {}).get("robot", {}).get("margin")
