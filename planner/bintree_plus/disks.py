@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from planner.geometry import segment_enters_disk, segments_points_distance
+from planner.geometry import segment_enters_disk, segments_enter_disks
 from planner.problem import TOL, Problem, World
 from planner.spatial import DiskGrid
 
@@ -105,31 +105,20 @@ class DiskSet:
             return self._grid_first_blocker(a, b)
         if self.n <= PYTHON_BELOW and self.first_entered:
             return self._py_first_blocker(float(a[0]), float(a[1]), float(b[0]), float(b[1]))
-        ax, ay = float(a[0]), float(a[1])
-        dx, dy = float(b[0]) - ax, float(b[1]) - ay
-        dd = dx * dx + dy * dy
-        rx = self.cx - ax
-        ry = self.cy - ay
-        if dd > 0.0:
-            proj = rx * dx + ry * dy
-            t = proj * (1.0 / dd)
-            np.clip(t, 0.0, 1.0, out=t)
-            ex = rx - t * dx
-            ey = ry - t * dy
-        else:
-            proj = np.zeros(self.n)
-            ex, ey = rx, ry
-        blocked = ex * ex + ey * ey < self.limit2
+        blocked = segments_enter_disks(a, b, self.centres, self.limits)[0]
         if not blocked.any():
             return -1
         idx = np.flatnonzero(blocked)
         if len(idx) == 1:
             return int(idx[0])
+        ax, ay = float(a[0]), float(a[1])
+        dx, dy = float(b[0]) - ax, float(b[1]) - ay
+        dd = dx * dx + dy * dy
+        rx, ry = self.cx[idx] - ax, self.cy[idx] - ay
         if not self.first_entered or dd == 0.0:
-            near = rx[idx] ** 2 + ry[idx] ** 2
-            return int(idx[np.argmin(near)])
-        along = proj[idx] / math.sqrt(dd)
-        perp2 = np.maximum(rx[idx] ** 2 + ry[idx] ** 2 - along**2, 0.0)
+            return int(idx[np.argmin(rx**2 + ry**2)])
+        along = (rx * dx + ry * dy) / math.sqrt(dd)
+        perp2 = np.maximum(rx**2 + ry**2 - along**2, 0.0)
         entry = along - np.sqrt(np.maximum(self.radii[idx] ** 2 - perp2, 0.0))
         return int(idx[np.argmin(entry)])
 
@@ -232,8 +221,7 @@ class DiskSet:
         centres, limits = self.culled(points.min(axis=0), points.max(axis=0))
         if len(limits) == 0:
             return True
-        dist = segments_points_distance(points[:-1], points[1:], centres)
-        return not bool(np.any(dist < limits[None, :]))
+        return not bool(segments_enter_disks(points[:-1], points[1:], centres, limits).any())
 
     def culled(self, lo: np.ndarray, hi: np.ndarray):
         """Centres and limits of the disks whose bounding box meets the box ``lo, hi``."""
@@ -266,5 +254,4 @@ class DiskSet:
         """No leg of `points` comes closer than `limits` to `centres` (one numpy pass)."""
         if len(limits) == 0:
             return True
-        dist = segments_points_distance(points[:-1], points[1:], centres)
-        return not bool(np.any(dist < limits[None, :]))
+        return not bool(segments_enter_disks(points[:-1], points[1:], centres, limits).any())
