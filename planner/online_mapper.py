@@ -1,0 +1,382 @@
+"""An online circle map built from range scans: the seed's obstacle model, made from data.
+
+Each scan (the sensor's position and its hit points in ray order, with their ranges) is cut
+into *clusters*: runs of consecutive hits (neighbouring rays) whose points are at most a gap
+apart (`MapperConfig.gap_m`, or three ray spacings at that range if wider). A cluster is
+first matched against the *pillars* already mapped: points that lie on a pillar's circle
+(within `match_m`) are added to that pillar's least-squares fit, which is solved again (an
+algebraic, Kasa, circle fit over every point the pillar has ever received: a pillar seen
+again is updated, never duplicated). The cluster's other points are fitted with a new
+circle; the fit is accepted as a pillar when it is convex towards the sensor, its RMS
+residual is at most `fit_m`, its radius in [`min_r_m`, `max_r_m`] and its points span at
+least `min_arc_rad` of it. A cluster that does not fit is split where it is concave (two
+pillars side by side: a range profile with two valleys) and the parts tried again; what
+still does not fit (a wall, a box) becomes a *chain* of overlapping circles along its
+points (`chain_step_m` of points per circle, consecutive circles sharing an end point), as
+in the seed's Figure 86, made only for points no mapped circle covers yet. A chain circle
+whose centre a later pillar contains (an arc first seen too short to fit) is dropped.
+
+Numpy only. Units: metres, radians (counter-clockwise).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MapperConfig:
+    """The mapper's thresholds (metres unless named ``_rad``).
+
+    - `gap_m`: largest distance between consecutive hits of one cluster.
+    - `noise_m`: the sensor's range noise; the tolerances below grow with it.
+    - `match_m`: a point within this of a pillar's circle belongs to it (plus 3 x noise).
+    - `fit_m`: largest RMS residual of an accepted circle fit (plus 1.5 x noise).
+    - `min_points`: fewest points of a fit.
+    - `min_r_m`, `max_r_m`: radii a pillar may have; `min_arc_rad`: the arc its points span.
+    - `chain_step_m`: length of points one chain circle covers; `pad_m`: what every chain
+      circle adds around its points (plus 3 x noise), also the tolerance of "covered".
+    """
+
+    gap_m: float = 0.15
+    noise_m: float = 0.01
+    match_m: float = 0.02
+    fit_m: float = 0.01
+    min_points: int = 5
+    min_r_m: float = 0.03
+    max_r_m: float = 1.5
+    min_arc_rad: float = math.radians(100.0)
+    chain_step_m: float = 0.2
+    pad_m: float = 0.005
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def match_tol(self) -> float:
+        return self.match_m + 3.0 * self.noise_m
+
+    @property
+    def fit_tol(self) -> float:
+        return self.fit_m + 1.5 * self.noise_m
+
+    @property
+    def pad(self) -> float:
+        return self.pad_m + 3.0 * self.noise_m
+
+
+PILLAR = "pillar"
+CHAIN = "chain"
+
+
+@dataclass
+class _Pillar:
+    """A pillar's fit: sums over its points (relative to `ref`) of the Kasa normal equations."""
+
+    ref: np.ndarray
+    sums: np.ndarray = field(default_factory=lambda: np.zeros(9))  # n, x, y, xx, xy, yy, xz, yz, z
+
+    def add(self, points: np.ndarray) -> None:
+        p = points - self.ref
+        x, y = p[:, 0], p[:, 1]
+        z = x * x + y * y
+        self.sums += np.array(
+            [len(p), x.sum(), y.sum(), (x * x).sum(), (x * y).sum(), (y * y).sum(), (x * z).sum(), (y * z).sum(), z.sum()]
+        )
+
+    def circle(self) -> tuple[float, float, float] | None:
+        return _solve_kasa(self.sums, self.ref)
+
+
+def _solve_kasa(sums: np.ndarray, ref: np.ndarray) -> tuple[float, float, float] | None:
+    """The circle minimising sum (x^2 + y^2 + D x + E y + F)^2; None when degenerate."""
+    n, sx, sy, sxx, sxy, syy, sxz, syz, sz = sums
+    m = np.array([[sxx, sxy, sx], [sxy, syy, sy], [sx, sy, n]])
+    rhs = -np.array([sxz, syz, sz])
+    try:
+        d, e, f = np.linalg.solve(m, rhs)
+    except np.linalg.LinAlgError:
+        return None
+    cx, cy = -d / 2.0, -e / 2.0
+    r2 = cx * cx + cy * cy - f
+    if not (np.isfinite(r2) and r2 > 0):
+        return None
+    return float(cx + ref[0]), float(cy + ref[1]), float(math.sqrt(r2))
+
+
+def fit_circle(points: np.ndarray) -> tuple[float, float, float] | None:
+    """Algebraic (Kasa) least-squares circle ``(cx, cy, r)`` through ``(K, 2)`` points; None
+    for fewer than 3 points or collinear ones."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(points) < 3:
+        return None
+    pillar = _Pillar(points.mean(axis=0))
+    pillar.add(points)
+    return pillar.circle()
+
+
+@dataclass(frozen=True, eq=False)
+class MapUpdate:
+    """What one scan changed: how many circles were `added`, how many pillars `updated`
+    (refitted) and how many chain circles `dropped` (inside a new pillar), and the circles
+    added or refitted, `changed` (``(K, 3)`` rows ``x, y, r``, as they are after the scan)."""
+
+    added: int = 0
+    updated: int = 0
+    dropped: int = 0
+    changed: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+    @property
+    def any(self) -> bool:
+        return bool(self.added or self.updated or self.dropped)
+
+
+class OnlineMapper:
+    """The map: circles ``(x, y, r)`` (physical radii, metres), each a pillar or a chain link."""
+
+    def __init__(self, config: MapperConfig = MapperConfig()) -> None:
+        self.config = config
+        self._xyr: list[tuple[float, float, float]] = []
+        self._kind: list[str] = []
+        self._fit: list[_Pillar | None] = []
+        self._id: list[int] = []  # a circle's identity (indices shift when chains are dropped)
+        self._next_id = 0
+
+    def __len__(self) -> int:
+        return len(self._xyr)
+
+    def circles(self) -> np.ndarray:
+        """``(N, 3)`` rows ``x, y, r`` (a copy)."""
+        return np.array(self._xyr, dtype=float).reshape(-1, 3)
+
+    def kinds(self) -> tuple[str, ...]:
+        return tuple(self._kind)
+
+    # ------------------------------------------------------------------ one scan
+
+    def update(self, origin, angles, ranges) -> MapUpdate:
+        """Add one scan: the sensor at `origin` ``(x, y)``, rays at `angles` (rad, ray order,
+        evenly spaced over a turn) with `ranges` (m; ``inf`` or NaN where nothing was hit)."""
+        cfg = self.config
+        angles = np.asarray(angles, dtype=float).reshape(-1)
+        ranges = np.asarray(ranges, dtype=float).reshape(-1)
+        ox, oy = float(origin[0]), float(origin[1])
+        n_rays = len(angles)
+        ok = np.isfinite(ranges)
+        if not ok.any():
+            return MapUpdate()
+        idx = np.flatnonzero(ok)
+        r = ranges[idx]
+        pts = np.column_stack([ox + r * np.cos(angles[idx]), oy + r * np.sin(angles[idx])])
+        step = 2.0 * math.pi / max(n_rays, 1)
+        added: set[int] = set()
+        updated: set[int] = set()
+        dropped = 0
+        clusters = _clusters(idx, pts, r, n_rays, step, cfg.gap_m)
+        # Largest first: a stray hit split off a pillar's arc then finds the pillar mapped.
+        for members in sorted(clusters, key=len, reverse=True):
+            c_pts, c_r = pts[members], r[members]
+            explained = self._feed_pillars(c_pts, updated)
+            rest = ~explained
+            if not rest.any():
+                continue
+            for run in _runs(rest):
+                dropped += self._new_geometry(c_pts[run], c_r[run], (ox, oy), added)
+        updated -= added
+        changed = [xyr for xyr, i in zip(self._xyr, self._id) if i in added or i in updated]
+        return MapUpdate(
+            added=sum(1 for i in self._id if i in added),
+            updated=sum(1 for i in self._id if i in updated),
+            dropped=dropped,
+            changed=np.array(changed, dtype=float).reshape(-1, 3),
+        )
+
+    def _feed_pillars(self, pts: np.ndarray, updated: set[int]) -> np.ndarray:
+        """Add to each pillar the points on its circle; the mask of points so explained."""
+        explained = np.zeros(len(pts), dtype=bool)
+        tol = self.config.match_tol
+        for i, kind in enumerate(self._kind):
+            if kind != PILLAR:
+                continue
+            cx, cy, cr = self._xyr[i]
+            d = np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - cr
+            on = np.abs(d) <= tol
+            explained |= on
+            if on.sum() < 3:  # too few to refit with, but they are this pillar's points
+                continue
+            fit = self._fit[i]
+            assert fit is not None
+            fit.add(pts[on])
+            circle = fit.circle()
+            if circle is not None:
+                self._xyr[i] = circle
+                updated.add(self._id[i])
+        return explained
+
+    def _covered(self, pts: np.ndarray) -> np.ndarray:
+        if not self._xyr:
+            return np.zeros(len(pts), dtype=bool)
+        xyr = self.circles()
+        d = np.hypot(pts[:, None, 0] - xyr[None, :, 0], pts[:, None, 1] - xyr[None, :, 1]) - xyr[None, :, 2]
+        return (d <= self.config.pad).any(axis=1)
+
+    def _new_geometry(self, pts, ranges, origin, added: set[int]) -> int:
+        """Pillars for the parts of a run that fit a circle, chains for the rest's uncovered
+        points; the number of chain circles dropped."""
+        dropped = 0
+        for piece, circle in _fit_or_split(pts, ranges, origin, self.config):
+            if circle is not None:
+                dropped += self._drop_chains_inside(circle)
+                fit = _Pillar(piece.mean(axis=0))
+                fit.add(piece)
+                added.add(self._append(circle, PILLAR, fit))
+                continue
+            uncovered = ~self._covered(piece)
+            for run in _runs(uncovered):
+                for link in _chain(piece[run], self.config):
+                    added.add(self._append(link, CHAIN, None))
+        return dropped
+
+    def _append(self, circle, kind: str, fit) -> int:
+        self._xyr.append((float(circle[0]), float(circle[1]), float(circle[2])))
+        self._kind.append(kind)
+        self._fit.append(fit)
+        self._id.append(self._next_id)
+        self._next_id += 1
+        return self._next_id - 1
+
+    def _drop_chains_inside(self, circle) -> int:
+        cx, cy, cr = circle
+        pad = self.config.pad
+        keep = [
+            not (k == CHAIN and math.hypot(x - cx, y - cy) <= cr + pad)
+            for (x, y, r), k in zip(self._xyr, self._kind)
+        ]
+        if all(keep):
+            return 0
+        for name in ("_xyr", "_kind", "_fit", "_id"):
+            setattr(self, name, [v for v, kept in zip(getattr(self, name), keep) if kept])
+        return keep.count(False)
+
+
+def _clusters(idx: np.ndarray, pts: np.ndarray, ranges: np.ndarray, n_rays: int, step: float, gap: float):
+    """Lists of positions (into the hit arrays) of each cluster, in ray order; a cluster may
+    wrap past ray 0."""
+    if len(idx) == 0:
+        return []
+    d = np.hypot(np.diff(pts[:, 0]), np.diff(pts[:, 1]))
+    limit = np.maximum(gap, 3.0 * step * np.maximum(ranges[:-1], ranges[1:]))
+    joined = (np.diff(idx) == 1) & (d <= limit)
+    cuts = np.flatnonzero(~joined) + 1
+    groups = [list(g) for g in np.split(np.arange(len(idx)), cuts)]
+    if len(groups) > 1 and idx[0] == 0 and idx[-1] == n_rays - 1:
+        wrap = math.hypot(*(pts[0] - pts[-1]))
+        if wrap <= max(gap, 3.0 * step * max(ranges[0], ranges[-1])):
+            groups[0] = groups.pop() + groups[0]
+    return [np.array(g) for g in groups]
+
+
+def _runs(mask: np.ndarray):
+    """Index arrays of the maximal runs of True in `mask`."""
+    where = np.flatnonzero(mask)
+    if len(where) == 0:
+        return []
+    cuts = np.flatnonzero(np.diff(where) > 1) + 1
+    return np.split(where, cuts)
+
+
+def _accept(pts: np.ndarray, circle, origin, cfg: MapperConfig) -> bool:
+    cx, cy, cr = circle
+    if not (cfg.min_r_m <= cr <= cfg.max_r_m):
+        return False
+    resid = np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - cr
+    if math.sqrt(float(np.mean(resid * resid))) > cfg.fit_tol:
+        return False
+    mean = pts.mean(axis=0)
+    if math.hypot(cx - origin[0], cy - origin[1]) <= math.hypot(mean[0] - origin[0], mean[1] - origin[1]):
+        return False  # concave towards the sensor: a corner seen from inside, not a pillar
+    theta = np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
+    gaps = np.diff(np.concatenate([theta, [theta[0] + 2.0 * math.pi]]))
+    return 2.0 * math.pi - float(gaps.max()) >= cfg.min_arc_rad
+
+
+def _fit_or_split(pts, ranges, origin, cfg: MapperConfig, depth: int = 0):
+    """``(points, circle or None)`` pieces covering a run: circles where the points fit one."""
+    n = len(pts)
+    if n >= cfg.min_points:
+        circle = fit_circle(pts)
+        if circle is not None and _accept(pts, circle, origin, cfg):
+            return [(pts, circle)]
+    if n > 2 * cfg.min_points and depth < 4:
+        # A concave point: closer points on both sides of it (one valley per pillar).
+        left = np.minimum.accumulate(ranges)
+        right = np.minimum.accumulate(ranges[::-1])[::-1]
+        k = np.arange(cfg.min_points, n - cfg.min_points)
+        bump = ranges[k] - np.maximum(left[k - 1], right[k + 1])
+        best = int(np.argmax(bump))
+        if bump[best] > cfg.fit_tol + 2.0 * cfg.noise_m:
+            cut = int(k[best])
+            return _fit_or_split(pts[:cut], ranges[:cut], origin, cfg, depth + 1) + _fit_or_split(
+                pts[cut:], ranges[cut:], origin, cfg, depth + 1
+            )
+    return [(pts, None)]
+
+
+def _chain(pts: np.ndarray, cfg: MapperConfig) -> list[tuple[float, float, float]]:
+    """Overlapping circles along ordered points: each covers `chain_step_m` of them (its first
+    point is the last one of the circle before), radius = farthest point + pad."""
+    circles = []
+    start = 0
+    n = len(pts)
+    while True:
+        end = start + 1
+        while end < n and math.hypot(*(pts[end] - pts[start])) <= cfg.chain_step_m:
+            end += 1
+        piece = pts[start:end]
+        centre = (piece.min(axis=0) + piece.max(axis=0)) / 2.0
+        radius = float(np.max(np.hypot(piece[:, 0] - centre[0], piece[:, 1] - centre[1]))) + cfg.pad
+        circles.append((float(centre[0]), float(centre[1]), radius))
+        if end >= n:
+            return circles
+        start = end - 1 if end - 1 > start else end
+
+
+@dataclass(frozen=True)
+class MapError:
+    """The map against the true obstacles (physical circles): `circles` mapped, `missed` true
+    obstacles that no mapped circle reaches (within `tol_m`), and `uncovered_m`, the largest
+    distance (m) from a point on the boundary of a detected true obstacle to the nearest
+    mapped circle (0 when every such point is covered; None when nothing was detected)."""
+
+    circles: int
+    missed: int
+    uncovered_m: float | None
+    tol_m: float
+
+
+def map_error(mapped, truth, tol_m: float = 0.05, samples: int = 72) -> MapError:
+    """`MapError` of `mapped` ``(N, 3)`` circles against `truth` ``(M, 3)`` circles."""
+    mapped = np.asarray(mapped, dtype=float).reshape(-1, 3)
+    truth = np.asarray(truth, dtype=float).reshape(-1, 3)
+    if len(truth) == 0:
+        return MapError(len(mapped), 0, None, tol_m)
+    if len(mapped) == 0:
+        return MapError(0, len(truth), None, tol_m)
+    gap = (
+        np.hypot(truth[:, None, 0] - mapped[None, :, 0], truth[:, None, 1] - mapped[None, :, 1])
+        - truth[:, None, 2]
+        - mapped[None, :, 2]
+    )
+    detected = (gap <= tol_m).any(axis=1)
+    uncovered = None
+    if detected.any():
+        t = truth[detected]
+        a = 2.0 * math.pi * np.arange(samples) / samples
+        px = (t[:, 0:1] + t[:, 2:3] * np.cos(a)[None, :]).reshape(-1)
+        py = (t[:, 1:2] + t[:, 2:3] * np.sin(a)[None, :]).reshape(-1)
+        d = np.hypot(px[:, None] - mapped[None, :, 0], py[:, None] - mapped[None, :, 1]) - mapped[None, :, 2]
+        uncovered = float(max(0.0, d.min(axis=1).max()))
+    return MapError(len(mapped), int((~detected).sum()), uncovered, tol_m)

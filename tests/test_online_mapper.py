@@ -1,0 +1,129 @@
+"""The online circle mapper: pillars merge across scans, walls become covering chains."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.online_mapper import CHAIN, PILLAR, OnlineMapper, fit_circle, map_error
+
+RAYS = 360
+ANGLES0 = 2.0 * math.pi * np.arange(RAYS) / RAYS
+
+
+def circle_scan(x, y, yaw, cx, cy, r, noise, rng, max_range=4.0):
+    """Ranges from (x, y) to the circle, with Gaussian noise: the sensor's model, analytically."""
+    angles = yaw + ANGLES0
+    ux, uy = np.cos(angles), np.sin(angles)
+    px, py = cx - x, cy - y
+    along = px * ux + py * uy
+    across2 = px * px + py * py - along * along
+    hit = (along > 0) & (across2 < r * r)
+    ranges = np.full(RAYS, np.inf)
+    ranges[hit] = along[hit] - np.sqrt(r * r - across2[hit])
+    ranges[ranges > max_range] = np.inf
+    fin = np.isfinite(ranges)
+    ranges[fin] += rng.normal(0.0, noise, fin.sum())
+    return angles, ranges
+
+
+def wall_scan(x, y, yaw, y_wall, x0, x1, noise, rng, max_range=4.0):
+    """Ranges from (x, y) (below the wall) to the segment y = y_wall, x0 <= x <= x1."""
+    angles = yaw + ANGLES0
+    s = np.sin(angles)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(s > 1e-9, (y_wall - y) / s, np.inf)
+    xh = x + t * np.cos(angles)
+    ranges = np.where((xh >= x0) & (xh <= x1) & (t <= max_range), t, np.inf)
+    fin = np.isfinite(ranges)
+    ranges[fin] += rng.normal(0.0, noise, fin.sum())
+    return angles, ranges
+
+
+def test_fit_circle_is_exact_on_exact_points():
+    a = np.linspace(0.3, 2.0, 12)
+    pts = np.column_stack([1.5 + 0.7 * np.cos(a), -2.0 + 0.7 * np.sin(a)])
+    cx, cy, r = fit_circle(pts)
+    assert abs(cx - 1.5) < 1e-9 and abs(cy + 2.0) < 1e-9 and abs(r - 0.7) < 1e-9
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    cx=st.floats(-3, 3),
+    cy=st.floats(-3, 3),
+    r=st.floats(0.2, 0.8),
+)
+def test_one_pillar_from_twenty_poses_stays_one_circle_within_2cm(seed, cx, cy, r):
+    rng = np.random.default_rng(seed)
+    mapper = OnlineMapper()
+    for _ in range(20):
+        bearing, distance = rng.uniform(0, 2 * math.pi), rng.uniform(r + 0.6, 3.5)
+        x, y = cx + distance * math.cos(bearing), cy + distance * math.sin(bearing)
+        angles, ranges = circle_scan(x, y, rng.uniform(-math.pi, math.pi), cx, cy, r, 0.01, rng)
+        mapper.update((x, y), angles, ranges)
+    circles = mapper.circles()
+    assert len(circles) == 1 and mapper.kinds() == (PILLAR,)
+    (mx, my, mr), = circles
+    assert math.hypot(mx - cx, my - cy) <= 0.02
+    assert abs(mr - r) <= 0.02
+
+
+def test_a_pillar_seen_again_is_updated_not_added():
+    rng = np.random.default_rng(0)
+    mapper = OnlineMapper()
+    first = mapper.update((0.0, 0.0), *circle_scan(0.0, 0.0, 0.0, 2.0, 0.0, 0.5, 0.01, rng))
+    again = mapper.update((0.0, 0.5), *circle_scan(0.0, 0.5, 0.0, 2.0, 0.0, 0.5, 0.01, rng))
+    assert (first.added, first.updated) == (1, 0)
+    assert (again.added, again.updated) == (0, 1)
+    assert len(mapper) == 1 and len(again.changed) == 1
+
+
+def test_a_wall_becomes_a_chain_that_covers_it():
+    rng = np.random.default_rng(1)
+    mapper = OnlineMapper()
+    for x in (-1.0, 0.0, 1.0):
+        mapper.update((x, 0.0), *wall_scan(x, 0.0, 0.0, 1.5, -2.0, 2.0, 0.01, rng))
+    kinds = mapper.kinds()
+    assert len(kinds) >= 10 and set(kinds) == {CHAIN}
+    circles = mapper.circles()
+    # every point of the wall is inside a mapped circle, but within a ray spacing of its ends
+    # (where the last ray that hit may fall short of the end)
+    xs = np.linspace(-2.0, 2.0, 401)
+    d = np.hypot(xs[:, None] - circles[None, :, 0], 1.5 - circles[None, :, 1]) - circles[None, :, 2]
+    inner = np.abs(xs) <= 2.0 - 0.04
+    assert d.min(axis=1)[inner].max() <= 0.0
+    assert d.min(axis=1).max() <= 0.04
+    # consecutive links overlap (sorted along the wall)
+    c = circles[np.argsort(circles[:, 0])]
+    gaps = np.hypot(np.diff(c[:, 0]), np.diff(c[:, 1])) - c[:-1, 2] - c[1:, 2]
+    assert gaps.max() < 0.0
+    # and no link is far from the wall
+    assert np.all(np.abs(circles[:, 1] - 1.5) < 0.05) and circles[:, 2].max() < 0.2
+    # a rescan from the same place adds nothing
+    before = len(mapper)
+    mapper.update((0.0, 0.0), *wall_scan(0.0, 0.0, 0.0, 1.5, -2.0, 2.0, 0.01, rng))
+    assert len(mapper) == before
+
+
+def test_two_touching_pillars_are_split_into_two_circles():
+    rng = np.random.default_rng(2)
+    angles, a = circle_scan(0.0, 0.0, 0.0, 2.5, -0.45, 0.5, 0.005, rng)
+    _, b = circle_scan(0.0, 0.0, 0.0, 2.5, 0.45, 0.5, 0.005, rng)
+    mapper = OnlineMapper()
+    mapper.update((0.0, 0.0), angles, np.minimum(a, b))
+    pillars = mapper.circles()[np.array(mapper.kinds()) == PILLAR]
+    assert len(pillars) == 2
+    centres = sorted(pillars[:, 1])
+    assert abs(centres[0] + 0.45) < 0.05 and abs(centres[1] - 0.45) < 0.05
+
+
+def test_map_error_counts_missed_and_uncovered():
+    truth = [(0.0, 0.0, 0.5), (5.0, 0.0, 0.3)]
+    err = map_error([(0.0, 0.0, 0.45)], truth)
+    assert (err.circles, err.missed) == (1, 1)
+    assert abs(err.uncovered_m - 0.05) < 1e-9
+    assert map_error([], truth).missed == 2
