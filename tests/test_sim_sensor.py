@@ -34,14 +34,18 @@ def _cylinder_ranges(angles, x, y, cx, cy, r):
     return out
 
 
+@pytest.mark.parametrize("exact", [True, False])
 @pytest.mark.parametrize("pose", [(0.0, 0.0, 0.0), (0.4, -0.7, 1.1), (-1.0, 0.5, -2.5)])
-def test_cylinder_ranges_are_analytic(pose):
+def test_cylinder_ranges_are_analytic(pose, exact):
     x, y, yaw = pose
     cx, cy, r = 2.0, 0.3, 0.5
     with _scene([(cx, cy, r)]) as scene:
         scene.reset_pose(scene.pose()._replace(x=x, y=y, yaw=yaw))
-        scan = RangeSensor(scene, SensorConfig(noise_m=0.0)).scan(0.0, x, y, yaw)
+        scan = RangeSensor(scene, SensorConfig(noise_m=0.0, exact_cylinders=exact)).scan(0.0, x, y, yaw)
     expected = _cylinder_ranges(scan.angles, x, y, cx, cy, r)
+    if exact:  # intersected analytically: the same arithmetic to rounding
+        assert np.array_equal(np.isfinite(scan.ranges), np.isfinite(expected))
+        assert np.allclose(scan.ranges[np.isfinite(expected)], expected[np.isfinite(expected)], atol=1e-9)
     # Rays that graze the silhouette may fall either way: compare where both agree by a margin.
     sure = np.isfinite(expected) | ~np.isfinite(scan.ranges)
     hit = np.isfinite(expected) & np.isfinite(scan.ranges)
@@ -76,6 +80,24 @@ def test_wall_ranges_are_analytic():
     both = clear & np.isfinite(expected)
     assert both.sum() >= 60
     assert np.max(np.abs(scan.ranges[both] - expected[both])) <= 1e-4
+
+
+def test_exact_cylinders_and_bullet_agree_on_a_mixed_scene():
+    """Cylinders and a box wall: the analytic cylinders plus rayTestBatch for the wall give what
+    rayTestBatch alone gives (within Bullet's cylinder error), the wall's hits included."""
+    obstacles = [(1.5, 0.0, 0.3), (-1.0, 1.2, 0.4), (0.3, -2.0, 0.5), (1.6, 0.5, 0.3)]
+    with _scene(obstacles) as scene:
+        pb = bullet.pybullet()
+        shape = scene.client.createCollisionShape(pb.GEOM_BOX, halfExtents=(0.1, 3.0, 0.5))
+        scene.client.createMultiBody(0.0, shape, -1, (-2.5, 0.0, 0.5))
+        exact = RangeSensor(scene, SensorConfig(noise_m=0.0)).scan(0.0, 0.0, 0.0, 0.2)
+        plain = RangeSensor(scene, SensorConfig(noise_m=0.0, exact_cylinders=False)).scan(0.0, 0.0, 0.0, 0.2)
+    both = np.isfinite(exact.ranges) & np.isfinite(plain.ranges)
+    assert (np.isfinite(exact.ranges) != np.isfinite(plain.ranges)).sum() <= 4  # silhouette rays
+    assert both.sum() > 150
+    assert np.max(np.abs(exact.ranges[both] - plain.ranges[both])) <= GRAZING_TOL
+    wall = np.abs(np.cos(exact.angles)) > 0.9  # rays towards -x beyond the cylinders see the wall
+    assert np.any(np.abs(exact.ranges[wall & both] - 2.4 / np.abs(np.cos(exact.angles[wall & both]))) < 1e-4)
 
 
 def test_robot_itself_is_not_seen():

@@ -3,12 +3,26 @@
 Each scan casts `SensorConfig.rays` rays in one horizontal plane `height_m` above the ground,
 evenly over a full turn starting at the robot's heading (ray k at ``yaw + 2 pi k / rays``,
 counter-clockwise), with one ``rayTestBatch`` from the sensor's pose. The sensor sits on the
-base axis; its rays start just outside the robot's footprint radius, so they never hit the
-robot itself (and a hit on the robot, should one happen, is dropped as well). A ray sees
+base axis; its rays start just outside the robot's footprint radius and are cast with a collision
+mask that leaves out moving bodies (the robot's links), so they never hit the robot itself
+(and a hit on the robot, should one happen, is dropped as well). A ray sees
 whatever static body the scene holds, whatever its shape. Ranges are measured from the base
 axis (metres), up to `range_m`; each hit's range gets Gaussian noise of standard deviation
 `noise_m` from the sensor's own seeded generator (the same seed and the same poses give the
 same scans). A ray that hits nothing has range ``inf``.
+
+The scene's obstacle cylinders (`archie_sim.sim.scene.Scene.obstacle_ids`, built from the
+scenario's obstacles) are, with `exact_cylinders` (the default), intersected analytically
+instead (numpy, exact), and ``rayTestBatch`` is cast only when the scene holds other static
+bodies (a map's walls, anything added to the scene), which it then finds as before; the
+nearer of the two answers counts. Why: Bullet's ray test against an implicit cylinder runs a
+convex cast per ray and cylinder whose bounding box the ray crosses, whatever the collision
+mask (the mask filters hits after that work), which makes a 360-ray scan of a seed map cost
+about 10 ms (a scan at 10 Hz then costs more than the physics), and it is short by up to
+2 mm. While such a sensor looks, the obstacle bodies are in collision group
+`CYLINDER_GROUP` (their mask is kept, so the physics is unchanged) and the batch's mask
+leaves that group out. With ``exact_cylinders=False`` every ray goes through
+``rayTestBatch``.
 
 Units: metres, radians (counter-clockwise from +x), seconds, hertz.
 """
@@ -25,6 +39,12 @@ from archie_sim.errors import SimError, suggest
 
 START_PAD_M = 1e-3
 """The rays start this far (m) outside the robot's footprint radius."""
+CYLINDER_GROUP = 1 << 10
+"""The collision group bit of the obstacle-cylinder bodies while an exact-cylinder sensor looks."""
+STATIC_MASK = -1 ^ 2
+"""PyBullet's collision mask of a static body (everything but the static filter group)."""
+DYNAMIC_GROUP = 1
+"""PyBullet's collision group of moving links (the robot's): the rays leave it out."""
 
 
 @dataclass(frozen=True)
@@ -32,7 +52,8 @@ class SensorConfig:
     """The range sensor's parameters: `rays` per scan (over 360 degrees), `range_m` (m),
     `rate_hz` (scans per simulated second), `noise_m` (standard deviation of the Gaussian
     noise on each range, m), `height_m` (height of the scan plane above the ground, m) and
-    the `seed` of the noise. Invalid values raise `SimError` with one line."""
+    the `seed` of the noise; `exact_cylinders`: intersect the scene's obstacle cylinders
+analytically (see the module). Invalid values raise `SimError` with one line."""
 
     rays: int = 360
     range_m: float = 4.0
@@ -40,6 +61,7 @@ class SensorConfig:
     noise_m: float = 0.01
     height_m: float = 0.5
     seed: int = 0
+    exact_cylinders: bool = True
 
     def __post_init__(self) -> None:
         checks = (
@@ -49,6 +71,7 @@ class SensorConfig:
             ("noise_m", _finite(self.noise_m) and self.noise_m >= 0, "a number of metres, not negative"),
             ("height_m", _finite(self.height_m) and self.height_m >= 0, "a number of metres, not negative"),
             ("seed", isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "an integer >= 0"),
+            ("exact_cylinders", isinstance(self.exact_cylinders, bool), "true or false"),
         )
         for name, ok, what in checks:
             if not ok:
@@ -103,7 +126,11 @@ def parse_sensor_text(text: str, base: SensorConfig | None = None) -> SensorConf
             raise SimError(f"sensor: {key}: expected key=value")
         if key not in SENSOR_KEYS:
             sensor_config({key: None}, base)  # raises naming the known keys
-        if key in ("rays", "seed"):
+        if key == "exact_cylinders":
+            if raw.strip().lower() not in ("true", "false", "1", "0"):
+                raise SimError(f"sensor: {key}: must be true or false, got {raw.strip()!r}")
+            overrides[key] = raw.strip().lower() in ("true", "1")
+        elif key in ("rays", "seed"):
             try:
                 overrides[key] = int(raw)
             except ValueError:
@@ -150,6 +177,24 @@ class RangeSensor:
             )
         self._rng = np.random.default_rng(config.seed)
         self._offsets = 2.0 * math.pi * np.arange(config.rays) / config.rays
+        self._mask = -1 ^ DYNAMIC_GROUP  # the scene's only moving body is the robot
+        self._cylinders = np.zeros((0, 3))
+        self._calls = scene.calls
+        self._skip = {scene.robot_id, *scene.obstacle_ids}
+        if getattr(scene, "ground_id", None) is not None:
+            self._skip.add(scene.ground_id)  # it collides with nothing, rays included
+        self._n_bodies = -1
+        self._cast = True
+        if config.exact_cylinders and len(scene.obstacle_ids):
+            from archie_sim.sim.scene import OBSTACLE_HEIGHT
+
+            for body in sorted(set(scene.obstacle_ids)):
+                scene.calls.setCollisionFilterGroupMask(body, -1, CYLINDER_GROUP, STATIC_MASK)
+            self._mask ^= CYLINDER_GROUP
+            if 0.0 <= config.height_m <= OBSTACLE_HEIGHT:  # the scan plane cuts the cylinders
+                cylinders = np.array(scene.scenario.obstacles, dtype=float).reshape(-1, 3)
+                cylinders[:, 2] = np.maximum(cylinders[:, 2], 1e-4)  # as the scene builds them
+                self._cylinders = cylinders
 
     def scan(self, t: float, x: float, y: float, yaw: float) -> Scan:
         """Cast the rays from the base axis at ``(x, y)`` with heading `yaw`."""
@@ -159,15 +204,48 @@ class RangeSensor:
         h = cfg.height_m
         starts = np.column_stack([x + self.start_m * c, y + self.start_m * s, np.full(len(c), h)])
         ends = np.column_stack([x + cfg.range_m * c, y + cfg.range_m * s, np.full(len(c), h)])
-        raw = self._ray_batch(starts.tolist(), ends.tolist(), numThreads=1)
-        span = cfg.range_m - self.start_m
         ranges = np.full(len(angles), np.inf)
-        robot = self.robot_id
-        for k, hit in enumerate(raw):
-            if hit[0] >= 0 and hit[0] != robot:
-                ranges[k] = self.start_m + hit[2] * span
+        if self._must_cast():
+            raw = self._ray_batch(starts.tolist(), ends.tolist(), numThreads=1, collisionFilterMask=self._mask)
+            span = cfg.range_m - self.start_m
+            robot = self.robot_id
+            for k, hit in enumerate(raw):
+                if hit[0] >= 0 and hit[0] != robot:
+                    ranges[k] = self.start_m + hit[2] * span
+        if len(self._cylinders):
+            np.minimum(ranges, self._cylinder_ranges(x, y, c, s), out=ranges)
         hit = np.isfinite(ranges)
         if cfg.noise_m > 0:
             noise = self._rng.normal(0.0, cfg.noise_m, len(angles))  # one draw per ray: the stream
             ranges[hit] += noise[hit]  # stays aligned whatever is hit
         return Scan(float(t), float(x), float(y), float(yaw), angles, ranges)
+
+    def _must_cast(self) -> bool:
+        """Whether ``rayTestBatch`` has anything to find: always without exact cylinders, else
+        only when the scene holds bodies besides the robot, the ground and the cylinders."""
+        if not len(self._cylinders) and self._mask & CYLINDER_GROUP:
+            return True
+        n = self._calls.getNumBodies()
+        if n != self._n_bodies:  # bodies were added or removed: look again
+            ids = {self._calls.getBodyUniqueId(i) for i in range(n)}
+            self._cast = bool(ids - self._skip)
+            self._n_bodies = n
+        return self._cast
+
+    def _cylinder_ranges(self, x: float, y: float, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Exact range along each ray (unit direction ``(c, s)``) to the nearest obstacle
+        cylinder entered between the ray's start and its end; inf where none."""
+        cyl = self._cylinders
+        px, py = cyl[:, 0] - x, cyl[:, 1] - y
+        near = np.hypot(px, py) - cyl[:, 2] <= self.config.range_m
+        out = np.full(len(c), np.inf)
+        if not near.any():
+            return out
+        px, py, r = px[near], py[near], cyl[near, 2]
+        along = c[:, None] * px[None, :] + s[:, None] * py[None, :]
+        across2 = (px * px + py * py)[None, :] - along * along
+        inside = r[None, :] ** 2 - across2
+        with np.errstate(invalid="ignore"):
+            t = along - np.sqrt(np.where(inside > 0.0, inside, np.nan))
+        t = np.where((inside > 0.0) & (t >= self.start_m) & (t <= self.config.range_m), t, np.inf)
+        return t.min(axis=1)

@@ -1,0 +1,412 @@
+"""Closed loop: Archie maps what its range sensor sees and plans again as it walks.
+
+The robot starts knowing some of the obstacles (`Sensing.known`: ``all``, ``none`` or a
+fraction of them, chosen with the sensor's seed) and nothing else. Every control tick is one
+physics step, as in `archie_sim.sim.simulate`; every `SensorConfig.scan_every` ticks (tick 0
+included) the sensor scans, the hits on known obstacles are dropped and the rest go to the
+`planner.online_mapper.OnlineMapper`. The planning disks are the known obstacles and the
+mapped circles, each inflated by the robot's ``hip_length / 2 + margin``. The robot plans
+(from its current position, with the current map: a new `planner.problem.World` each time)
+
+- after the first scan, and
+- after each scan whose added or refitted circles block the rest of the current path: the
+  exact segment-enters-disk kernel (`planner.geometry.segments_enter_disks`) from the robot's
+  position along the remaining waypoints, against those circles' planning disks less
+  `BLOCK_SLACK_M` (so that a refit by a millimetre of a pillar the path skirts does not count),
+- after every scan while it has no path (the last call failed).
+
+A disk that contains the robot's position is shrunk to pass through it for the call (the
+robot is where it is; the planner must not report an invalid start for a map that grew
+around it). The follower switches to a new path at once (a fresh follower from the robot's
+pose); a failed call leaves the robot stopped. The run ends at the goal, at the time limit,
+or when the robot, following a path, has not moved for `stall_s`. Contacts and clearance are
+checked against the true obstacles by `archie_sim.sim.checker.PhysicsChecker`, as in the
+open-loop run. The same scenario, sensor seed and planner give the same trajectory, replans
+and map (only the wall times differ).
+
+Units: metres, radians, seconds (simulated unless named ``wall``), milliseconds for ``_ms``.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from archie_sim.errors import SimError
+from archie_sim.scenario import Scenario
+from archie_sim.sim import bullet
+from archie_sim.sim.checker import PhysicsChecker
+from archie_sim.sim.follower import DEFAULT_FOLLOWER, follower_params, make_follower
+from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
+from archie_sim.sim.sensor import RangeSensor, Scan, SensorConfig
+from archie_sim.sim.simulate import STALL_MOVE_M, STALL_S, STALL_TURN_RAD, SimOutcome, default_timeout, local_scenario
+from archie_sim.sim.status import SimStatus
+from archie_sim.sim.tracking import distances_to_polyline
+from planner.geometry import segments_enter_disks
+from planner.online_mapper import MapError, MapperConfig, OnlineMapper, map_error
+from planner.problem import TOL, Plan, PlanStatus, Problem, polyline_length
+
+BLOCK_SLACK_M = 0.01
+"""A remaining path counts as blocked when it comes closer than ``R - BLOCK_SLACK_M`` to a
+changed circle's planning disk of radius R (m)."""
+TIMEOUT_FACTOR = 2.0
+"""The default time limit is this many times `default_timeout` of the full-knowledge optimum
+(or of the straight line when there is none)."""
+KNOWN_CHOICES = ("all", "none")
+
+
+def parse_known(value) -> str | float:
+    """``all``, ``none`` or a fraction in [0, 1] (given as a number or its text); SimError
+    with one line otherwise."""
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text in KNOWN_CHOICES:
+            return text
+        try:
+            value = float(text)
+        except ValueError:
+            raise SimError(f"known: must be all, none or a fraction in [0, 1], got {value!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0.0 <= float(value) <= 1.0):
+        raise SimError(f"known: must be all, none or a fraction in [0, 1], got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """How a closed-loop run senses: the sensor's parameters and what is `known` at the start
+    (``all``, ``none`` or the fraction of obstacles, chosen with the sensor's seed)."""
+
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    known: str | float = "none"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "known", parse_known(self.known))
+
+    def to_dict(self) -> dict:
+        return {**self.sensor.to_dict(), "known": self.known}
+
+    def known_indices(self, n: int) -> np.ndarray:
+        """Indices (sorted) of the obstacles known at the start, out of `n`."""
+        if self.known == "all":
+            return np.arange(n)
+        if self.known == "none" or n == 0:
+            return np.zeros(0, dtype=int)
+        k = int(round(float(self.known) * n))
+        order = np.random.default_rng(self.sensor.seed).permutation(n)
+        return np.sort(order[:k])
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One planning call: simulated time `t_s`, planning wall time `wall_ms`, the plan's
+    `status`, its `length_m` (None unless solved), the circles mapped at the time, and why it
+    was called (``start``, ``blocked`` or ``retry``)."""
+
+    t_s: float
+    wall_ms: float
+    status: PlanStatus
+    length_m: float | None
+    map_circles: int
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoopOutcome:
+    """A closed-loop run: `sim` (what physically happened, as for an open-loop run; its
+    tracking error is measured against the path being followed at each tick), the `replans`,
+    the `plans` followed (``(t_s, (K, 2) waypoints)``, user frame), the final `mapped` circles
+    (``(N, 3)`` physical ``x, y, r``, user frame, known obstacles excluded), the `map_error`
+    of the map (known obstacles included) against the true obstacles, and the `scans`
+    (``Scan`` values, user frame)."""
+
+    sim: SimOutcome
+    replans: tuple[Replan, ...]
+    plans: tuple[tuple[float, np.ndarray], ...]
+    mapped: np.ndarray
+    known: np.ndarray
+    map_error: MapError
+    scans: tuple[Scan, ...]
+    sensing: Sensing
+
+    @property
+    def replan_ms(self) -> list[float]:
+        return [r.wall_ms for r in self.replans]
+
+    def columns(self, optimal_length_m: float | None) -> dict:
+        """The closed-loop columns of `archie_sim.results.RunResult`."""
+        ms = self.replan_ms
+        length = self.sim.path_length_m
+        ratio = None
+        if optimal_length_m:
+            ratio = length / optimal_length_m
+        return {
+            "replans": len(self.replans),
+            "replan_ms_median": statistics.median(ms) if ms else None,
+            "replan_ms_max": max(ms) if ms else None,
+            "executed_length_m": length,
+            "executed_ratio": ratio,
+            "map_circles": self.map_error.circles,
+            "map_missed": self.map_error.missed,
+            "map_uncovered_m": self.map_error.uncovered_m,
+        }
+
+
+def simulate_closed_loop(
+    scenario: Scenario,
+    planner,
+    sensing: Sensing = Sensing(),
+    *,
+    reference: Plan | None = None,
+    follower: str | None = DEFAULT_FOLLOWER,
+    follower_options: dict | None = None,
+    timeout_s: float | None = None,
+    timestep: float = DEFAULT_TIMESTEP,
+    drive: BaseDrive = BaseDrive(),
+    stall_s: float = STALL_S,
+    mapper: MapperConfig | None = None,
+    urdf=None,
+) -> ClosedLoopOutcome:
+    """Walk Archie from `scenario`'s start to its goal, sensing, mapping and planning with
+    `planner` (an object with ``plan(Problem) -> Plan``, e.g. ``PlannerConfig.make()``) as it
+    goes. `reference` (the full-knowledge optimum) sets the default time limit. SimError on
+    bad set-up (sensor, follower); a PyBullet failure mid-run gives status ``error``."""
+    pybullet = bullet.pybullet()
+    began = time.perf_counter()
+    mode = follower or DEFAULT_FOLLOWER
+    params = follower_params(mode, **(follower_options or {}))
+    sensing.sensor.check_rate(1.0 / timestep)
+    origin = scenario.world().origin
+    local = local_scenario(scenario, origin)
+    if timeout_s is None:
+        ends = np.array([scenario.start, scenario.goal], dtype=float)
+        points = reference.waypoints if reference is not None and reference.solved else ends
+        timeout_s = TIMEOUT_FACTOR * default_timeout(points, params.speed, params.turn_rate)
+    if not (timeout_s > 0 and math.isfinite(timeout_s)):
+        raise SimError(f"timeout must be a positive number of seconds, got {timeout_s!r}")
+    start, goal = np.array(local.start, dtype=float), np.array(local.goal, dtype=float)
+    yaw0 = math.atan2(goal[1] - start[1], goal[0] - start[0]) if np.any(goal != start) else 0.0
+    truth = np.array(local.obstacles, dtype=float).reshape(-1, 3)
+    known = truth[sensing.known_indices(len(truth))]
+    cfg = mapper or MapperConfig(noise_m=sensing.sensor.noise_m)
+    with Scene(local, start_yaw=yaw0, urdf=urdf, timestep=timestep, drive=drive, visuals=False) as scene:
+        loop = _Loop(scene, planner, sensing.sensor, cfg, known, goal, mode, params, scenario.inflation, stall_s)
+        try:
+            loop.execute(timeout_s)
+        except pybullet.error as exc:
+            loop.error = f"pybullet: {exc}"
+    wall_s = time.perf_counter() - began
+    trajectory = np.array(loop.rows, dtype=float).reshape(-1, 4)
+    xy = trajectory[:, 1:3].copy()
+    status, message = loop.verdict()
+    mapped = loop.mapper.circles()
+    error = map_error(np.vstack([known, mapped]), truth)
+    shift = np.asarray(origin, dtype=float)
+    trajectory[:, 1:3] += shift
+    plans = tuple((t, np.asarray(p) + shift) for t, p in loop.plans)
+    mapped_user = mapped.copy()
+    mapped_user[:, :2] += shift
+    known_user = known.copy()
+    known_user[:, :2] += shift
+    scans = tuple(s._replace(x=s.x + float(shift[0]), y=s.y + float(shift[1])) for s in loop.scans)
+    sim = SimOutcome(
+        status=status,
+        contact_ticks=loop.contact_ticks,
+        first_contact_s=loop.first_contact_s,
+        min_clearance_m=loop.min_clearance,
+        path_length_m=polyline_length(xy),
+        duration_s=float(trajectory[-1, 0]) if len(trajectory) else 0.0,
+        wall_s=wall_s,
+        tracking_error_max_m=loop.tracking_error(xy),
+        trajectory=trajectory,
+        message=message,
+    )
+    return ClosedLoopOutcome(
+        sim=sim,
+        replans=tuple(loop.replans),
+        plans=plans,
+        mapped=mapped_user,
+        known=known_user,
+        map_error=error,
+        scans=scans,
+        sensing=sensing,
+    )
+
+
+class _Loop:
+    """The control loop of one closed-loop run (scene frame throughout)."""
+
+    def __init__(self, scene, planner, sensor: SensorConfig, cfg, known, goal, mode, params, inflation, stall_s):
+        self.scene = scene
+        self.planner = planner
+        self.sensor = RangeSensor(scene, sensor)
+        self.every = sensor.scan_every(scene.timestep)
+        self.mapper = OnlineMapper(cfg)
+        self.known = known
+        self.goal = goal
+        self.mode, self.params = mode, params
+        self.inflation = float(inflation)
+        self.stall_s = stall_s
+        self.checker = PhysicsChecker(scene)
+        self.follower = None
+        self.plans: list[tuple[float, np.ndarray]] = []
+        self.plan_ticks: list[int] = []  # tick at which each plan started
+        self.replans: list[Replan] = []
+        self.scans: list[Scan] = []
+        self.rows: list[tuple[float, float, float, float]] = []
+        self.contact_ticks = 0
+        self.first_contact_s: float | None = None
+        self.first_contact_obstacle: int | None = None
+        self.min_clearance: float | None = None
+        self.arrived = False
+        self.stalled = False
+        self.error = ""
+        self._pad = cfg.pad
+
+    # ------------------------------------------------------------------ sensing and planning
+
+    def _scan(self, t: float, x: float, y: float, yaw: float):
+        scan = self.sensor.scan(t, x, y, yaw)
+        self.scans.append(scan)
+        ranges = scan.ranges
+        if len(self.known):
+            hit = np.isfinite(ranges)
+            if hit.any():
+                px = x + ranges[hit] * np.cos(scan.angles[hit])
+                py = y + ranges[hit] * np.sin(scan.angles[hit])
+                k = self.known
+                d = np.hypot(px[:, None] - k[None, :, 0], py[:, None] - k[None, :, 1]) - k[None, :, 2]
+                on_known = (d <= self._pad).any(axis=1)
+                if on_known.any():
+                    ranges = ranges.copy()
+                    ranges[np.flatnonzero(hit)[on_known]] = np.inf
+        return self.mapper.update((x, y), scan.angles, ranges)
+
+    def _blocked(self, x: float, y: float, changed: np.ndarray) -> bool:
+        if self.follower is None or len(changed) == 0:
+            return False
+        rest = np.vstack([[x, y], self.follower.points[self.follower.target :]])
+        if len(rest) < 2:
+            return False
+        limits = changed[:, 2] + self.inflation - BLOCK_SLACK_M
+        return bool(segments_enter_disks(rest[:-1], rest[1:], changed[:, :2], limits).any())
+
+    def _plan(self, t: float, tick: int, x: float, y: float, reason: str) -> None:
+        disks = np.vstack([self.known, self.mapper.circles()])
+        disks[:, 2] += self.inflation
+        # A disk around the robot's position is shrunk to pass through it.
+        d = np.hypot(disks[:, 0] - x, disks[:, 1] - y)
+        inside = d < disks[:, 2] - TOL
+        disks[inside, 2] = d[inside]
+        problem = Problem((x, y), self.goal, disks[:, :2], disks[:, 2])
+        began = time.perf_counter()
+        try:
+            plan = self.planner.plan(problem)
+        except Exception as exc:  # noqa: BLE001 - a planner bug is a failed call, recorded
+            plan = Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
+        wall_ms = (time.perf_counter() - began) * 1000.0
+        self.replans.append(
+            Replan(t, wall_ms, plan.status, plan.length if plan.solved else None, len(self.mapper), reason)
+        )
+        if plan.solved and len(plan.waypoints) >= 1:
+            points = np.asarray(plan.waypoints, dtype=float).reshape(-1, 2)
+            self.follower = make_follower(self.mode, points, self.params)
+            self.plans.append((t, points))
+            self.plan_ticks.append(tick)
+        else:
+            self.follower = None
+            self.last_failure = plan.message or str(plan.status)
+
+    # ------------------------------------------------------------------ the loop
+
+    def execute(self, timeout_s: float) -> None:
+        scene, checker = self.scene, self.checker
+        dt = scene.timestep
+        max_ticks = int(math.ceil(timeout_s / dt))
+        pose = scene.pose()
+        x, y, yaw = pose.x, pose.y, pose.yaw
+        self.rows.append((0.0, x, y, yaw))
+        drive, step = scene.command, scene.step
+        joint_states, robot_id, joints = scene.calls.getJointStates, scene.robot_id, scene.base_joints
+        touching, clearance = checker.touching, checker.min_distance
+        distance = clearance(x, y, None)
+        if distance is not None:
+            self.min_clearance = distance
+        ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, 0.0
+        every = self.every
+        for tick in range(0, max_ticks + 1):
+            t = tick * dt
+            if tick % every == 0:
+                update = self._scan(t, x, y, yaw)
+                if tick == 0:
+                    self._plan(t, tick, x, y, "start")
+                elif self.follower is None:
+                    self._plan(t, tick, x, y, "retry")
+                elif self._blocked(x, y, update.changed):
+                    self._plan(t, tick, x, y, "blocked")
+            if tick == max_ticks:
+                break
+            if self.follower is not None:
+                forward, turn, done = self.follower.command(x, y, yaw)
+                if done:
+                    self.arrived = True
+                    drive(0.0, 0.0, yaw)
+                    return
+            else:
+                forward, turn = 0.0, 0.0
+                ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t  # waiting for a path is not a stall
+            drive(forward, turn, yaw)
+            step()
+            t = (tick + 1) * dt
+            sx, sy, syaw = joint_states(robot_id, joints)
+            x, y, yaw = sx[0], sy[0], syaw[0]
+            self.rows.append((t, x, y, yaw))
+            n_touching, touched = touching()
+            distance = clearance(x, y, self.min_clearance)
+            if n_touching:
+                self.contact_ticks += 1
+                if self.first_contact_s is None:
+                    self.first_contact_s = t
+                    self.first_contact_obstacle = touched
+            if distance is not None and (self.min_clearance is None or distance < self.min_clearance):
+                self.min_clearance = distance
+            if math.hypot(x - ref_x, y - ref_y) > STALL_MOVE_M or abs(yaw - ref_yaw) > STALL_TURN_RAD:
+                ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t
+            elif t - ref_t > self.stall_s:
+                self.stalled = True
+                return
+        if self.follower is not None:
+            self.arrived = self.follower.command(x, y, yaw).done
+
+    def tracking_error(self, xy: np.ndarray) -> float:
+        """Largest distance from an executed position to the path being followed then."""
+        worst = 0.0
+        bounds = self.plan_ticks + [len(xy)]
+        for (_, points), a, b in zip(self.plans, bounds[:-1], bounds[1:]):
+            if b > a:
+                d = distances_to_polyline(points, xy[a:b])
+                worst = max(worst, float(d.max()))
+        return worst
+
+    def verdict(self) -> tuple[SimStatus, str]:
+        if self.error:
+            return SimStatus.ERROR, f"simulation failed: {self.error}"
+        last = self.rows[-1]
+        gap = math.hypot(self.goal[0] - last[1], self.goal[1] - last[2])
+        calls = f"{len(self.replans)} planning calls"
+        if self.arrived:
+            ending = f"reached the goal at t={last[0]:.2f} s ({calls})"
+        elif self.stalled:
+            ending = f"stuck for {self.stall_s:g} s at t={last[0]:.2f} s, {gap:.3f} m from the goal ({calls})"
+        else:
+            ending = f"timed out after {last[0]:.2f} s, {gap:.3f} m from the goal ({calls})"
+            if self.follower is None and self.replans:
+                ending += f"; the last call gave {self.replans[-1].status}"
+        if self.contact_ticks:
+            where = f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
+            touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
+            return SimStatus.CONTACT, f"{touched}; {ending}"
+        return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending
