@@ -68,6 +68,15 @@ class RunResult:
     true_ratio: float | None = None  # path_length_m / true_optimal_length_m
     true_min_clearance_m: float | None = None  # exact distance to the occupied cells minus hip/2 + margin
     model_cost: float | None = None  # optimal_length_m / true_optimal_length_m (the circle model's cost)
+    # Closed-loop runs (sensing, mapping, replanning; `archie_sim.sim.closed_loop`); empty otherwise.
+    replans: int | None = None  # planning calls during the run, the first included
+    replan_ms_median: float | None = None
+    replan_ms_max: float | None = None
+    executed_length_m: float | None = None  # the executed base path
+    executed_ratio: float | None = None  # executed_length_m / optimal_length_m (full knowledge)
+    map_circles: int | None = None  # circles in the final map (known obstacles included)
+    map_missed: int | None = None  # true obstacles no mapped circle reaches
+    map_uncovered_m: float | None = None  # farthest point of a detected obstacle outside the map
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", PlanStatus(self.status))
@@ -104,6 +113,11 @@ class RunResult:
     def simulated(self) -> bool:
         """The plan was executed in the simulation (whatever the outcome)."""
         return self.sim_status is not SimStatus.SKIPPED
+
+    @property
+    def closed_loop(self) -> bool:
+        """The run sensed and replanned as it walked (the closed-loop columns are filled)."""
+        return self.replans is not None
 
     @property
     def sim_touched(self) -> bool:
@@ -155,6 +169,8 @@ def _parse_cell(text: str, kind: str):
         return text.lower() == "true"
     if kind == "int":
         return int(text) if text != "" else 0
+    if kind == "int | None":
+        return int(text) if text != "" else None
     if text == "":
         return None
     return float(text)

@@ -33,6 +33,7 @@ class RunOutcome:
     truth: object | None = None  # planner.map_optimum.TrueOptimum
     sim: object | None = None  # archie_sim.sim.simulate.SimOutcome
     timings_ms: tuple[float, ...] = field(default=())
+    closed_loop: object | None = None  # archie_sim.sim.closed_loop.ClosedLoopOutcome, for a sensing run
 
 
 def timed_plan(
@@ -77,11 +78,18 @@ def run_one(
     sim_options: dict | None = None,
     repeat_budget_s: float | None = None,
     truth=None,
+    sensing=None,
 ) -> RunOutcome:
     """Plan `scenario` with `planner` (timed over `repeats` calls), score the plan against the
     optimum (computed unless `reference` is given) and, on a map scenario, against the map's
     own optimum (computed unless `truth` is given), check it exactly, and simulate it when
-    asked and there is something to follow."""
+    asked and there is something to follow.
+
+    With `sensing` (an `archie_sim.sim.sensor.Sensing`) and `simulate`, the simulation is a
+    closed-loop run instead (`archie_sim.sim.closed_loop.simulate_closed_loop`): the robot
+    senses, maps and calls the planner again as it walks, whatever the full-knowledge plan's
+    status; the plan columns stay those of the full-knowledge plan, the sim columns and the
+    closed-loop columns are the closed-loop run's."""
     config = parse_config(planner) if isinstance(planner, str) else planner
     problem = scenario.problem()
     plan, timings = timed_plan(config, problem, repeats, repeat_budget_s)
@@ -124,6 +132,8 @@ def run_one(
         **scores.as_dict(),
     )
     sim = None
+    if simulate and sensing is not None:
+        return _closed_loop(scenario, config, sensing, result, plan, reference, truth, timings, follower, sim_options)
     if simulate and plan.solved:
         from archie_sim.sim.simulate import simulate_plan
 
@@ -144,3 +154,39 @@ def run_one(
             error=result.error or (sim.message if sim.status is SimStatus.ERROR else ""),
         )
     return RunOutcome(result=result, plan=plan, reference=reference, truth=truth, sim=sim, timings_ms=tuple(timings))
+
+
+def _closed_loop(scenario, config, sensing, result, plan, reference, truth, timings, follower, sim_options) -> RunOutcome:
+    from archie_sim.sim.closed_loop import simulate_closed_loop
+
+    options = {k: v for k, v in (sim_options or {}).items() if k in CLOSED_LOOP_OPTIONS}
+    if follower is not None:
+        options["follower"] = follower
+    loop = simulate_closed_loop(scenario, config.make(), sensing, reference=reference, **options)
+    sim = loop.sim
+    result = replace(
+        result,
+        sim_status=sim.status,
+        sim_contacts=sim.contact_ticks,
+        sim_min_clearance_m=sim.min_clearance_m,
+        sim_path_length_m=sim.path_length_m,
+        sim_duration_s=sim.duration_s,
+        sim_wall_s=sim.wall_s,
+        tracking_error_max_m=sim.tracking_error_max_m,
+        sim_first_contact_s=sim.first_contact_s,
+        error=result.error or (sim.message if sim.status is SimStatus.ERROR else ""),
+        **loop.columns(result.optimal_length_m),
+    )
+    return RunOutcome(
+        result=result,
+        plan=plan,
+        reference=reference,
+        truth=truth,
+        sim=sim,
+        timings_ms=tuple(timings),
+        closed_loop=loop,
+    )
+
+
+CLOSED_LOOP_OPTIONS = ("follower_options", "timeout_s", "timestep", "drive", "stall_s", "urdf")
+"""The `sim_options` a closed-loop run takes (the open-loop run's others, gui and video, not)."""

@@ -122,7 +122,7 @@ def test_noise_is_seeded_and_gaussian():
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("rays=0", "sensor: rays: must be at least 1"),
+        ("rays=0", "sensor: rays: must be an integer, at least 1"),
         ("range_m=0", "sensor: range_m: must be a positive number"),
         ("range_m=-1", "sensor: range_m: must be a positive number"),
         ("rate_hz=0", "sensor: rate_hz: must be a positive number"),

@@ -1,5 +1,7 @@
 """`archie-sim run SCENARIO [--planner NAME] [--follower MODE] [--json] [--out DIR] [--gui]
-[--video FILE.gif] [--repeats N] [--timeout S]`: plan, then execute the plan in PyBullet.
+[--video FILE.gif] [--repeats N] [--timeout S] [--sensing [--sensor K=V,...] [--known K]]`:
+plan, then execute the plan in PyBullet; with ``--sensing``, a closed-loop run instead (the
+robot senses, maps and replans as it walks, see `archie_sim.sim.closed_loop`).
 
 Prints what physically happened (a readable summary, or with ``--json`` one JSON object with
 the results table's columns plus ``sim_message``), writes the executed trajectory
@@ -47,7 +49,44 @@ def register(subparsers) -> None:
         metavar="S",
         help="simulated seconds before giving up (default: 3x the nominal time + 10 s)",
     )
+    add_sensing_options(parser)
     parser.set_defaults(func=run)
+
+
+def add_sensing_options(parser) -> None:
+    """``--sensing``, ``--sensor K=V,...`` and ``--known``: shared by ``run`` and ``sweep``."""
+    parser.add_argument(
+        "--sensing",
+        action="store_true",
+        help="closed loop: start knowing only --known of the obstacles, map what the range sensor sees "
+        "and replan as the robot walks (a scenario's sensing: block gives its defaults)",
+    )
+    parser.add_argument(
+        "--sensor",
+        default=None,
+        metavar="K=V,...",
+        help="range sensor parameters over the scenario's sensing: block: rays (360), range_m (4.0), "
+        "rate_hz (10), noise_m (0.01), height_m (0.5), seed (0), exact_cylinders (true)",
+    )
+    parser.add_argument(
+        "--known",
+        default=None,
+        metavar="K",
+        help="obstacles known at the start of a closed-loop run: all, none (default) or a fraction in [0, 1]",
+    )
+
+
+def sensing_overrides_of(args) -> dict | None:
+    """The closed-loop overrides the options ask for (None: not a closed-loop run); SimError
+    with one line on a bad value, and when --sensor or --known come without --sensing."""
+    from archie_sim.errors import SimError
+    from archie_sim.sim.sensor import sensing_overrides
+
+    if not args.sensing:
+        if args.sensor is not None or args.known is not None:
+            raise SimError("--sensor and --known need --sensing")
+        return None
+    return sensing_overrides(args.sensor, args.known)
 
 
 def result_record(outcome) -> dict:
@@ -61,6 +100,13 @@ def result_record(outcome) -> dict:
     except ValueError:
         pass
     record["sim_message"] = outcome.sim.message if outcome.sim is not None else ""
+    loop = getattr(outcome, "closed_loop", None)
+    if loop is not None:
+        record["sensing"] = loop.sensing.to_dict()
+        record["replan_calls"] = [
+            {"t_s": r.t_s, "wall_ms": r.wall_ms, "status": r.status.value, "length_m": r.length_m, "reason": r.reason}
+            for r in loop.replans
+        ]
     return record
 
 
@@ -98,6 +144,16 @@ def summary(outcome) -> str:
             f" {_fmt(row.sim_wall_s, ' s', 2)} wall ({_fmt(row.sim_duration_s / row.sim_wall_s if row.sim_wall_s else None, 'x', 0)} real time)",
             f"tracking      max {_fmt(row.tracking_error_max_m, ' m', 4)} from the planned polyline",
         ]
+    loop = getattr(outcome, "closed_loop", None)
+    if loop is not None:
+        known = loop.sensing.known
+        lines += [
+            f"closed loop   {row.replans} planning calls, median {_fmt(row.replan_ms_median, ' ms', 2)},"
+            f" max {_fmt(row.replan_ms_max, ' ms', 2)}; known at the start: {known}",
+            f"executed      ratio {_fmt(row.executed_ratio, '', 4)} to the full-knowledge optimum",
+            f"map           {row.map_circles} circles, {row.map_missed} true obstacles missed,"
+            f" farthest uncovered obstacle point {_fmt(row.map_uncovered_m, ' m', 3)}",
+        ]
     return "\n".join(lines)
 
 
@@ -109,13 +165,28 @@ def run(args) -> int:
 
     scenario = load_scenario(args.scenario)
     config = parse_config(args.planner)
+    overrides = sensing_overrides_of(args)
+    sensing = None
+    if overrides is not None:
+        from archie_sim.errors import SimError
+        from archie_sim.sim.sensor import sensing_from_dict
+
+        if args.gui or args.video:
+            raise SimError("--gui and --video are not available with --sensing yet")
+        sensing = sensing_from_dict(overrides, scenario.sensing)
     options: dict = {"gui": args.gui}
     if args.timeout is not None:
         options["timeout_s"] = args.timeout
     if args.video:
         options["video"] = Path(args.video)
     outcome = run_one(
-        scenario, config, repeats=args.repeats, simulate=True, follower=args.follower, sim_options=options
+        scenario,
+        config,
+        repeats=args.repeats,
+        simulate=True,
+        follower=args.follower,
+        sim_options=options,
+        sensing=sensing,
     )
     notes = []
     if outcome.sim is None:

@@ -15,11 +15,12 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
 
-from archie_sim.errors import ScenarioError, suggest
+from archie_sim.errors import ScenarioError, SimError, suggest
 from archie_sim.names import safe_name
 from archie_sim.scenario.map_ref import MapRef, check_inside, map_from_dict
 from archie_sim.scenario.reader import (  # noqa: F401 - MAX_FILE_BYTES, loaders: part of this module's surface
@@ -36,6 +37,9 @@ from archie_sim.scenario.reader import (  # noqa: F401 - MAX_FILE_BYTES, loaders
 )
 from planner.problem import Problem, Query, World
 
+if TYPE_CHECKING:
+    from archie_sim.sim.sensor import Sensing
+
 SCHEMA = 1
 SCHEMA_MAP = 2  # schema 2: schema 1 plus an optional `map` block
 SCHEMAS = (SCHEMA, SCHEMA_MAP)
@@ -44,7 +48,7 @@ DEFAULT_MARGIN = 0.05
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_-]+")  # the whole name: NAME_PATTERN.fullmatch
 NAME_MAX = 100
 MAX_PROBLEMS = 20
-TOP_KEYS = ("schema", "name", "description", "start", "goal", "robot", "obstacles", "map")
+TOP_KEYS = ("schema", "name", "description", "start", "goal", "robot", "obstacles", "map", "sensing")
 REQUIRED_KEYS = ("name", "start", "goal", "obstacles")
 ROBOT_KEYS = ("hip_length", "margin")
 MAX_LENGTH_M = 1e12
@@ -67,6 +71,7 @@ class Scenario:
     margin: float = DEFAULT_MARGIN
     file: str = field(default="", compare=False)
     map: MapRef | None = None
+    sensing: Sensing | None = None  # the file's `sensing:` block: how a closed-loop run senses
 
     @property
     def footprint_radius(self) -> float:
@@ -107,6 +112,8 @@ class Scenario:
         data["robot"] = {"hip_length": float(self.hip_length), "margin": float(self.margin)}
         if self.map is not None:
             data["map"] = self.map.to_dict()
+        if self.sensing is not None:
+            data["sensing"] = self.sensing.to_dict()
         data["obstacles"] = [[float(v) for v in ob] for ob in self.obstacles]
         return data
 
@@ -299,6 +306,7 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
         map_ref = found.check(map_from_dict, source, data["map"])
         if map_ref is not None and start is not None and goal is not None:
             found.check(check_inside, source, map_ref, {"start": start, "goal": goal})
+    sensing = _sensing(found, data["sensing"]) if "sensing" in data else None
     found.raise_any()
     return Scenario(
         name=name,  # type: ignore[arg-type]
@@ -310,7 +318,33 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
         margin=margin,  # type: ignore[arg-type]
         file=source,
         map=map_ref,
+        sensing=sensing,
     )
+
+
+def _sensing(found: _Problems, block) -> Sensing | None:
+    """The ``sensing:`` block: the sensor's keys and ``known``; one problem per bad key."""
+    from archie_sim.sim.sensor import SENSOR_KEYS, sensing_from_dict
+
+    allowed = (*SENSOR_KEYS, "known")
+    if not isinstance(block, dict):
+        found.fail("sensing", f"expected a mapping of {', '.join(allowed)}, got {show(block)}")
+        return None
+    _unknown_keys(found, "sensing.", block, allowed)
+    good = {}
+    for key, value in block.items():
+        if key not in allowed:
+            continue
+        try:
+            sensing_from_dict({key: value})
+        except SimError as exc:
+            where, _, what = str(exc).removeprefix("sensor: ").partition(": ")
+            found.fail(f"sensing.{where}", what)
+            continue
+        good[key] = value
+    if len(good) != len(block):
+        return None
+    return sensing_from_dict(good)
 
 
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,7 +42,7 @@ from archie_sim.sim import bullet
 from archie_sim.sim.checker import PhysicsChecker
 from archie_sim.sim.follower import DEFAULT_FOLLOWER, follower_params, make_follower
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
-from archie_sim.sim.sensor import RangeSensor, Scan, SensorConfig
+from archie_sim.sim.sensor import RangeSensor, Scan, Sensing, SensorConfig
 from archie_sim.sim.simulate import STALL_MOVE_M, STALL_S, STALL_TURN_RAD, SimOutcome, default_timeout, local_scenario
 from archie_sim.sim.status import SimStatus
 from archie_sim.sim.tracking import distances_to_polyline
@@ -56,50 +56,6 @@ changed circle's planning disk of radius R (m)."""
 TIMEOUT_FACTOR = 2.0
 """The default time limit is this many times `default_timeout` of the full-knowledge optimum
 (or of the straight line when there is none)."""
-KNOWN_CHOICES = ("all", "none")
-
-
-def parse_known(value) -> str | float:
-    """``all``, ``none`` or a fraction in [0, 1] (given as a number or its text); SimError
-    with one line otherwise."""
-    if isinstance(value, str):
-        text = value.strip().lower()
-        if text in KNOWN_CHOICES:
-            return text
-        try:
-            value = float(text)
-        except ValueError:
-            raise SimError(f"known: must be all, none or a fraction in [0, 1], got {value!r}") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0.0 <= float(value) <= 1.0):
-        raise SimError(f"known: must be all, none or a fraction in [0, 1], got {value!r}")
-    return float(value)
-
-
-@dataclass(frozen=True)
-class Sensing:
-    """How a closed-loop run senses: the sensor's parameters and what is `known` at the start
-    (``all``, ``none`` or the fraction of obstacles, chosen with the sensor's seed)."""
-
-    sensor: SensorConfig = field(default_factory=SensorConfig)
-    known: str | float = "none"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "known", parse_known(self.known))
-
-    def to_dict(self) -> dict:
-        return {**self.sensor.to_dict(), "known": self.known}
-
-    def known_indices(self, n: int) -> np.ndarray:
-        """Indices (sorted) of the obstacles known at the start, out of `n`."""
-        if self.known == "all":
-            return np.arange(n)
-        if self.known == "none" or n == 0:
-            return np.zeros(0, dtype=int)
-        k = int(round(float(self.known) * n))
-        order = np.random.default_rng(self.sensor.seed).permutation(n)
-        return np.sort(order[:k])
-
-
 @dataclass(frozen=True)
 class Replan:
     """One planning call: simulated time `t_s`, planning wall time `wall_ms`, the plan's
@@ -158,7 +114,7 @@ class ClosedLoopOutcome:
 def simulate_closed_loop(
     scenario: Scenario,
     planner,
-    sensing: Sensing = Sensing(),
+    sensing: Sensing | None = None,
     *,
     reference: Plan | None = None,
     follower: str | None = DEFAULT_FOLLOWER,
@@ -172,10 +128,11 @@ def simulate_closed_loop(
 ) -> ClosedLoopOutcome:
     """Walk Archie from `scenario`'s start to its goal, sensing, mapping and planning with
     `planner` (an object with ``plan(Problem) -> Plan``, e.g. ``PlannerConfig.make()``) as it
-    goes. `reference` (the full-knowledge optimum) sets the default time limit. SimError on
+    goes, sensing as `sensing` says (default: `Sensing()`). `reference` (the full-knowledge optimum) sets the default time limit. SimError on
     bad set-up (sensor, follower); a PyBullet failure mid-run gives status ``error``."""
     pybullet = bullet.pybullet()
     began = time.perf_counter()
+    sensing = sensing or Sensing()
     mode = follower or DEFAULT_FOLLOWER
     params = follower_params(mode, **(follower_options or {}))
     sensing.sensor.check_rate(1.0 / timestep)

@@ -30,7 +30,7 @@ Units: metres, radians (counter-clockwise from +x), seconds, hertz.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import NamedTuple
 
 import numpy as np
@@ -65,7 +65,7 @@ analytically (see the module). Invalid values raise `SimError` with one line."""
 
     def __post_init__(self) -> None:
         checks = (
-            ("rays", isinstance(self.rays, int) and not isinstance(self.rays, bool) and self.rays >= 1, "at least 1"),
+            ("rays", isinstance(self.rays, int) and not isinstance(self.rays, bool) and self.rays >= 1, "an integer, at least 1"),
             ("range_m", _finite(self.range_m) and self.range_m > 0, "a positive number of metres"),
             ("rate_hz", _finite(self.rate_hz) and self.rate_hz > 0, "a positive number of hertz"),
             ("noise_m", _finite(self.noise_m) and self.noise_m >= 0, "a number of metres, not negative"),
@@ -116,6 +116,12 @@ def sensor_config(overrides: dict | None = None, base: SensorConfig | None = Non
 def parse_sensor_text(text: str, base: SensorConfig | None = None) -> SensorConfig:
     """``rays=180,range_m=3`` -> a `SensorConfig` (the CLI's ``--sensor``); SimError with one line
     on a malformed item, an unknown key or a bad value."""
+    return sensor_config(parse_sensor_overrides(text), base)
+
+
+def parse_sensor_overrides(text: str) -> dict:
+    """``rays=180,range_m=3`` -> ``{"rays": 180, "range_m": 3.0}``, checked as `parse_sensor_text`
+    checks it (against the defaults)."""
     overrides: dict = {}
     for item in (part.strip() for part in (text or "").split(",")):
         if not item:
@@ -125,7 +131,7 @@ def parse_sensor_text(text: str, base: SensorConfig | None = None) -> SensorConf
         if not eq:
             raise SimError(f"sensor: {key}: expected key=value")
         if key not in SENSOR_KEYS:
-            sensor_config({key: None}, base)  # raises naming the known keys
+            sensor_config({key: None})  # raises naming the known keys
         if key == "exact_cylinders":
             if raw.strip().lower() not in ("true", "false", "1", "0"):
                 raise SimError(f"sensor: {key}: must be true or false, got {raw.strip()!r}")
@@ -140,7 +146,52 @@ def parse_sensor_text(text: str, base: SensorConfig | None = None) -> SensorConf
                 overrides[key] = float(raw)
             except ValueError:
                 raise SimError(f"sensor: {key}: must be a number, got {raw.strip()!r}") from None
-    return sensor_config(overrides, base)
+    sensor_config(overrides)  # every value checked now, with one line
+    return overrides
+
+
+KNOWN_CHOICES = ("all", "none")
+
+
+def parse_known(value) -> str | float:
+    """``all``, ``none`` or a fraction in [0, 1] (given as a number or its text); SimError
+    with one line otherwise."""
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text in KNOWN_CHOICES:
+            return text
+        try:
+            value = float(text)
+        except ValueError:
+            raise SimError(f"known: must be all, none or a fraction in [0, 1], got {value!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0.0 <= float(value) <= 1.0):
+        raise SimError(f"known: must be all, none or a fraction in [0, 1], got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """How a closed-loop run senses: the sensor's parameters and what is `known` at the start
+    (``all``, ``none`` or the fraction of obstacles, chosen with the sensor's seed)."""
+
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    known: str | float = "none"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "known", parse_known(self.known))
+
+    def to_dict(self) -> dict:
+        return {**self.sensor.to_dict(), "known": self.known}
+
+    def known_indices(self, n: int) -> np.ndarray:
+        """Indices (sorted) of the obstacles known at the start, out of `n`."""
+        if self.known == "all":
+            return np.arange(n)
+        if self.known == "none" or n == 0:
+            return np.zeros(0, dtype=int)
+        k = int(round(float(self.known) * n))
+        order = np.random.default_rng(self.sensor.seed).permutation(n)
+        return np.sort(order[:k])
 
 
 class Scan(NamedTuple):
@@ -249,3 +300,35 @@ class RangeSensor:
             t = along - np.sqrt(np.where(inside > 0.0, inside, np.nan))
         t = np.where((inside > 0.0) & (t >= self.start_m) & (t <= self.config.range_m), t, np.inf)
         return t.min(axis=1)
+
+
+__all__ = [
+    "SENSOR_KEYS",
+    "RangeSensor",
+    "Scan",
+    "Sensing",
+    "SensorConfig",
+    "parse_known",
+    "parse_sensor_overrides",
+    "parse_sensor_text",
+    "sensing_from_dict",
+    "sensing_overrides",
+    "sensor_config",
+]
+
+
+def sensing_overrides(sensor_text: str | None, known: str | None) -> dict:
+    """The CLI's ``--sensor TEXT`` and ``--known VALUE`` as overrides of a scenario's block."""
+    overrides = parse_sensor_overrides(sensor_text or "")
+    if known is not None:
+        overrides["known"] = parse_known(known)
+    return overrides
+
+
+def sensing_from_dict(data: dict, base: Sensing | None = None) -> Sensing:
+    """A `Sensing` from a mapping of sensor keys and ``known`` (a scenario's ``sensing:``
+    block), over `base`; SimError ``sensor: KEY: what`` (or ``known: what``) on a bad one."""
+    base = base or Sensing()
+    data = dict(data or {})
+    known = data.pop("known", base.known)
+    return Sensing(sensor=sensor_config(data, base.sensor), known=parse_known(known))
