@@ -93,6 +93,9 @@ def register(subparsers) -> None:
         help="address of the Dask scheduler for --executor dask, e.g. tls://HOST:8786 (TLS "
         "credentials from Dask's configuration, distributed.comm.tls.*; tcp:// is unauthenticated)",
     )
+    from archie_sim.cli.run import add_sensing_options
+
+    add_sensing_options(parser)
     add_report_options(parser)
     parser.set_defaults(func=run)
 
@@ -114,8 +117,14 @@ def split_planners(text: str | None) -> tuple[str, ...] | None:
 
 
 def run(args) -> int:
+    from archie_sim.cli.run import sensing_overrides_of
+    from archie_sim.errors import SimError
     from archie_sim.report import write_report
     from archie_sim.sweep import DEFAULT_PATHS, SweepOptions, parse_budgets, run_sweep
+
+    sensing = sensing_overrides_of(args)
+    if sensing is not None and not args.simulate:
+        raise SimError("--sensing needs the simulation (drop --no-sim)")
 
     options = SweepOptions(
         paths=tuple(args.paths) or DEFAULT_PATHS,
@@ -135,6 +144,7 @@ def run(args) -> int:
         tree=args.tree,
         single_file=args.single_file,
         argv=tuple(sys.argv[1:]),
+        sensing=sensing,
     )
     outcome = run_sweep(options, report=write_report)
     print(

@@ -86,6 +86,7 @@ RESUME_OPTIONS = (
     ("--repeats", "repeats"),
     ("--budgets", "budgets_s"),
     ("--time-limit", "time_limit_s"),
+    ("--sensing", "sensing"),
 )
 
 
@@ -108,6 +109,7 @@ class SweepOptions:
     tree: bool = False
     single_file: bool = False  # the report also in one file, report.html
     argv: tuple[str, ...] | None = None
+    sensing: dict | None = None  # closed loop: overrides of each scenario's sensing: block (None: open loop)
 
 
 @dataclass(frozen=True)
@@ -262,6 +264,15 @@ def _show(value) -> str:
     return "none" if value is None else str(value)
 
 
+def _sensing_record(overrides: dict) -> dict:
+    """meta.json's ``sensing``: every default of a closed-loop run (the sensor's and ``known``)
+    with the sweep's overrides applied (a scenario's own sensing: block may change them for
+    that scenario), and the overrides themselves."""
+    from archie_sim.sim.sensor import sensing_from_dict
+
+    return {"defaults": sensing_from_dict(overrides).to_dict(), "overrides": dict(overrides)}
+
+
 def finalize_results(sweep: SweepDir, scenario_rank: dict[str, int], planner_order: Sequence[str]) -> int:
     """Rewrite results.csv sorted by scenario (`scenario_rank`: name -> position as loaded;
     others after, by name) then planner (as given), one row per pair (the last written), so
@@ -278,6 +289,11 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         raise ArchieError(f"--repeats: must be at least 1, got {options.repeats}")
     if options.follower is not None:
         follower_params(options.follower)  # SimError naming the known modes
+    if options.sensing is not None:
+        from archie_sim.sim.scene import DEFAULT_TIMESTEP
+        from archie_sim.sim.sensor import sensing_from_dict
+
+        sensing_from_dict(options.sensing).sensor.check_rate(1.0 / DEFAULT_TIMESTEP)  # one line, before any run
     out = Path(options.out)
     if out.exists() and not out.is_dir():
         raise ArchieError(f"{out}: --out: exists and is not a folder")
@@ -297,6 +313,7 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         "time_limit_s": options.time_limit,
         "budgets_s": list(options.budgets),
         "follower": options.follower,
+        "sensing": None if options.sensing is None else _sensing_record(options.sensing),
     }
     changes = _resume_changes(sweep, previous, option_values) if options.resume else []
     if changes and not options.force:
@@ -330,7 +347,14 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
             todo = tuple(ref for k, ref in enumerate(refs) if not mask >> k & 1)
             if todo:
                 yield SweepTask(
-                    read_text(file), file, todo, options.repeats, options.simulate, options.follower, options.time_limit
+                    read_text(file),
+                    file,
+                    todo,
+                    options.repeats,
+                    options.simulate,
+                    options.follower,
+                    options.time_limit,
+                    sensing=options.sensing,
                 )
 
     tasks = make_tasks()

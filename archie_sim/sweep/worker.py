@@ -76,6 +76,7 @@ class SweepTask:
     simulate: bool = False
     follower: str | None = None
     time_limit: float | None = DEFAULT_TIME_LIMIT
+    sensing: dict | None = None  # closed loop: overrides of the scenario's sensing: block (None: open loop)
     map_path: str | None = None  # the map file as the scenario resolves it (set by split_shared)
     map_data: RosMap | None = None  # its map, shared by the executor (set by with_shared)
 
@@ -151,6 +152,11 @@ def run_task(task: SweepTask) -> TaskOutput:
         except Exception as exc:  # noqa: BLE001 - reported with the reference, the sweep goes on
             truth = TrueOptimum(Plan.failed(PlanStatus.ERROR, f"true optimum: {type(exc).__name__}: {exc}"), False)
     difficulty = scenario_difficulty(scenario, reference).to_record()
+    sensing = None
+    if task.sensing is not None:
+        from archie_sim.sim.sensor import sensing_from_dict
+
+        sensing = sensing_from_dict(task.sensing, scenario.sensing)
     runs = []
     for ref in task.planners:
         try:
@@ -164,6 +170,7 @@ def run_task(task: SweepTask) -> TaskOutput:
                     reference=reference,
                     truth=truth,
                     repeat_budget_s=task.time_limit * REPEAT_SHARE if task.time_limit else None,
+                    sensing=sensing,
                 )
         except RunTimeLimit as exc:
             result = failed_result(scenario, ref.label, PlanStatus.LIMIT, f"run {exc}", optimal_length, truth=truth)
