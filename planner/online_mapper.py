@@ -82,29 +82,34 @@ class _Pillar:
     def add(self, points: np.ndarray) -> None:
         p = points - self.ref
         x, y = p[:, 0], p[:, 1]
-        z = x * x + y * y
-        self.sums += np.array(
-            [len(p), x.sum(), y.sum(), (x * x).sum(), (x * y).sum(), (y * y).sum(), (x * z).sum(), (y * z).sum(), z.sum()]
-        )
+        xx, xy, yy = x * x, x * y, y * y
+        z = xx + yy
+        self.sums[0] += len(p)
+        self.sums[1:] += np.stack([x, y, xx, xy, yy, x * z, y * z, z]).sum(axis=1)
 
     def circle(self) -> tuple[float, float, float] | None:
         return _solve_kasa(self.sums, self.ref)
 
 
 def _solve_kasa(sums: np.ndarray, ref: np.ndarray) -> tuple[float, float, float] | None:
-    """The circle minimising sum (x^2 + y^2 + D x + E y + F)^2; None when degenerate."""
-    n, sx, sy, sxx, sxy, syy, sxz, syz, sz = sums
-    m = np.array([[sxx, sxy, sx], [sxy, syy, sy], [sx, sy, n]])
-    rhs = -np.array([sxz, syz, sz])
-    try:
-        d, e, f = np.linalg.solve(m, rhs)
-    except np.linalg.LinAlgError:
+    """The circle minimising sum (x^2 + y^2 + D x + E y + F)^2 (its normal equations, solved
+    by Cramer's rule); None when degenerate."""
+    n, sx, sy, sxx, sxy, syy, sxz, syz, sz = sums.tolist()
+    # [[sxx, sxy, sx], [sxy, syy, sy], [sx, sy, n]] (D, E, F) = -(sxz, syz, sz)
+    a, b, c, d, e, f, g, h, k = sxx, sxy, sx, sxy, syy, sy, sx, sy, n
+    det = a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g)
+    scale = max(abs(a), abs(e), abs(k), 1e-300)
+    if not math.isfinite(det) or abs(det) <= 1e-12 * scale**3:
         return None
-    cx, cy = -d / 2.0, -e / 2.0
-    r2 = cx * cx + cy * cy - f
-    if not (np.isfinite(r2) and r2 > 0):
+    r1, r2, r3 = -sxz, -syz, -sz
+    dd = (r1 * (e * k - f * h) - b * (r2 * k - f * r3) + c * (r2 * h - e * r3)) / det
+    ee = (a * (r2 * k - f * r3) - r1 * (d * k - f * g) + c * (d * r3 - r2 * g)) / det
+    ff = (a * (e * r3 - r2 * h) - b * (d * r3 - r2 * g) + r1 * (d * h - e * g)) / det
+    cx, cy = -dd / 2.0, -ee / 2.0
+    r2_ = cx * cx + cy * cy - ff
+    if not (math.isfinite(r2_) and r2_ > 0):
         return None
-    return float(cx + ref[0]), float(cy + ref[1]), float(math.sqrt(r2))
+    return float(cx + ref[0]), float(cy + ref[1]), math.sqrt(r2_)
 
 
 def fit_circle(points: np.ndarray) -> tuple[float, float, float] | None:
@@ -197,9 +202,17 @@ class OnlineMapper:
     def _feed_pillars(self, pts: np.ndarray, updated: set[int]) -> np.ndarray:
         """Add to each pillar the points on its circle; the mask of points so explained."""
         explained = np.zeros(len(pts), dtype=bool)
+        if not self._xyr:
+            return explained
         tol = self.config.match_tol
-        for i, kind in enumerate(self._kind):
-            if kind != PILLAR:
+        # Only pillars whose circle comes within reach of the cluster's bounding circle.
+        xyr = self.circles()
+        mid = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+        spread = float(np.max(np.hypot(pts[:, 0] - mid[0], pts[:, 1] - mid[1])))
+        reach = np.hypot(xyr[:, 0] - mid[0], xyr[:, 1] - mid[1]) - xyr[:, 2]
+        near = np.flatnonzero(np.abs(reach) <= spread + tol)
+        for i in near.tolist():
+            if self._kind[i] != PILLAR:
                 continue
             cx, cy, cr = self._xyr[i]
             d = np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - cr
