@@ -50,7 +50,7 @@ class MapperConfig:
     max_r_m: float = 1.5
     min_arc_rad: float = math.radians(100.0)
     chain_step_m: float = 0.2
-    pad_m: float = 0.005
+    pad_m: float = 0.02
 
     def to_dict(self) -> dict:
         return asdict(self)

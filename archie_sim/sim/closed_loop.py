@@ -221,7 +221,7 @@ class _Loop:
         self.arrived = False
         self.stalled = False
         self.error = ""
-        self._pad = cfg.pad
+        self._pad = cfg.pad + 2.0 * cfg.noise_m  # a hit this close to a known obstacle is its
 
     # ------------------------------------------------------------------ sensing and planning
 

@@ -1,0 +1,198 @@
+"""Closed-loop runs: the robot senses, maps and replans as it walks."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import math
+
+import numpy as np
+import pytest
+
+from archie_sim.errors import ScenarioError, SimError
+from archie_sim.results import RunResult, read_results
+from archie_sim.runner import reference_plan, run_one
+from archie_sim.scenario import Scenario, parse_scenario, save_scenario
+from archie_sim.sim.closed_loop import simulate_closed_loop
+from archie_sim.sim.sensor import Sensing, SensorConfig
+from planner.problem import PlanStatus
+from planner.registry import parse_config
+
+pytestmark = pytest.mark.sim
+
+EXACT = Sensing(SensorConfig(noise_m=0.0))
+CLOSED_LOOP_TIMING = ("plan_ms_median", "plan_ms_min", "sim_wall_s", "replan_ms_median", "replan_ms_max")
+
+
+def _hidden_pillar() -> Scenario:
+    """A straight line to the goal with one pillar on it whose near side is 4.1 m from the
+    start (beyond the 4 m sensor range at the start)."""
+    return Scenario(name="hidden", start=(0.0, 0.0), goal=(5.0, 0.0), obstacles=((4.4, 0.0, 0.3),))
+
+
+def test_a_replan_happens_exactly_at_the_scan_where_a_hidden_obstacle_enters_the_range():
+    scenario = _hidden_pillar()
+    loop = simulate_closed_loop(scenario, parse_config("bintree-plus").make(), EXACT)
+    assert loop.sim.status == "reached", loop.sim.message
+    assert loop.sim.contact_ticks == 0
+    seen = [s for s in loop.scans if np.isfinite(s.ranges).any()]
+    first = seen[0]
+    before = loop.scans[loop.scans.index(first) - 1]
+    # the pillar's near side (x = 4.1) is out of range at the scan before, within it at that scan
+    assert 4.1 - before.x > 4.0 >= 4.1 - first.x - 1e-9
+    reasons = [(r.reason, r.t_s) for r in loop.replans]
+    assert reasons[0] == ("start", 0.0)
+    assert reasons[1] == ("blocked", first.t)
+    assert loop.replans[1].status is PlanStatus.SOLVED
+    # the first plan was the straight line; the new one goes around the pillar
+    assert len(loop.plans[0][1]) == 2 and len(loop.plans[1][1]) > 2
+    assert loop.plans[1][0] == first.t
+
+
+def test_the_same_run_twice_is_the_same_run():
+    scenario = _hidden_pillar()
+    planner = parse_config("bintree-plus").make()
+    sensing = Sensing(SensorConfig(seed=5), known="none")
+    a = simulate_closed_loop(scenario, planner, sensing)
+    b = simulate_closed_loop(scenario, planner, sensing)
+    assert np.array_equal(a.sim.trajectory, b.sim.trajectory)
+    assert [(r.t_s, r.status, r.length_m, r.reason) for r in a.replans] == [
+        (r.t_s, r.status, r.length_m, r.reason) for r in b.replans
+    ]
+    assert np.array_equal(a.mapped, b.mapped)
+    other = simulate_closed_loop(scenario, planner, Sensing(SensorConfig(seed=6)))
+    assert not np.array_equal(a.mapped, other.mapped)  # the seed is the noise's
+
+
+def _ring() -> Scenario:
+    """The goal inside a closed ring of overlapping pillars."""
+    ring = tuple((5.0 + 1.0 * math.cos(a), 1.0 * math.sin(a), 0.3) for a in np.linspace(0, 2 * math.pi, 13)[:-1])
+    return Scenario(name="ring", start=(0.0, 0.0), goal=(5.0, 0.0), obstacles=ring)
+
+
+def test_an_unreachable_goal_gives_timeout_with_the_replans_recorded():
+    """Unknown, the ring's far side is unseen: the robot looks for a way in until the time
+    limit; the run ends there, with every call recorded."""
+    outcome = run_one(_ring(), "bintree-plus", simulate=True, sensing=EXACT, sim_options={"timeout_s": 10.0})
+    row = outcome.result
+    assert row.status is PlanStatus.NO_PATH  # with full knowledge
+    assert row.sim_status == "timeout" and row.sim_contacts == 0
+    assert row.sim_duration_s == pytest.approx(10.0, abs=0.02)
+    assert row.replans == len(outcome.closed_loop.replans) >= 2
+    assert "timed out after 10.00 s" in outcome.sim.message
+    assert row.executed_ratio is None and row.executed_length_m == outcome.sim.path_length_m
+
+
+def test_a_failing_planner_leaves_the_robot_stopped_and_retrying_at_every_scan():
+    outcome = run_one(
+        _ring(), "bintree-plus", simulate=True, sensing=Sensing(known="all"), sim_options={"timeout_s": 3.0}
+    )
+    replans = outcome.closed_loop.replans
+    assert [r.reason for r in replans] == ["start"] + ["retry"] * 30  # one per scan, 10 Hz, t = 0 .. 3 s
+    assert all(r.status is PlanStatus.NO_PATH and r.length_m is None for r in replans)
+    assert [r.t_s for r in replans] == pytest.approx([k / 10 for k in range(31)])
+    assert outcome.result.sim_status == "timeout" and outcome.sim.path_length_m == 0.0
+    assert "the last call gave no_path" in outcome.sim.message
+
+
+def test_known_all_needs_one_plan_and_maps_nothing_new():
+    scenario = _hidden_pillar()
+    loop = simulate_closed_loop(scenario, parse_config("bintree-plus").make(), Sensing(known="all"))
+    assert [r.reason for r in loop.replans] == ["start"]
+    assert len(loop.mapped) == 0 and len(loop.known) == 1
+    assert loop.map_error.circles == 1 and loop.map_error.missed == 0
+    assert loop.sim.status == "reached"
+
+
+def test_known_fraction_is_chosen_with_the_seed():
+    a = Sensing(SensorConfig(seed=1), known=0.5).known_indices(10)
+    assert len(a) == 5 and np.array_equal(a, Sensing(SensorConfig(seed=1), known="0.5").known_indices(10))
+    assert not np.array_equal(a, Sensing(SensorConfig(seed=2), known=0.5).known_indices(10))
+    with pytest.raises(SimError, match=r"^known: must be all, none or a fraction in \[0, 1\], got 1.5$"):
+        Sensing(known=1.5)
+
+
+def test_closed_loop_columns_fill_and_round_trip(tmp_path):
+    scenario = _hidden_pillar()
+    outcome = run_one(scenario, "bintree-plus", simulate=True, sensing=EXACT)
+    row = outcome.result
+    assert row.closed_loop and row.replans == len(outcome.closed_loop.replans) >= 2
+    assert row.map_missed == 0 and row.map_circles >= 1
+    assert row.executed_length_m == row.sim_path_length_m
+    assert row.executed_ratio == pytest.approx(row.executed_length_m / row.optimal_length_m)
+    assert 0.98 <= row.executed_ratio < 1.1  # the follower may cut a corner by its tolerance
+    assert row.replan_ms_max >= row.replan_ms_median > 0
+    back = RunResult.from_row(row.to_row())
+    assert back == row and isinstance(back.replans, int) and isinstance(back.map_circles, int)
+    open_loop = run_one(scenario, "bintree-plus", simulate=True).result
+    assert open_loop.replans is None and not open_loop.closed_loop
+    assert RunResult.from_row(open_loop.to_row()).map_circles is None
+
+
+def test_scenario_sensing_block_is_validated_and_round_trips():
+    text = "name: s\nstart: [0, 0]\ngoal: [3, 0]\nobstacles: []\nsensing:\n  rays: 90\n  known: 0.25\n"
+    scenario = parse_scenario(text, "s.yaml")
+    assert scenario.sensing == Sensing(SensorConfig(rays=90), known=0.25)
+    assert parse_scenario(scenario.to_yaml()) == scenario
+    for bad, message in (
+        ("  colour: 1\n", "s.yaml: sensing.colour: unknown key"),
+        ("  rays: 0\n", "s.yaml: sensing.rays: must be an integer, at least 1, got 0"),
+        ("  noise_m: -1\n", "s.yaml: sensing.noise_m: must be a number of metres, not negative, got -1"),
+        ("  known: most\n", "s.yaml: sensing.known: must be all, none or a fraction in [0, 1], got 'most'"),
+    ):
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario("name: s\nstart: [0, 0]\ngoal: [3, 0]\nobstacles: []\nsensing:\n" + bad, "s.yaml")
+        assert str(info.value).startswith(message), str(info.value)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--sensing", "--sensor", "rays=0"], "archie-sim run: sensor: rays: must be an integer, at least 1, got 0"),
+        (["--sensing", "--sensor", "range_m=0"], "archie-sim run: sensor: range_m: must be a positive number"),
+        (["--sensing", "--sensor", "rate_hz=-1"], "archie-sim run: sensor: rate_hz: must be a positive number"),
+        (["--sensing", "--sensor", "noise_m=-1"], "archie-sim run: sensor: noise_m: must be a number of metres"),
+        (["--sensing", "--sensor", "rate_hz=61"], "archie-sim run: sensor: rate_hz: 61 Hz is above the control rate"),
+        (["--sensing", "--known", "lots"], "archie-sim run: known: must be all, none or a fraction"),
+        (["--sensor", "rays=10"], "archie-sim run: --sensor and --known need --sensing"),
+    ],
+)
+def test_cli_bad_sensor_input_is_one_line_exit_2(argv, message, capsys, repo_root):
+    from archie_sim.cli import main
+
+    code = main(["run", str(repo_root / "scenarios" / "seed" / "fig87.yaml"), *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith(message) and err.count("\n") == 1, err
+
+
+@pytest.mark.slow
+def test_sweep_with_one_or_two_jobs_gives_the_same_closed_loop_rows(tmp_path, seed_scenarios):
+    from archie_sim.sweep import SweepOptions, run_sweep
+
+    folder = tmp_path / "maps"
+    for scenario in seed_scenarios:
+        if scenario.name in ("fig87", "fig88"):
+            save_scenario(scenario, folder / f"{scenario.name}.yaml")
+    rows = []
+    for jobs in (1, 2):
+        options = SweepOptions(
+            paths=(str(folder),),
+            planners=("bintree-plus",),
+            out=tmp_path / f"out{jobs}",
+            simulate=True,
+            repeats=1,
+            jobs=jobs,
+            sensing={"seed": 3},
+        )
+        run_sweep(options, report=None, stream=io.StringIO())
+        rows.append([dataclasses.replace(r, **{c: None for c in CLOSED_LOOP_TIMING}) for r in read_results(options.out)])
+    assert len(rows[0]) == 2 and all(r.closed_loop and r.sim_status == "reached" for r in rows[0])
+    assert rows[0] == rows[1]
+
+
+def test_reference_sets_the_default_time_limit():
+    scenario = _hidden_pillar()
+    reference = reference_plan(scenario.problem())
+    loop = simulate_closed_loop(scenario, parse_config("optimal").make(), EXACT, reference=reference)
+    assert loop.sim.status == "reached"
