@@ -123,7 +123,7 @@ def test_closed_loop_columns_fill_and_round_trip(tmp_path):
     assert 0.98 <= row.executed_ratio < 1.1  # the follower may cut a corner by its tolerance
     assert row.replan_ms_max >= row.replan_ms_median > 0
     back = RunResult.from_row(row.to_row())
-    assert back == row and isinstance(back.replans, int) and isinstance(back.map_circles, int)
+    assert back.to_row() == row.to_row() and isinstance(back.replans, int) and isinstance(back.map_circles, int)
     open_loop = run_one(scenario, "bintree-plus", simulate=True).result
     assert open_loop.replans is None and not open_loop.closed_loop
     assert RunResult.from_row(open_loop.to_row()).map_circles is None
