@@ -12,6 +12,11 @@ Then the map case: `--ros-queries` queries (seed 1) imported from the ROS map `-
 cells as boxes, `archie_sim.sim.walls`), with its own real-time factor (`--ros-queries 0`
 skips it).
 
+`--closed-loop` adds the closed-loop case on the seed maps (`archie_sim.sim.closed_loop`: the
+default range sensor scanning at 10 Hz, the online mapper, replanning with `--planner`,
+default bintree-plus, starting with no obstacle known), with its own table and overall
+factor, and the ratio of the closed-loop and open-loop factors (both measured in this run).
+
 `--exact` queries the clearance on every tick instead of only where it can lower the run's
 minimum (same result, slower). The machine is shared: compare figures within one run. Beside
 the wall-clock factor it prints the CPU-time factor (simulated s per CPU s of this process,
@@ -52,8 +57,13 @@ def main(argv=None) -> int:
         "--ros-map", default=str(Path(__file__).resolve().parents[1] / "tests/data/ros_maps/depot.yaml")
     )
     parser.add_argument("--ros-queries", type=int, default=3, help="queries of the ROS map case (0: none)")
+    parser.add_argument("--closed-loop", action="store_true", help="also the closed-loop case (sensor, mapper, replans)")
+    parser.add_argument("--planner", default="bintree-plus", help="the closed-loop case's planner")
     args = parser.parse_args(argv)
-    table(load_scenarios([args.maps]), args, "seed maps")
+    open_rtf = table(load_scenarios([args.maps]), args, "seed maps")
+    if args.closed_loop and open_rtf:
+        loop_rtf = closed_loop_case(args)
+        print(f"closed loop / open loop real-time factor: {loop_rtf / open_rtf:.2f}")
     if args.ros_queries > 0:
         from archie_sim.scenario.import_ros_map import import_ros_map
         from archie_sim.sim.walls import map_walls
@@ -66,7 +76,8 @@ def main(argv=None) -> int:
     return 0
 
 
-def table(scenarios, args, what: str) -> None:
+def table(scenarios, args, what: str) -> float | None:
+    """Print the open-loop table of `scenarios`; return the overall wall-clock factor."""
     total_sim = total_wall = total_cpu = 0.0
     width = max(8, *(len(s.name) for s in scenarios))
     print(
@@ -100,6 +111,51 @@ def table(scenarios, args, what: str) -> None:
             f"{what}: real-time factor {total_sim / total_wall:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
             f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s); contacts every tick, {mode}"
         )
+        return total_sim / total_wall
+    return None
+
+
+def closed_loop_case(args) -> float:
+    """The closed-loop table on the seed maps; returns the overall wall-clock real-time factor."""
+    from archie_sim.runner import reference_plan
+    from archie_sim.sim.closed_loop import simulate_closed_loop
+    from archie_sim.sim.sensor import Sensing
+    from planner.registry import parse_config
+
+    sensing = Sensing()
+    planner = parse_config(args.planner).make()
+    print(f"\nclosed loop: {args.planner}, sensor {sensing.to_dict()}")
+    print(
+        f"{'map':<8} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'rtf':>6} {'cpu_rtf':>7} {'scans':>5} {'replans':>7}"
+        f" {'replan_max_ms':>13} {'ratio':>6}"
+    )
+    total_sim = total_wall = total_cpu = 0.0
+    for scenario in load_scenarios([args.maps]):
+        reference = reference_plan(scenario.problem())
+        runs, cpus = [], []
+        for _ in range(args.repeats):
+            cpu0 = time.process_time()
+            runs.append(simulate_closed_loop(scenario, planner, sensing, reference=reference, follower=args.follower))
+            cpus.append(time.process_time() - cpu0)
+        best = min(runs, key=lambda r: r.sim.wall_s)
+        cpu = min(cpus)
+        sim = best.sim
+        total_sim += sim.duration_s
+        total_wall += sim.wall_s
+        total_cpu += cpu
+        ratio = sim.path_length_m / reference.length if reference.solved and reference.length else float("nan")
+        print(
+            f"{scenario.name:<8} {sim.status:<8} {sim.duration_s:7.2f} {sim.wall_s:7.3f} {sim.duration_s / sim.wall_s:5.0f}x"
+            f" {sim.duration_s / cpu:6.0f}x {len(best.scans):5d} {len(best.replans):7d} {max(best.replan_ms):13.2f}"
+            f" {ratio:6.3f}",
+            flush=True,
+        )
+    rtf = total_sim / total_wall
+    print(
+        f"closed-loop real-time factor: {rtf:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
+        f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s)"
+    )
+    return rtf
 
 
 if __name__ == "__main__":
