@@ -196,3 +196,16 @@ def test_reference_sets_the_default_time_limit():
     reference = reference_plan(scenario.problem())
     loop = simulate_closed_loop(scenario, parse_config("optimal").make(), EXACT, reference=reference)
     assert loop.sim.status == "reached"
+
+
+def test_a_failed_call_stops_the_robot_on_its_old_path():
+    """The goal turns out to lie against a hidden pillar: once the pillar is mapped the planner
+    reports an invalid goal, and the robot stops instead of walking on into the pillar."""
+    scenario = Scenario(name="blocked-goal", start=(0.0, 0.0), goal=(5.0, 0.0), obstacles=((5.35, 0.0, 0.3),))
+    outcome = run_one(scenario, "bintree-plus", simulate=True, sensing=EXACT, sim_options={"timeout_s": 15.0})
+    replans = outcome.closed_loop.replans
+    assert replans[0].status is PlanStatus.SOLVED and replans[-1].status is PlanStatus.INVALID_GOAL
+    row = outcome.result
+    assert row.sim_status == "timeout" and row.sim_contacts == 0
+    x_end = outcome.sim.trajectory[-1, 1]
+    assert 1.0 < x_end < 1.5  # the pillar's near side (x = 5.05) came into range at x = 1.05
