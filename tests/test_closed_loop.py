@@ -209,3 +209,17 @@ def test_a_failed_call_stops_the_robot_on_its_old_path():
     assert row.sim_status == "timeout" and row.sim_contacts == 0
     x_end = outcome.sim.trajectory[-1, 1]
     assert 1.0 < x_end < 1.5  # the pillar's near side (x = 5.05) came into range at x = 1.05
+
+
+def test_closed_loop_picture_and_animation_are_written(tmp_path):
+    from PIL import Image
+
+    from archie_sim.report.closed_loop_plot import animate_closed_loop, draw_closed_loop
+
+    scenario = _hidden_pillar()
+    loop = simulate_closed_loop(scenario, parse_config("bintree-plus").make(), EXACT)
+    png = draw_closed_loop(tmp_path / "cl.png", scenario, loop, "bintree-plus")
+    gif = animate_closed_loop(tmp_path / "cl.gif", scenario, loop, "bintree-plus", frames=4)
+    assert Image.open(png).size[0] > 300
+    with Image.open(gif) as image:
+        assert image.n_frames == 4

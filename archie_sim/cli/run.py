@@ -171,13 +171,13 @@ def run(args) -> int:
         from archie_sim.errors import SimError
         from archie_sim.sim.sensor import sensing_from_dict
 
-        if args.gui or args.video:
-            raise SimError("--gui and --video are not available with --sensing yet")
+        if args.gui:
+            raise SimError("--gui is not available with --sensing (--video draws the closed loop from above)")
         sensing = sensing_from_dict(overrides, scenario.sensing)
     options: dict = {"gui": args.gui}
     if args.timeout is not None:
         options["timeout_s"] = args.timeout
-    if args.video:
+    if args.video and sensing is None:
         options["video"] = Path(args.video)
     outcome = run_one(
         scenario,
@@ -196,6 +196,15 @@ def run(args) -> int:
             path = trajectory_file(Path(args.out), scenario.name, config.label)
             write_trajectory(path, outcome.sim.trajectory, min_dt=0.0)  # every simulated tick
             notes.append(f"trajectory written to {path}")
+        if outcome.closed_loop is not None:
+            from archie_sim.report.closed_loop_plot import animate_closed_loop, draw_closed_loop
+
+            if args.out:
+                picture = Path(args.out) / f"{path.name.removesuffix('.trajectory.csv')}.closed-loop.png"
+                draw_closed_loop(picture, scenario, outcome.closed_loop, config.label)
+                notes.append(f"closed-loop picture written to {picture}")
+            if args.video:
+                animate_closed_loop(Path(args.video), scenario, outcome.closed_loop, config.label)
         if args.video:
             notes.append(f"video written to {args.video}")
     if args.json:
