@@ -128,10 +128,12 @@ def write_report(
         )
         note += " " + tree_note
         print(f"archie-sim report: --tree: {tree_note}", file=sys.stderr)
+    from archie_sim.report.closed_loop_summary import closed_loop_section, format_closed_loop, summarize_closed_loop
     from archie_sim.report.maps import format_map_table, map_table, maps_section, scenario_maps
     from archie_sim.report.strata import strata_section
 
     map_section = maps_section(sweep.root, rows)
+    closed = closed_loop_section(rows, planners)
     write_site(
         sweep,
         rows,
@@ -141,10 +143,14 @@ def write_report(
         scenario_plots,
         meta,
         note.strip(),
-        sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)] + ([map_section] if map_section else []),
+        sections=[strata_section(sweep.root, results=rows, warn=sys.stderr)]
+        + ([map_section] if map_section else [])
+        + ([closed] if closed else []),
         single_file=single_file,
     )
     print(format_table(table), file=stream)
     if map_section:
         print(format_map_table(map_table(rows, scenario_maps(sweep.paths))), file=stream)
+    if closed:
+        print("closed loop:\n" + format_closed_loop(summarize_closed_loop(rows, planners)), file=stream)
     return table
