@@ -223,3 +223,30 @@ def test_closed_loop_picture_and_animation_are_written(tmp_path):
     assert Image.open(png).size[0] > 300
     with Image.open(gif) as image:
         assert image.n_frames == 4
+
+
+def test_closed_loop_summary_counts_failures_and_contacts():
+    from archie_sim.report.closed_loop_summary import format_closed_loop, summarize_closed_loop
+
+    def row(planner, sim_status, optimal=10.0, ratio=1.0, ms=(1.0, 2.0), contacts=0, replans=3):
+        return RunResult(
+            scenario=f"s{id(object())}", planner=planner, status="solved", n_obstacles=1,
+            optimal_length_m=optimal, sim_status=sim_status, sim_contacts=contacts, replans=replans,
+            replan_ms_median=ms[0], replan_ms_max=ms[1], executed_ratio=ratio,
+        )
+
+    rows = [
+        row("a", "reached", ratio=1.02),
+        row("a", "reached", ratio=1.10, ms=(3.0, 90.0)),
+        row("a", "contact", ratio=1.05, contacts=7),
+        row("a", "timeout", optimal=None, ratio=None),  # no path: not counted in success
+        RunResult(scenario="lim", planner="a", status="limit", n_obstacles=1, optimal_length_m=5.0),
+        row("b", "reached"),
+    ]
+    a, b = summarize_closed_loop(rows, ["a", "b"])
+    assert (a.runs, a.with_path, a.reached) == (5, 4, 2) and a.success == 0.5
+    assert (a.contact_runs, a.contact_ticks) == (1, 7)
+    assert a.ratio_median == pytest.approx(1.06) and a.ratio_max == pytest.approx(1.10)
+    assert a.replan_ms_max == 90.0 and b.success == 1.0
+    assert "50.0% (2/4)" in format_closed_loop([a, b])
+    assert summarize_closed_loop([r for r in rows if r.scenario == "lim"]) == []  # no closed-loop row
