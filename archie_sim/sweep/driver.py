@@ -273,6 +273,26 @@ def _sensing_record(overrides: dict) -> dict:
     return {"defaults": sensing_from_dict(overrides).to_dict(), "overrides": dict(overrides)}
 
 
+def _sensor_defaults(overrides: dict) -> dict:
+    """meta.json's ``defaults.sensor`` for a closed-loop sweep: the sensor's parameters and
+    ``known`` (the sweep's overrides applied; a scenario's sensing: block may change them for
+    that scenario), the mapper's thresholds and the replanning rule's constants."""
+    import json
+
+    from archie_sim.sim import closed_loop
+    from archie_sim.sim.sensor import sensing_from_dict
+    from planner.online_mapper import MapperConfig
+
+    sensing = sensing_from_dict(overrides)
+    record = {
+        **sensing.to_dict(),
+        "mapper": MapperConfig(noise_m=sensing.sensor.noise_m).to_dict(),
+        "block_slack_m": closed_loop.BLOCK_SLACK_M,
+        "timeout_factor": closed_loop.TIMEOUT_FACTOR,
+    }
+    return json.loads(json.dumps(record))
+
+
 def finalize_results(sweep: SweepDir, scenario_rank: dict[str, int], planner_order: Sequence[str]) -> int:
     """Rewrite results.csv sorted by scenario (`scenario_rank`: name -> position as loaded;
     others after, by name) then planner (as given), one row per pair (the last written), so
@@ -324,6 +344,8 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
         )
     inputs = provenance.input_digests(scenarios.names, scenarios.files, scenarios.maps)
     defaults = provenance.effective_defaults(options.simulate, options.follower, options.repeats, options.time_limit)
+    if options.sensing is not None:
+        defaults["sensor"] = _sensor_defaults(options.sensing)
     input_changes: list[dict] = []
     resumed: dict = {}
     if previous:
