@@ -54,7 +54,8 @@ obstacles: []
 
 
 def test_columns_are_appended_after_the_contract():
-    assert COLUMNS[-len(NEW_COLUMNS) :] == NEW_COLUMNS
+    first = COLUMNS.index(NEW_COLUMNS[0])  # together, after the contract (other additions may follow)
+    assert COLUMNS[first : first + len(NEW_COLUMNS)] == NEW_COLUMNS and first > COLUMNS.index("error")
     assert not set(NEW_COLUMNS) & set(CONTRACT_COLUMNS)
 
 
