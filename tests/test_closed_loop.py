@@ -166,7 +166,6 @@ def test_cli_bad_sensor_input_is_one_line_exit_2(argv, message, capsys, repo_roo
     assert err.startswith(message) and err.count("\n") == 1, err
 
 
-@pytest.mark.slow
 def test_sweep_with_one_or_two_jobs_gives_the_same_closed_loop_rows(tmp_path, seed_scenarios):
     from archie_sim.sweep import SweepOptions, run_sweep
 
