@@ -156,7 +156,9 @@ def run_one(
     return RunOutcome(result=result, plan=plan, reference=reference, truth=truth, sim=sim, timings_ms=tuple(timings))
 
 
-def _closed_loop(scenario, config, sensing, result, plan, reference, truth, timings, follower, sim_options) -> RunOutcome:
+def _closed_loop(
+    scenario, config, sensing, result, plan, reference, truth, timings, follower, sim_options
+) -> RunOutcome:
     from archie_sim.sim.closed_loop import simulate_closed_loop
 
     options = {k: v for k, v in (sim_options or {}).items() if k in CLOSED_LOOP_OPTIONS}

@@ -57,7 +57,9 @@ def main(argv=None) -> int:
         "--ros-map", default=str(Path(__file__).resolve().parents[1] / "tests/data/ros_maps/depot.yaml")
     )
     parser.add_argument("--ros-queries", type=int, default=3, help="queries of the ROS map case (0: none)")
-    parser.add_argument("--closed-loop", action="store_true", help="also the closed-loop case (sensor, mapper, replans)")
+    parser.add_argument(
+        "--closed-loop", action="store_true", help="also the closed-loop case (sensor, mapper, replans)"
+    )
     parser.add_argument("--planner", default="bintree-plus", help="the closed-loop case's planner")
     args = parser.parse_args(argv)
     open_rtf = table(load_scenarios([args.maps]), args, "seed maps")

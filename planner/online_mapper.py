@@ -265,8 +265,7 @@ class OnlineMapper:
         cx, cy, cr = circle
         pad = self.config.pad
         keep = [
-            not (k == CHAIN and math.hypot(x - cx, y - cy) <= cr + pad)
-            for (x, y, r), k in zip(self._xyr, self._kind)
+            not (k == CHAIN and math.hypot(x - cx, y - cy) <= cr + pad) for (x, y, r), k in zip(self._xyr, self._kind)
         ]
         if all(keep):
             return 0

@@ -185,7 +185,9 @@ def test_sweep_with_one_or_two_jobs_gives_the_same_closed_loop_rows(tmp_path, se
             sensing={"seed": 3},
         )
         run_sweep(options, report=None, stream=io.StringIO())
-        rows.append([dataclasses.replace(r, **{c: None for c in CLOSED_LOOP_TIMING}) for r in read_results(options.out)])
+        rows.append(
+            [dataclasses.replace(r, **{c: None for c in CLOSED_LOOP_TIMING}) for r in read_results(options.out)]
+        )
     assert len(rows[0]) == 2 and all(r.closed_loop and r.sim_status == "reached" for r in rows[0])
     assert rows[0] == rows[1]
 
@@ -229,9 +231,17 @@ def test_closed_loop_summary_counts_failures_and_contacts():
 
     def row(planner, sim_status, optimal=10.0, ratio=1.0, ms=(1.0, 2.0), contacts=0, replans=3):
         return RunResult(
-            scenario=f"s{id(object())}", planner=planner, status="solved", n_obstacles=1,
-            optimal_length_m=optimal, sim_status=sim_status, sim_contacts=contacts, replans=replans,
-            replan_ms_median=ms[0], replan_ms_max=ms[1], executed_ratio=ratio,
+            scenario=f"s{id(object())}",
+            planner=planner,
+            status="solved",
+            n_obstacles=1,
+            optimal_length_m=optimal,
+            sim_status=sim_status,
+            sim_contacts=contacts,
+            replans=replans,
+            replan_ms_median=ms[0],
+            replan_ms_max=ms[1],
+            executed_ratio=ratio,
         )
 
     rows = [

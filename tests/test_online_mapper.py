@@ -67,7 +67,7 @@ def test_one_pillar_from_twenty_poses_stays_one_circle_within_2cm(seed, cx, cy, 
         mapper.update((x, y), angles, ranges)
     circles = mapper.circles()
     assert len(circles) == 1 and mapper.kinds() == (PILLAR,)
-    (mx, my, mr), = circles
+    ((mx, my, mr),) = circles
     assert math.hypot(mx - cx, my - cy) <= 0.02
     assert abs(mr - r) <= 0.02
 

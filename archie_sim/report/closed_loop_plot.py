@@ -70,14 +70,28 @@ def draw_closed_loop(path, scenario, loop, planner: str = "", n_scans: int = 4) 
     _base(ax, scenario, loop, _title(scenario, loop, planner))
     for k, scan in enumerate(_pick(loop.scans, n_scans)):
         hits = scan.hits()
-        ax.plot(hits[:, 0], hits[:, 1], ".", color=SCAN_COLOUR, markersize=1.5, alpha=0.25,
-                label="scans (a few)" if k == 0 else None)
+        ax.plot(
+            hits[:, 0],
+            hits[:, 1],
+            ".",
+            color=SCAN_COLOUR,
+            markersize=1.5,
+            alpha=0.25,
+            label="scans (a few)" if k == 0 else None,
+        )
         ax.plot(scan.x, scan.y, "+", color=SCAN_COLOUR, alpha=0.5)
     _circles(ax, loop.mapped, facecolor="none", edgecolor=MAP_COLOUR, linewidth=0.8)
     n = len(loop.plans)
     for k, (_, points) in enumerate(loop.plans):
-        ax.plot(points[:, 0], points[:, 1], "-", color=PLAN_COLOUR, linewidth=0.8,
-                alpha=0.25 + 0.75 * (k + 1) / n, label="plans" if k == n - 1 else None)
+        ax.plot(
+            points[:, 0],
+            points[:, 1],
+            "-",
+            color=PLAN_COLOUR,
+            linewidth=0.8,
+            alpha=0.25 + 0.75 * (k + 1) / n,
+            label="plans" if k == n - 1 else None,
+        )
     trajectory = loop.sim.trajectory
     ax.plot(trajectory[:, 1], trajectory[:, 2], "-", color="black", linewidth=1.4, label="executed")
     ax.plot([], [], "o", markerfacecolor="none", markeredgecolor=MAP_COLOUR, label="mapped circles")

@@ -56,6 +56,8 @@ changed circle's planning disk of radius R (m)."""
 TIMEOUT_FACTOR = 2.0
 """The default time limit is this many times `default_timeout` of the full-knowledge optimum
 (or of the straight line when there is none)."""
+
+
 @dataclass(frozen=True)
 class Replan:
     """One planning call: simulated time `t_s`, planning wall time `wall_ms`, the plan's
@@ -363,7 +365,9 @@ class _Loop:
             if self.follower is None and self.replans:
                 ending += f"; the last call gave {self.replans[-1].status}"
         if self.contact_ticks:
-            where = f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
+            where = (
+                f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
+            )
             touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
             return SimStatus.CONTACT, f"{touched}; {ending}"
         return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending

@@ -50,10 +50,10 @@ DYNAMIC_GROUP = 1
 @dataclass(frozen=True)
 class SensorConfig:
     """The range sensor's parameters: `rays` per scan (over 360 degrees), `range_m` (m),
-    `rate_hz` (scans per simulated second), `noise_m` (standard deviation of the Gaussian
-    noise on each range, m), `height_m` (height of the scan plane above the ground, m) and
-    the `seed` of the noise; `exact_cylinders`: intersect the scene's obstacle cylinders
-analytically (see the module). Invalid values raise `SimError` with one line."""
+        `rate_hz` (scans per simulated second), `noise_m` (standard deviation of the Gaussian
+        noise on each range, m), `height_m` (height of the scan plane above the ground, m) and
+        the `seed` of the noise; `exact_cylinders`: intersect the scene's obstacle cylinders
+    analytically (see the module). Invalid values raise `SimError` with one line."""
 
     rays: int = 360
     range_m: float = 4.0
@@ -65,12 +65,20 @@ analytically (see the module). Invalid values raise `SimError` with one line."""
 
     def __post_init__(self) -> None:
         checks = (
-            ("rays", isinstance(self.rays, int) and not isinstance(self.rays, bool) and self.rays >= 1, "an integer, at least 1"),
+            (
+                "rays",
+                isinstance(self.rays, int) and not isinstance(self.rays, bool) and self.rays >= 1,
+                "an integer, at least 1",
+            ),
             ("range_m", _finite(self.range_m) and self.range_m > 0, "a positive number of metres"),
             ("rate_hz", _finite(self.rate_hz) and self.rate_hz > 0, "a positive number of hertz"),
             ("noise_m", _finite(self.noise_m) and self.noise_m >= 0, "a number of metres, not negative"),
             ("height_m", _finite(self.height_m) and self.height_m >= 0, "a number of metres, not negative"),
-            ("seed", isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0, "an integer >= 0"),
+            (
+                "seed",
+                isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+                "an integer >= 0",
+            ),
             ("exact_cylinders", isinstance(self.exact_cylinders, bool), "true or false"),
         )
         for name, ok, what in checks:
@@ -80,9 +88,7 @@ analytically (see the module). Invalid values raise `SimError` with one line."""
     def check_rate(self, control_rate_hz: float) -> None:
         """SimError when the sensor scans faster than the control loop runs."""
         if self.rate_hz > control_rate_hz + 1e-9:
-            raise SimError(
-                f"sensor: rate_hz: {self.rate_hz:g} Hz is above the control rate ({control_rate_hz:g} Hz)"
-            )
+            raise SimError(f"sensor: rate_hz: {self.rate_hz:g} Hz is above the control rate ({control_rate_hz:g} Hz)")
 
     def scan_every(self, timestep: float) -> int:
         """Control ticks between two scans (at least 1) for a tick of `timestep` seconds."""
