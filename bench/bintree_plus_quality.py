@@ -108,7 +108,10 @@ def evaluate(problems, named: dict, repeats: int) -> dict[str, dict]:
 
 def print_table(title: str, rows: dict, n_cases: int) -> None:
     print(f"\n## {title} ({n_cases} cases)")
-    header = f"{'planner':<28} {'collide':>8} {'success':>8} {'ratio_med':>10} {'ratio_p95':>10} {'ms_med':>8} {'fallback':>8}  statuses"
+    header = (
+        f"{'planner':<28} {'collide':>8} {'success':>8} {'ratio_med':>10} {'ratio_p95':>10} "
+        f"{'ms_med':>8} {'fallback':>8}  statuses"
+    )
     print(header)
     print("-" * len(header))
     for name, row in rows.items():
@@ -167,7 +170,8 @@ def main(argv=None) -> int:
                 med = statistics.median(row["ratios"]) if row["ratios"] else math.nan
                 fallback = str(row["fallback"]) if name == "bintree-plus" else "-"
                 print(
-                    f"{n:>6} {name:<14} {statistics.median(row['ms']):>8.2f} {percentile(row['ms'], 95):>8.2f} {med:>10.5f} {fallback:>8}"
+                    f"{n:>6} {name:<14} {statistics.median(row['ms']):>8.2f} "
+                    f"{percentile(row['ms'], 95):>8.2f} {med:>10.5f} {fallback:>8}"
                 )
     return 0
 

@@ -155,7 +155,8 @@ def main(argv=None) -> int:
             for n in sizes:
                 row = results[(kind, n)][name]
                 print(
-                    f"{name:<13} {kind:<9} {n:>6} {len(row['first']):>7} {1000 * statistics.median(row['prepare']):>10.1f} "
+                    f"{name:<13} {kind:<9} {n:>6} {len(row['first']):>7} "
+                    f"{1000 * statistics.median(row['prepare']):>10.1f} "
                     f"{1000 * statistics.median(row['first']):>9.1f} {1000 * statistics.median(row['again']):>9.1f} "
                     f"{1000 * max(row['first']):>9.1f} {results[(kind, n)]['peak_mb']:>8.0f}"
                 )
@@ -167,12 +168,14 @@ def main(argv=None) -> int:
                     slope = math.log(b / a) / math.log(hi / lo)
                     nlogn = math.log((hi * math.log(hi)) / (lo * math.log(lo))) / math.log(hi / lo)
                     print(
-                        f"  {name} {kind} {what}: fitted exponent {slope:.2f} ({lo} -> {hi}; n log n would be {nlogn:.2f})"
+                        f"  {name} {kind} {what}: fitted exponent {slope:.2f} "
+                        f"({lo} -> {hi}; n log n would be {nlogn:.2f})"
                     )
     if "optimal" in planners and "bintree-plus" in planners:
         print()
         head = (
-            f"{'kind':<9} {'disks':>6} {'queries':>7} {'opt solved':>10} {'bp solved':>9} {'collides':>8} {'fallback':>8} "
+            f"{'kind':<9} {'disks':>6} {'queries':>7} {'opt solved':>10} {'bp solved':>9} "
+            f"{'collides':>8} {'fallback':>8} "
             f"{'median':>8} {'p95':>8} {'median nf':>9} {'p95 nf':>8}"
         )
         print("bintree-plus / optimal length ratio (nf: without the queries that fell back)")

@@ -104,13 +104,15 @@ def table(scenarios, args, what: str) -> float | None:
         total_cpu += cpu
         print(
             f"{scenario.name:<{width}} {source:<9} {best.status:<8} {best.duration_s:7.2f} {best.wall_s:7.3f} "
-            f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x {cpu:6.3f} {best.duration_s / cpu:6.0f}x",
+            f"{ticks / best.wall_s:8.0f} {best.duration_s / best.wall_s:5.0f}x "
+            f"{cpu:6.3f} {best.duration_s / cpu:6.0f}x",
             flush=True,
         )
     if total_wall:
         mode = "clearance every tick" if args.exact else "clearance where it can lower the minimum"
         print(
-            f"{what}: real-time factor {total_sim / total_wall:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
+            f"{what}: real-time factor {total_sim / total_wall:.0f}x wall "
+            f"({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
             f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s); contacts every tick, {mode}"
         )
         return total_sim / total_wall
@@ -147,7 +149,8 @@ def closed_loop_case(args) -> float:
         total_cpu += cpu
         ratio = sim.path_length_m / reference.length if reference.solved and reference.length else float("nan")
         print(
-            f"{scenario.name:<8} {sim.status:<8} {sim.duration_s:7.2f} {sim.wall_s:7.3f} {sim.duration_s / sim.wall_s:5.0f}x"
+            f"{scenario.name:<8} {sim.status:<8} {sim.duration_s:7.2f} {sim.wall_s:7.3f} "
+            f"{sim.duration_s / sim.wall_s:5.0f}x"
             f" {sim.duration_s / cpu:6.0f}x {len(best.scans):5d} {len(best.replans):7d} {max(best.replan_ms):13.2f}"
             f" {ratio:6.3f}",
             flush=True,

@@ -201,7 +201,8 @@ RUNS_CHECK = """
     var k = Array.prototype.findIndex.call(t.tHead.rows[0].cells, function (h) { return h.dataset.key === key; });
     return visible().map(function (r) { return r.cells[k].textContent; });
   }
-  var out = {initial: {planner: column('planner'), ratio: column('ratio'), shown: document.getElementById('shown').textContent}};
+  var shown = document.getElementById('shown').textContent;
+  var out = {initial: {planner: column('planner'), ratio: column('ratio'), shown: shown}};
   var head = t.querySelector("th[data-key='ratio']");
   head.click(); out.ascending = column('ratio');
   head.click(); out.descending = column('ratio'); out.sorted = head.getAttribute('aria-sort');

@@ -99,7 +99,8 @@ def test_a_long_tag_and_a_key_with_a_newline_stay_one_short_line():
     assert message.startswith("bad.yaml: line 1: not valid YAML: could not determine a constructor for the tag")
     assert message.endswith("...") and len(message) <= 300
     assert one_problem('name: a\n"x\\ny": 1\nstart: [0, 0]\ngoal: [1, 0]\nobstacles: []\n') == (
-        "bad.yaml: 'x\\ny': unknown key (allowed: schema, name, description, start, goal, robot, obstacles, map, sensing)"
+        "bad.yaml: 'x\\ny': unknown key "
+        "(allowed: schema, name, description, start, goal, robot, obstacles, map, sensing)"
     )
 
 

@@ -154,8 +154,9 @@ def summary(outcome) -> str:
     row = outcome.result
     lines = [
         f"scenario      {row.scenario} ({row.file})",
-        f"planner       {row.planner}: {row.status}, {row.n_waypoints} waypoints, length {_fmt(row.path_length_m, ' m')}"
-        f" (optimal {_fmt(row.optimal_length_m, ' m')}, ratio {_fmt(row.ratio, '', 4)}), planned in {_fmt(row.plan_ms_median, ' ms')}",
+        f"planner       {row.planner}: {row.status}, {row.n_waypoints} waypoints, "
+        f"length {_fmt(row.path_length_m, ' m')} (optimal {_fmt(row.optimal_length_m, ' m')}, "
+        f"ratio {_fmt(row.ratio, '', 4)}), planned in {_fmt(row.plan_ms_median, ' ms')}",
         f"plan check    min clearance {_fmt(row.min_clearance_m, ' m', 4)} to the planning disks;"
         f" {'COLLIDES' if row.collides else 'no collision'}",
     ]
@@ -163,12 +164,13 @@ def summary(outcome) -> str:
         lines.append(f"simulation    {row.sim_status} (nothing to follow: the plan is {row.status})")
     else:
         sim = outcome.sim
+        real_time = row.sim_duration_s / row.sim_wall_s if row.sim_wall_s else None
         lines += [
             f"simulation    {row.sim_status}: {sim.message}",
             f"contacts      {row.sim_contacts} ticks, first at {_fmt(row.sim_first_contact_s, ' s', 2)}",
             f"clearance     {_fmt(row.sim_min_clearance_m, ' m', 4)} (robot body to obstacle, physical)",
             f"executed      {_fmt(row.sim_path_length_m, ' m')} in {_fmt(row.sim_duration_s, ' s', 2)} simulated,"
-            f" {_fmt(row.sim_wall_s, ' s', 2)} wall ({_fmt(row.sim_duration_s / row.sim_wall_s if row.sim_wall_s else None, 'x', 0)} real time)",
+            f" {_fmt(row.sim_wall_s, ' s', 2)} wall ({_fmt(real_time, 'x', 0)} real time)",
             f"tracking      max {_fmt(row.tracking_error_max_m, ' m', 4)} from the planned polyline",
         ]
     loop = getattr(outcome, "closed_loop", None)

@@ -130,7 +130,8 @@ def simulate_closed_loop(
 ) -> ClosedLoopOutcome:
     """Walk Archie from `scenario`'s start to its goal, sensing, mapping and planning with
     `planner` (an object with ``plan(Problem) -> Plan``, e.g. ``PlannerConfig.make()``) as it
-    goes, sensing as `sensing` says (default: `Sensing()`). `reference` (the full-knowledge optimum) sets the default time limit. SimError on
+    goes, sensing as `sensing` says (default: `Sensing()`). `reference` (the full-knowledge
+    optimum) sets the default time limit. SimError on
     bad set-up (sensor, follower); a PyBullet failure mid-run gives status ``error``."""
     pybullet = bullet.pybullet()
     began = time.perf_counter()
