@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from planner import registry
@@ -176,8 +176,17 @@ def test_angular_extent_of_a_single_disk_and_a_surrounding_ring():
 disk = st.tuples(st.floats(0.5, 9.5), st.floats(-3.0, 3.0), st.floats(0.2, 1.2))
 
 
+# A goal in a pocket of a cluster (on the boundary of disk 0, between its neighbours): the
+# walk around the cluster jumped across the pocket; in (b) the goal is where disk 0 touches
+# another disk of the cluster.
+POCKET_A = [(9.5, 0.0, 0.5), (1.0, -1.0, 0.25), (1.0, 1.0, 0.5)]
+POCKET_B = POCKET_A + [(5.422765231054544, 0.0, 0.25), (1.0, 3.0, 1.0), (1.0, 0.0, 1.0)]
+
+
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(disks=st.lists(disk, min_size=0, max_size=14), gy=st.floats(-2.0, 2.0), clustered=st.booleans())
+@example(disks=POCKET_A, gy=0.0, clustered=True)
+@example(disks=POCKET_B, gy=0.0, clustered=True)
 def test_property_safe_complete_never_below_optimum(disks, gy, clustered):
     if clustered and disks:  # pull the disks into a chain so that they overlap
         x0, y0, _ = disks[0]
@@ -197,6 +206,44 @@ def test_property_safe_complete_never_below_optimum(disks, gy, clustered):
     assert_sound(problem, plan, optimum)
     assert plan.stats["fallback"] == 0, plan.stats["fallback_reason"]  # bintree-plus's own path
     assert plan.length <= optimum.length * 1.05 + 1e-9
+
+
+def pocket_problem(raw, gx: float = 10.0) -> Problem:
+    """The property test's 'clustered' transform of `raw`, from (0, 0) to (gx, 0)."""
+    x0, y0, _ = raw[0]
+    disks = [(x0 + 0.3 * k * math.cos(y), y0 + 0.5 * k * math.sin(y), r) for k, (_, y, r) in enumerate(raw)]
+    return Problem.from_disks([0.0, 0.0], [gx, 0.0], np.array(disks))
+
+
+@pytest.mark.parametrize("gx", [10.0, 10.0 - 0.5 * TOL, 10.001, 10.01])
+def test_goal_in_a_pocket_of_a_cluster_is_reached_inside_it(gx):
+    """Disks 1 and 2 overlap disk 0 below and above, so the goal (on or just off disk 0's
+    boundary, facing away from the start) lies in a pocket of the cluster: the shortest path
+    passes below disk 1 and follows disk 0 up to the goal (10.508 m), not over disk 2 and
+    down into the pocket (11.61 m)."""
+    problem = pocket_problem(POCKET_A, gx)
+    assert problem.endpoint_status() is None
+    optimum = OPTIMAL.plan(problem)
+    plan = PLUS.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0, plan.stats["fallback_reason"]
+    assert plan.length <= optimum.length * 1.01
+    assert plan.waypoints[1:-1, 1].min() < -0.5  # below disk 1
+    assert plan.waypoints[1:-1, 1].max() < 0.0  # never over disk 2
+
+
+def test_goal_where_two_disks_of_a_cluster_touch_is_reached_through_the_crease():
+    """The goal (10, 0) is the point where disk 0 (centre (9.5, 0), R 0.5) touches disk 5
+    (centre (11, 0), R 1), in a pocket of one cluster: only the common tangent x = 10 sees
+    it, and bintree-plus's own search must find that way (no fallback)."""
+    problem = pocket_problem(POCKET_B)
+    assert problem.centres[5].tolist() == [11.0, 0.0] and problem.radii[5] == 1.0
+    optimum = OPTIMAL.plan(problem)
+    plan = PLUS.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0, plan.stats["fallback_reason"]
+    assert plan.length <= optimum.length * 1.01
+    assert abs(plan.waypoints[-2, 0] - 10.0) < 1e-3  # the last leg runs along the crease
 
 
 @pytest.mark.slow
