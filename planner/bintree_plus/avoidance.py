@@ -43,19 +43,25 @@ class Avoidance:
         self.clusters = polygons.clusters
         self._gaps: dict[int, list] = {}
 
-    def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False):
+    def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False, alone: bool = False):
         """The left and right avoidance waypoints of the obstacle `blocker` (with its
-        cluster) seen from `x` on the way to `target`: a list of ``(side, disk, j)``.
+        cluster, or with `alone` by itself: its own valid vertices, those x can see) seen
+        from `x` on the way to `target`: a list of ``(side, disk, j)``.
 
         The extreme vertices are free of the group's disks when x lies outside every
         polygon of the group. Where x is surrounded, or (`visible`) where x lies in the thin
         band between a disk and its polygon, only the vertices x can see are considered."""
-        if not visible:
+        if not visible and not alone:
             quick = self._single_extremes(x, blocker)
             if quick is not None:
                 return quick
         d, poly = self.disks, self.polygons
-        pts, owners, idx = poly.group_vertices(blocker)
+        if alone:
+            js = np.flatnonzero(poly.valid(blocker))
+            pts, owners, idx = poly.vertices(blocker)[js], np.full(len(js), blocker), js
+            visible = True
+        else:
+            pts, owners, idx = poly.group_vertices(blocker)
         if len(pts) == 0:
             return []
         rel = pts - x
@@ -64,7 +70,7 @@ class Avoidance:
             pts, owners, idx, rel = pts[far], owners[far], idx[far], rel[far]
             if len(pts) == 0:
                 return []
-        members = poly.group(blocker)
+        members = np.array([blocker]) if alone else poly.group(blocker)
         angle = np.arctan2(rel[:, 1], rel[:, 0])
         if len(members) == 1:
             i = int(members[0])
@@ -193,30 +199,49 @@ class Avoidance:
         point = c + (r / math.cos(delta / 2)) * np.array([math.cos(mid), math.sin(mid)])
         return point, j
 
-    def chain(self, x, side: int, disk: int, j: int, target):
+    def chain(self, x, side: int, disk: int, j: int, target, hug: bool = False):
         """Circumscribed waypoints from vertex j of `disk`, travelling in the direction of
         `side`: along the disk's polygon until `target` is in view of the disk, the next leg
         is blocked, or the next vertex lies inside a neighbour. Unless a leg was blocked,
         while the cluster still stands between the current vertex and `target` the walk
         jumps to the same side's extreme vertex of the cluster seen from the current vertex
-        (the next vertex of its hull) and goes on, at most `hull_steps` times. Returns the
-        points ``(K, 2)``, the disk of each point, the merge key ``(disk, j)`` of the last
-        one, and whether the last walk stopped at a notch (see `polygon_steps`)."""
+        (the next vertex of its hull) and goes on, at most `hull_steps` times. With `hug`,
+        a notch is passed instead by wrapping the neighbour that holds the next vertex
+        (`hug_step`), at most once per disk of the cluster, so that the walk follows the
+        cluster's boundary into a pocket (`in_pocket`). Returns the points ``(K, 2)``, the
+        disk of each point, the merge key ``(disk, j)`` of the last one, and whether the
+        last walk stopped at a notch (see `polygon_steps`)."""
         poly = self.polygons
         multi = self.p.clusters and poly.group_size(disk) > 1
         members = poly.group(disk).tolist() if multi else []
         pts: list = []
         labels: list = []
         notch = False
-        for jump in range(self.p.hull_steps + 1):
+        steps = len(members) if hug else self.p.hull_steps
+        for jump in range(steps + 1):
             run, j, notch = self.polygon_steps(side, disk, j, target)
             pts.extend(run)
             labels.extend([disk] * len(run))
-            if not multi or notch is None or jump == self.p.hull_steps:
+            if not multi or notch is None or jump == steps:
                 break
             cur = pts[-1]
             if self.disks.local_free(cur[0], cur[1], float(target[0]), float(target[1]), members):
                 break
+            if hug:
+                step = self.hug_step(cur, side, disk, j, target, notch, members)
+                if step is None:
+                    break
+                more, more_labels, key, done = step
+                pts.extend(more)
+                labels.extend(more_labels)
+                if done:
+                    return np.array(pts), labels, key, False
+                disk, j = key
+                run, j, notch = self.polygon_steps(side, disk, j, target)
+                del run  # the walk ended at vertex j for one of polygon_steps' reasons: the same one
+                if notch is None:
+                    break
+                continue
             nxt = [e for e in self.extremes(np.array(cur), target, disk) if e[0] == side]
             if not nxt:
                 break
@@ -227,6 +252,51 @@ class Avoidance:
                 break
             disk, j = d2, j2
         return np.array(pts), labels, (disk, j), notch
+
+    def in_pocket(self, target, disk: int) -> bool:
+        """`target` lies in a pocket of the cluster of `disk` (a cluster of two or more
+        disks): within its convex hull, where no line through `target` leaves the whole
+        cluster on one side (the cluster hides at least half a turn, or surrounds it). A walk
+        along the hull (`chain`) passes over such a pocket."""
+        poly = self.polygons
+        if not self.p.clusters or poly.group_size(disk) < 2:
+            return False
+        members = poly.group(disk)
+        d = self.disks
+        extent = angular_extent(target, d.centres[members], d.radii[members])
+        return extent is None or extent[1] - extent[0] >= math.pi
+
+    def hug_step(self, cur, side: int, disk: int, j: int, target, notch: bool, members: list):
+        """From `cur` (vertex j of `disk`, where the walk stopped) around the next disk k of
+        the cluster: at a notch (`notch`) the one neighbour that holds the next vertex, else
+        the first of `members` that the segment from `cur` to `target` enters. The tangent
+        from `cur` to k and on around k (`onward`) until `target` comes in view or the first
+        valid vertex of k's polygon and its walk. Returns ``(points, labels, key, done)``
+        (`done`: `target` in view, `key` then names the end; else `key` is ``(k, j)`` of the
+        vertex reached), or None when there is no such single disk, the notch is a narrow
+        gap (`gap_neighbours`) or a leg is blocked."""
+        d, poly = self.disks, self.polygons
+        s = ORIENTATION[side]
+        if notch:
+            nxt = (j + s) % poly.m
+            vx, vy = poly.vertex_lists(disk)
+            px, py = vx[nxt], vy[nxt]
+            holders = [k for k in poly.near(disk) if (px - d.cxl[k]) ** 2 + (py - d.cyl[k]) ** 2 < d.liml[k] ** 2]
+            if len(holders) != 1 or holders[0] in self.gap_neighbours(disk):
+                return None  # (a narrow gap stops the walk: `passage` goes on past it)
+            k = holders[0]
+        else:
+            k = d.first_blocker(np.asarray(cur, dtype=float), np.asarray(target, dtype=float))
+            if k < 0 or k == disk or k not in members:
+                return None
+        theta, alpha = tangent_angle(cur, (d.cxl[k], d.cyl[k]), d.rl[k])
+        start = (float(cur[0]), float(cur[1]))
+        key = ("hug", k, side, round(start[0], 9), round(start[1], 9))
+        rest = self.onward(start, side, k, [], theta + s * alpha, target, key)
+        if rest is None:
+            return None
+        pts, labels, end, _group = rest
+        return list(map(tuple, pts.tolist())), labels, end, end == key
 
     def passage(self, q, side: int, disk: int, j: int, target) -> list:
         """The ways past the narrow gap that stops a walk around `disk` at vertex j, if

@@ -79,15 +79,28 @@ class TreeSearch:
                     (prefix[None, :], [disk], (disk, "entry", round(prefix[0], 9), round(prefix[1], 9)), (group, side))
                 )
                 continue
-            pts, labels, key, notch = avoid.chain(x, side, disk, j, target)
-            if prefix is not None:
-                pts = np.vstack([prefix[None, :], pts])
-                labels = [disk] + labels
-            out.append((pts, labels, key, (group, side)))
-            if notch:  # stopped by a neighbour: past the gap, if the tolerance allows one
-                before = pts[-2] if len(pts) > 1 else x
-                for more, more_labels, key2, arrival in avoid.passage(before, side, labels[-1], key[1], target):
-                    out.append((np.vstack([pts[:-1], more]), labels[:-1] + more_labels, key2, arrival))
+            # along the cluster's hull; and where the target lies in a pocket of the cluster,
+            # also along its boundary (the hull passes over the pocket)
+            walked = None
+            for hug in (False, True) if avoid.in_pocket(target, disk) else (False,):
+                pts, labels, key, notch = avoid.chain(x, side, disk, j, target, hug)
+                if walked is not None and key == walked[1] and np.array_equal(pts, walked[0]):
+                    continue  # the same walk
+                walked = (pts, key)
+                if prefix is not None:
+                    pts = np.vstack([prefix[None, :], pts])
+                    labels = [disk] + labels
+                self._walk(out, x, side, target, (pts, labels, key, notch), (group, side))
+        if avoid.in_pocket(self.goal, blocker):
+            # the goal in a pocket of the blocker's cluster, whose entrance may lie between
+            # the hull's extremes: past the blocker alone, then along the cluster's boundary
+            for side, disk, j in avoid.extremes(x, self.goal, blocker, alone=True):
+                group = poly.group_label(disk)
+                if came is not None and came[0] == group and came[1] != side:
+                    continue
+                if self.disks.first_blocker(x, poly.vertices(disk)[j]) >= 0:
+                    continue
+                self._walk(out, x, side, self.goal, avoid.chain(x, side, disk, j, self.goal, True), (group, side))
         # straight from x through a narrow gap beside the blocker: around the blocker or
         # around its neighbour first, on either side
         for k in avoid.gap_neighbours(blocker):
@@ -101,6 +114,17 @@ class TreeSearch:
                         if through is not None:
                             out.append(through)
         return out
+
+    def _walk(self, out: list, x, side: int, target, walk, arrival) -> None:
+        """Append the child made of `walk` (``(points, labels, key, notch)`` of
+        `Avoidance.chain` from x) to `out`, and where the walk stopped at a notch the ways
+        past its gap, if the tolerance allows one (`Avoidance.passage`)."""
+        pts, labels, key, notch = walk
+        out.append((pts, labels, key, arrival))
+        if notch:
+            before = pts[-2] if len(pts) > 1 else x
+            for more, more_labels, key2, arrival2 in self.avoid.passage(before, side, labels[-1], key[1], target):
+                out.append((np.vstack([pts[:-1], more]), labels[:-1] + more_labels, key2, arrival2))
 
     def path(self, nodes, k):
         """Points and labels from the start to the goal through node k."""
