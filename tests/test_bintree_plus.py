@@ -246,6 +246,42 @@ def test_goal_where_two_disks_of_a_cluster_touch_is_reached_through_the_crease()
     assert abs(plan.waypoints[-2, 0] - 10.0) < 1e-3  # the last leg runs along the crease
 
 
+# Random disks around a goal (10, 0) on the boundary of disk 0: (231) the walk past the
+# pocket's first notch must follow the cluster's boundary rather than its hull; (389) a walk
+# along the boundary stops at the narrow gap beside the goal (where the tolerance lets it
+# through) rather than wrapping the disk beyond it.
+GOAL_ON_A_BOUNDARY = {
+    "random-231": [
+        (8.906149571642981, -0.24873946688200202, 1.1217754151351227),
+        (8.312814927924059, 0.041248477187840304, 0.7234861584169443),
+        (8.568199874558163, 0.7845978243344236, 0.7273761797741218),
+        (9.606194312577362, 1.1768461968771589, 0.20255962992003687),
+        (11.249541803247208, -1.636125064832597, 0.8162072478717319),
+        (8.546880674226948, -1.95286267860903, 0.6778312993280619),
+        (9.922194857905755, 0.9758941350180073, 0.8892324487279051),
+    ],
+    "random-389": [
+        (9.563985605181283, -0.013799251108612345, 0.43623270374914563),
+        (8.524580786980355, 1.456041677674233, 0.5547437528122612),
+        (9.393806606885274, 0.3446383409246643, 0.6730074758778406),
+        (9.185968776184714, 0.7745507144998935, 0.44220897212925003),
+        (9.894455334471346, -1.946596263587728, 0.2560100371423893),
+        (10.283450949943472, 0.008970829591236185, 0.28359287157369023),
+    ],
+}
+
+
+@pytest.mark.parametrize("name", sorted(GOAL_ON_A_BOUNDARY))
+def test_goal_on_a_boundary_in_a_pocket_is_reached_near_the_optimum(name):
+    problem = Problem.from_disks([0.0, 0.0], [10.0, 0.0], np.array(GOAL_ON_A_BOUNDARY[name]))
+    assert problem.endpoint_status() is None
+    optimum = OPTIMAL.plan(problem)
+    plan = PLUS.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0, plan.stats["fallback_reason"]
+    assert plan.length <= optimum.length * 1.05
+
+
 @pytest.mark.slow
 def test_generated_maps_with_clusters_are_safe_and_complete():
     from archie_sim.scenario.generate import generate_scenarios
