@@ -27,7 +27,9 @@ shortest branch to reach G wins. Each known flaw of the seed (the algorithm note
    surrounds X (a pocket), the extreme *visible* vertices are used; where X lies between a
    disk and its polygon, the tangent from X enters that polygon at an extra point (`entry`).
    Walking around a cluster, a notch between two disks is crossed by a jump to the next
-   hull vertex (`hull_steps`).
+   hull vertex (`hull_steps`). Where the target lies in a pocket of the cluster (inside its
+   convex hull, where the hull passes over it), the walk also follows the cluster's boundary
+   from disk to disk, and the blocker alone is passed on both sides as well.
 5. `bound`: best-first expansion by ``length so far + straight distance to G`` with
    branch-and-bound (a branch that cannot beat the best complete path is dropped; the first
    complete path taken off the queue is the best of the tree) and merging of branches that
