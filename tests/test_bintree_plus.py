@@ -441,3 +441,24 @@ def test_clusters_join_disks_only_when_they_overlap_by_more_than_the_tolerance(o
     centres = np.array([[0.0, 0.0], [2.0 - overlap, 0.0]])
     clusters = DiskClusters(centres, np.array([1.0, 1.0]))
     assert (clusters.label(0) == clusters.label(1)) is together
+
+
+# Maps where bintree-plus's own path is longer than 1.05 x the optimum (found by the property
+# test above with many more examples than it runs by default; the paths must squeeze between two
+# different clusters, or through a gap that is listed on one side only, which the choice of a
+# cluster's outer vertices cannot produce). Known and not fixed yet: each must still fail, so
+# that a fix shows here (strict) and the case moves into the property test's examples.
+KNOWN_SHORTFALLS = [
+    ([(1, -1, 1), (1, -2, 1), (2, 0, 1), (2, 2.5, 1.125), (3.5, 0.5, 1), (4.5, 2, 1), (0.75, 0, 0.40625)], 0.0),
+    ([(1, -1, 1), (2, 2, 1), (1.484375, 0, 0.7421875), (0.5, 1.4453125, 1)], 0.0),
+    ([(2, 1.5, 0.75), (3, 0, 1), (1.75, 0.25, 0.5)], 2.0),
+]
+
+
+@pytest.mark.xfail(strict=True, reason="known: bintree-plus > 1.05 x optimal between clusters (see KNOWN_SHORTFALLS)")
+@pytest.mark.parametrize(("disks", "gy"), KNOWN_SHORTFALLS)
+def test_known_shortfalls_between_clusters(disks, gy):
+    problem = Problem.from_disks([0.0, 0.0], [10.0, gy], np.array(disks, dtype=float).reshape(-1, 3))
+    plan, optimum = PLUS.plan(problem), OPTIMAL.plan(problem)
+    assert_sound(problem, plan, optimum)
+    assert plan.stats["fallback"] == 0 and plan.length <= optimum.length * 1.05 + 1e-9
