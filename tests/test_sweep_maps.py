@@ -77,7 +77,6 @@ def _loads():
     return map_loads()
 
 
-@pytest.mark.slow
 def test_a_dask_worker_gets_the_map_once_and_never_reads_its_files(map_scenarios, tmp_path, cluster):
     distributed = pytest.importorskip("distributed")
     outcome = _sweep(
@@ -94,8 +93,7 @@ def test_a_dask_worker_gets_the_map_once_and_never_reads_its_files(map_scenarios
     assert sum(c["provided"] for c in loads.values()) >= 1
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("executor", ["local", "dask-local"])
+@pytest.mark.parametrize("executor", ["local", pytest.param("dask-local", marks=pytest.mark.slow)])
 def test_a_killed_map_sweep_resumed_loses_nothing(
     map_scenarios, tmp_path, testing_planners, kill_blocked_sweep, executor
 ):
