@@ -3,6 +3,15 @@
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# The default suite is reproducible: hypothesis draws the same examples on every run (a red CI
+# is a change in the code, not a new random draw). `pytest --hypothesis-profile=explore` draws
+# new examples (and more, where a test does not set its own number) to look for counterexamples;
+# pin what it finds as examples.
+settings.register_profile("default", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=1000)
+settings.load_profile("default")
 
 REPO = Path(__file__).resolve().parents[1]
 SEED_DIR = REPO / "scenarios" / "seed"

@@ -268,6 +268,14 @@ def test_bintree_plus_finds_narrow_passages_between_two_disks(r1, r2, gap, rotat
     _check_gap(r1, r2, gap, rotation, across, offsets)
 
 
+@pytest.mark.xfail(strict=True, reason="known: bintree-plus 1.17 x optimal past a 1e-10 m gap beside a large disk")
+def test_known_shortfall_past_a_gap_beside_a_large_disk():
+    """Found by the property test above on a random draw (CI, 2026-12-15), also on the code of
+    the previous session: a 7.5 m disk 1e-10 m from a 0.2 m one, the start and goal 3.5 m across;
+    bintree-plus's path is 1.665 m against the optimum's 1.423 m. Known, not fixed yet."""
+    _check_gap(7.5, 0.203125, 1e-10, 0.0, 3.5, (0.0, -0.15625))
+
+
 @pytest.mark.slow
 @settings(max_examples=1500, deadline=None)
 @given(**gap_cases)
