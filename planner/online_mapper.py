@@ -190,6 +190,7 @@ class OnlineMapper:
                 continue
             for run in _runs(rest):
                 dropped += self._new_geometry(c_pts[run], c_r[run], (ox, oy), added)
+        self._drop_repeated_pillars()
         updated -= added
         changed = [xyr for xyr, i in zip(self._xyr, self._id) if i in added or i in updated]
         return MapUpdate(
@@ -242,6 +243,10 @@ class OnlineMapper:
         dropped = 0
         for piece, circle in _fit_or_split(pts, ranges, origin, self.config):
             if circle is not None:
+                same = self._same_pillar(circle)
+                if same is not None:  # seen again: update that pillar, never a duplicate
+                    self._refit(same, piece, added)
+                    continue
                 dropped += self._drop_chains_inside(circle)
                 fit = _Pillar(piece.mean(axis=0))
                 fit.add(piece)
@@ -252,6 +257,42 @@ class OnlineMapper:
                 for link in _chain(piece[run], self.config):
                     added.add(self._append(link, CHAIN, None))
         return dropped
+
+    def _same_pillar(self, circle) -> int | None:
+        """Index of a mapped pillar that `circle` repeats (centres and radii within the
+        matching tolerance), or None."""
+        cx, cy, cr = circle
+        tol = self.config.match_tol
+        for i, ((x, y, r), kind) in enumerate(zip(self._xyr, self._kind)):
+            if kind == PILLAR and math.hypot(x - cx, y - cy) + abs(r - cr) <= tol:
+                return i
+        return None
+
+    def _drop_repeated_pillars(self) -> None:
+        """Refits can bring two pillars onto one circle: keep the older, drop the newer."""
+        tol = self.config.match_tol
+        keep = [True] * len(self._xyr)
+        for j, ((x, y, r), kind) in enumerate(zip(self._xyr, self._kind)):
+            if kind != PILLAR:
+                continue
+            for i in range(j):
+                xi, yi, ri = self._xyr[i]
+                if keep[i] and self._kind[i] == PILLAR and math.hypot(x - xi, y - yi) + abs(r - ri) <= tol:
+                    keep[j] = False
+                    break
+        if not all(keep):
+            for name in ("_xyr", "_kind", "_fit", "_id"):
+                setattr(self, name, [v for v, kept in zip(getattr(self, name), keep) if kept])
+
+    def _refit(self, i: int, pts: np.ndarray, changed: set[int]) -> None:
+        """Add `pts` to pillar `i`'s fit and solve it again."""
+        fit = self._fit[i]
+        assert fit is not None
+        fit.add(pts)
+        circle = fit.circle()
+        if circle is not None:
+            self._xyr[i] = circle
+            changed.add(self._id[i])
 
     def _append(self, circle, kind: str, fit) -> int:
         self._xyr.append((float(circle[0]), float(circle[1]), float(circle[2])))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from planner.online_mapper import CHAIN, PILLAR, OnlineMapper, fit_circle, map_error
@@ -51,6 +51,7 @@ def test_fit_circle_is_exact_on_exact_points():
 
 
 @settings(max_examples=25, deadline=None)
+@example(seed=76, cx=0.0, cy=0.0, r=0.203125)  # refits brought two pillars onto one circle
 @given(
     seed=st.integers(0, 2**31 - 1),
     cx=st.floats(-3, 3),
