@@ -141,19 +141,24 @@ def run_one(
         if follower is not None:
             options["follower"] = follower
         sim = simulate_plan(scenario, plan.waypoints, **options)
-        result = replace(
-            result,
-            sim_status=sim.status,
-            sim_contacts=sim.contact_ticks,
-            sim_min_clearance_m=sim.min_clearance_m,
-            sim_path_length_m=sim.path_length_m,
-            sim_duration_s=sim.duration_s,
-            sim_wall_s=sim.wall_s,
-            tracking_error_max_m=sim.tracking_error_max_m,
-            sim_first_contact_s=sim.first_contact_s,
-            error=result.error or (sim.message if sim.status is SimStatus.ERROR else ""),
-        )
+        result = replace(result, **sim_columns(sim, result.error))
     return RunOutcome(result=result, plan=plan, reference=reference, truth=truth, sim=sim, timings_ms=tuple(timings))
+
+
+def sim_columns(sim, error: str) -> dict:
+    """The row's simulation columns from a `SimOutcome` (`error`: the row's error so far; a
+    failed simulation's message is kept where there is none)."""
+    return dict(
+        sim_status=sim.status,
+        sim_contacts=sim.contact_ticks,
+        sim_min_clearance_m=sim.min_clearance_m,
+        sim_path_length_m=sim.path_length_m,
+        sim_duration_s=sim.duration_s,
+        sim_wall_s=sim.wall_s,
+        tracking_error_max_m=sim.tracking_error_max_m,
+        sim_first_contact_s=sim.first_contact_s,
+        error=error or (sim.message if sim.status is SimStatus.ERROR else ""),
+    )
 
 
 def _closed_loop(
@@ -166,19 +171,7 @@ def _closed_loop(
         options["follower"] = follower
     loop = simulate_closed_loop(scenario, config.make(), sensing, reference=reference, **options)
     sim = loop.sim
-    result = replace(
-        result,
-        sim_status=sim.status,
-        sim_contacts=sim.contact_ticks,
-        sim_min_clearance_m=sim.min_clearance_m,
-        sim_path_length_m=sim.path_length_m,
-        sim_duration_s=sim.duration_s,
-        sim_wall_s=sim.wall_s,
-        tracking_error_max_m=sim.tracking_error_max_m,
-        sim_first_contact_s=sim.first_contact_s,
-        error=result.error or (sim.message if sim.status is SimStatus.ERROR else ""),
-        **loop.columns(result.optimal_length_m),
-    )
+    result = replace(result, **sim_columns(sim, result.error), **loop.columns(result.optimal_length_m))
     return RunOutcome(
         result=result,
         plan=plan,

@@ -51,15 +51,10 @@ NO_DISKS = Clearance(math.inf, -1, -1)
 def polyline_clearance(waypoints, centres, radii) -> Clearance:
     """Clearance of the polyline ``(K, 2)`` to disks ``(N, 2)``/``(N,)``. One point is a
     degenerate polyline (its own clearance)."""
-    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
-    radii = np.asarray(radii, dtype=float).reshape(-1)
-    if len(radii) == 0 or len(waypoints) == 0:
+    found = _segment_gaps(waypoints, centres, radii)
+    if found is None:
         return NO_DISKS
-    if len(waypoints) == 1:
-        waypoints = np.vstack([waypoints, waypoints])
-    slack = _slack(waypoints)
-    waypoints, centres = _local(waypoints, centres, radii)
-    gaps = segments_points_distance(waypoints[:-1], waypoints[1:], centres) - radii[None, :]
+    gaps, slack = found.gaps, found.slack
     element, disk = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
     return Clearance(float(gaps[element, disk]), int(disk), int(element), slack)
 
@@ -72,6 +67,34 @@ def _local(points: np.ndarray, centres, radii: np.ndarray) -> tuple[np.ndarray, 
     if not np.any(origin != 0.0):
         return points, centres
     return points - origin, centres - origin
+
+
+@dataclass(frozen=True)
+class _SegmentGaps:
+    """A polyline's segments against disks: the polyline ``(K, 2)`` (a single point doubled),
+    it and the centres in the disks' local frame, the radii, the ``(K - 1, N)`` gaps (distance
+    to each centre minus the radius, metres) and the representation slack."""
+
+    waypoints: np.ndarray
+    local: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+    gaps: np.ndarray
+    slack: float
+
+
+def _segment_gaps(waypoints, centres, radii) -> _SegmentGaps | None:
+    """`_SegmentGaps` of a polyline and disks, or None when either is empty."""
+    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    if len(radii) == 0 or len(waypoints) == 0:
+        return None
+    if len(waypoints) == 1:
+        waypoints = np.vstack([waypoints, waypoints])
+    slack = _slack(waypoints)
+    local, centres = _local(waypoints, centres, radii)
+    gaps = segments_points_distance(local[:-1], local[1:], centres) - radii[None, :]
+    return _SegmentGaps(waypoints, local, centres, radii, gaps, slack)
 
 
 def _slack(points: np.ndarray) -> float:
@@ -126,16 +149,11 @@ def first_entry(waypoints, centres, radii) -> Entry | None:
     collides with some disk, and on it the earliest crossing of the boundary circle of the
     disks it collides with. None exactly when `polyline_clearance` says the path does not
     collide."""
-    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
-    radii = np.asarray(radii, dtype=float).reshape(-1)
-    if len(radii) == 0 or len(waypoints) == 0:
+    found = _segment_gaps(waypoints, centres, radii)
+    if found is None:
         return None
-    if len(waypoints) == 1:
-        waypoints = np.vstack([waypoints, waypoints])
-    slack = _slack(waypoints)
-    local, centres = _local(waypoints, centres, radii)
-    gaps = segments_points_distance(local[:-1], local[1:], centres) - radii[None, :]
-    entered = ~(gaps >= -(TOL + slack))  # NaN enters: fails closed, as `Clearance.collides`
+    waypoints, local, centres, radii, gaps = found.waypoints, found.local, found.centres, found.radii, found.gaps
+    entered = ~(gaps >= -(TOL + found.slack))  # NaN enters: fails closed, as `Clearance.collides`
     hit = np.flatnonzero(entered.any(axis=1))
     if len(hit) == 0:
         return None

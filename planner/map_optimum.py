@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planner.problem import TOL, Arc, Plan, PlanStatus, Segment
-from planner.tangents import directed_tangents
+from planner.tangents import directed_tangents, record_pieces
 
 TWO_PI = 2.0 * math.pi
 ANGLE_EPS = 1e-12
@@ -774,30 +774,7 @@ class _Search:
         return Plan.failed(PlanStatus.NO_PATH, "the goal is not reachable from the start", **self.stats)
 
     def finish(self, record) -> Plan:
-        items = []
-        while record is not None:
-            record, item = record
-            items.append(item)
-        items.reverse()
-        pieces: list = []
-        owners: list = []
-        for item in items:
-            if item[0] == "seg":
-                a, b = item[1], item[2]
-                if math.hypot(b[0] - a[0], b[1] - a[1]) > 1e-12:
-                    pieces.append(Segment(a, b))
-                    owners.append(None)
-            else:
-                _, i, angle, sweep = item
-                if abs(sweep) * self.rho <= 1e-12:
-                    continue
-                if owners and owners[-1] == i and pieces[-1].sweep * sweep > 0:
-                    sweep += pieces[-1].sweep
-                    angle = pieces[-1].start_angle
-                    pieces.pop()
-                    owners.pop()
-                pieces.append(Arc(self.c[i], self.rho, angle, sweep))
-                owners.append(i)
+        pieces, _ = record_pieces(record, self.c, lambda i: self.rho)
         points = [self.start]
         for piece in pieces:
             if isinstance(piece, Segment):

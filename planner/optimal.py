@@ -66,7 +66,7 @@ from planner.problem import (
     in_local_frame,
 )
 from planner.spatial import DiskGrid
-from planner.tangents import directed_tangents
+from planner.tangents import directed_tangents, record_pieces
 
 TWO_PI = 2.0 * math.pi
 REVERSE_AFTER = 256
@@ -821,31 +821,7 @@ class _Search:
     # ----------------------------------------------------------------- output
 
     def finish(self, record, length: float) -> Plan:
-        items = []
-        while record is not None:
-            record, item = record
-            items.append(item)
-        items.reverse()
-        pieces: list = []
-        disks: list = []
-        for item in items:
-            if item[0] == "seg":
-                a, b = item[1], item[2]
-                if math.hypot(b[0] - a[0], b[1] - a[1]) > 1e-12:
-                    pieces.append(Segment(a, b))
-                    disks.append(None)
-            else:
-                _, i, angle, sweep = item
-                if abs(sweep) * self.rl[i] <= 1e-12:
-                    continue
-                if disks and disks[-1] == i and pieces[-1].sweep * sweep > 0:
-                    # consecutive arcs on one circle (through departures not taken): one arc
-                    sweep += pieces[-1].sweep
-                    angle = pieces[-1].start_angle
-                    pieces.pop()
-                    disks.pop()
-                pieces.append(Arc(self.c[i], self.rl[i], angle, sweep))
-                disks.append(i)
+        pieces, disks = record_pieces(record, self.c, lambda i: self.rl[i])
         if not pieces:
             pieces.append(Segment(self.start, self.goal))
             disks.append(None)

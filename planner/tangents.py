@@ -16,9 +16,12 @@ opposite orientations the inner ones (``d >= R1 + R2``).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 import numpy as np
 
-from planner.problem import TOL
+from planner.problem import TOL, Arc, Segment
 
 SLACK = 1e-12
 """Relative slack on ``|c| <= 1``: circles that touch (``d == R1 + R2`` or ``d == |R1 - R2|``)
@@ -63,3 +66,39 @@ def directed_tangents(c1, r1: float, s1, centres, radii, s2):
     phi1 = np.where(s1 > 0, nu, nu + np.pi)
     phi2 = np.where(s2 > 0, nu, nu + np.pi)
     return valid, phi1, phi2, p1, p2
+
+
+def record_pieces(record, centres, radius_of: Callable[[int], float]) -> tuple[list, list]:
+    """The path a tangent-graph search reached, as pieces: `record` is its linked record
+    ``(parent_record, item)`` of items ``("seg", a, b)`` and ``("arc", i, start_angle, sweep)``
+    (circle ``i`` at ``centres[i]`` of radius ``radius_of(i)``), last item first. Returns
+    ``(pieces, owners)``: `Segment`s and `Arc`s from start to goal and, for each, the circle of
+    an arc (None for a segment). Pieces shorter than 1e-12 m are left out, and consecutive arcs
+    on one circle turning the same way are one arc."""
+    items = []
+    while record is not None:
+        record, item = record
+        items.append(item)
+    items.reverse()
+    pieces: list = []
+    owners: list = []
+    for item in items:
+        if item[0] == "seg":
+            a, b = item[1], item[2]
+            if math.hypot(b[0] - a[0], b[1] - a[1]) > 1e-12:
+                pieces.append(Segment(a, b))
+                owners.append(None)
+            continue
+        _, i, angle, sweep = item
+        radius = radius_of(i)
+        if abs(sweep) * radius <= 1e-12:
+            continue
+        if owners and owners[-1] == i and pieces[-1].sweep * sweep > 0:
+            # consecutive arcs on one circle (through departures not taken): one arc
+            sweep += pieces[-1].sweep
+            angle = pieces[-1].start_angle
+            pieces.pop()
+            owners.pop()
+        pieces.append(Arc(centres[i], radius, angle, sweep))
+        owners.append(i)
+    return pieces, owners
