@@ -173,8 +173,7 @@ class MapGeometry:
     """What `prepare_map` derives from one grid and one ``rho``, shared by every query.
 
     Coordinates are in the grid's local frame: metres from `origin` (the lower-left corner of
-    the lower-left cell). `cx, cy` are the kept convex corners, `quadrant` the first angle of
-    each corner's 90-degree sector (the directions away from its one occupied cell),
+    the lower-left cell). `cx, cy` are the kept convex corners,
     `free_lo, free_hi` ``(n, F)`` its free angular intervals (``lo <= angle <= hi`` in
     ``[0, 4 pi)``, NaN where unused), `reps` the sorted angles inside its blocked intervals
     (doubled over two turns), `nb` the boundary cells within ``2 rho`` of it."""
@@ -189,7 +188,6 @@ class MapGeometry:
     index: BucketIndex
     cx: np.ndarray
     cy: np.ndarray
-    quadrant: np.ndarray
     free_lo: np.ndarray
     free_hi: np.ndarray
     reps: tuple
@@ -366,7 +364,6 @@ def prepare_map(occupied, resolution: float, origin=(0.0, 0.0), rho: float = 0.2
         index=index,
         cx=px[keep],
         cy=py[keep],
-        quadrant=lo_q[keep],
         free_lo=free_lo,
         free_hi=free_hi,
         reps=reps,

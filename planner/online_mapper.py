@@ -221,13 +221,7 @@ class OnlineMapper:
             explained |= on
             if on.sum() < 3:  # too few to refit with, but they are this pillar's points
                 continue
-            fit = self._fit[i]
-            assert fit is not None
-            fit.add(pts[on])
-            circle = fit.circle()
-            if circle is not None:
-                self._xyr[i] = circle
-                updated.add(self._id[i])
+            self._refit(i, pts[on], updated)
         return explained
 
     def _covered(self, pts: np.ndarray) -> np.ndarray:
@@ -264,7 +258,7 @@ class OnlineMapper:
         cx, cy, cr = circle
         tol = self.config.match_tol
         for i, ((x, y, r), kind) in enumerate(zip(self._xyr, self._kind)):
-            if kind == PILLAR and math.hypot(x - cx, y - cy) + abs(r - cr) <= tol:
+            if kind == PILLAR and _repeats((x, y, r), circle, tol):
                 return i
         return None
 
@@ -276,8 +270,7 @@ class OnlineMapper:
             if kind != PILLAR:
                 continue
             for i in range(j):
-                xi, yi, ri = self._xyr[i]
-                if keep[i] and self._kind[i] == PILLAR and math.hypot(x - xi, y - yi) + abs(r - ri) <= tol:
+                if keep[i] and self._kind[i] == PILLAR and _repeats(self._xyr[i], (x, y, r), tol):
                     keep[j] = False
                     break
         if not all(keep):
@@ -313,6 +306,11 @@ class OnlineMapper:
         for name in ("_xyr", "_kind", "_fit", "_id"):
             setattr(self, name, [v for v, kept in zip(getattr(self, name), keep) if kept])
         return keep.count(False)
+
+
+def _repeats(a, b, tol: float) -> bool:
+    """Circles ``(x, y, r)`` `a` and `b` are one: centres and radii within `tol` (metres)."""
+    return math.hypot(a[0] - b[0], a[1] - b[1]) + abs(a[2] - b[2]) <= tol
 
 
 def _clusters(idx: np.ndarray, pts: np.ndarray, ranges: np.ndarray, n_rays: int, step: float, gap: float):

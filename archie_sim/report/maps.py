@@ -13,8 +13,7 @@ import html
 import math
 from pathlib import Path, PurePosixPath
 
-import numpy as np
-
+from archie_sim.report.summary import quantile
 from archie_sim.results import RunResult
 from archie_sim.sweep.folder import read_jsonl
 from archie_sim.tables import html_table, text_table
@@ -43,13 +42,6 @@ def scenario_maps(paths_file) -> dict[str, str]:
     return found
 
 
-def _quantile(values, q: float) -> float | None:
-    values = np.asarray(values, dtype=float)
-    if not len(values):
-        return None
-    return float(np.quantile(values, q, method="inverted_cdf"))
-
-
 def map_table(rows, maps: dict[str, str]) -> list[dict]:
     """One dict per (map, planner), in order of first appearance."""
     groups: dict[tuple[str, str], list[RunResult]] = {}
@@ -73,9 +65,9 @@ def map_table(rows, maps: dict[str, str]) -> list[dict]:
                 "runs": len(group),
                 "solved": solved,
                 "success": solved / len(group),
-                "true_ratio_median": _quantile(ratios, 0.5),
-                "true_ratio_p95": _quantile(ratios, 0.95),
-                "model_cost_median": _quantile(list(costs.values()), 0.5),
+                "true_ratio_median": quantile(ratios, 0.5),
+                "true_ratio_p95": quantile(ratios, 0.95),
+                "model_cost_median": quantile(list(costs.values()), 0.5),
             }
         )
     return table

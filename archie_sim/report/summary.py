@@ -41,7 +41,7 @@ class PlannerSummary:
 SUMMARY_COLUMNS = tuple(f.name for f in fields(PlannerSummary))
 
 
-def _quantile(values, q: float) -> float | None:
+def quantile(values, q: float) -> float | None:
     """The inverted-CDF `q`-quantile of `values` (the smallest value with at least a share
     `q` of them at or below it), or None when there are none."""
     values = np.asarray(values, dtype=float)
@@ -109,8 +109,8 @@ def summarize_frame(frame: pd.DataFrame, order: Sequence[str] | None = None) -> 
                 sim_runs=simulated,
                 contacts=contacts,
                 contact_rate=contacts / simulated if simulated else None,
-                ratio_median=_quantile(ratios, 0.5),
-                ratio_p95=_quantile(ratios, 0.95),
+                ratio_median=quantile(ratios, 0.5),
+                ratio_p95=quantile(ratios, 0.95),
                 plan_ms_median=float(np.median(times)) if len(times) else None,
             )
         )

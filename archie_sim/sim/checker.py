@@ -51,7 +51,7 @@ class PhysicsChecker:
         self.robot_id = scene.robot_id
         self.obstacle_ids = scene.obstacle_ids
         self._first = dict(scene.obstacle_first)  # body -> scenario index of its first obstacle
-        self.walls = getattr(scene, "walls", None)
+        self.walls = scene.walls
         if self.walls is None:
             obstacles = np.array(scene.scenario.obstacles, dtype=float).reshape(-1, 3)
         else:

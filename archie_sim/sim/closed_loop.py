@@ -235,10 +235,9 @@ class _Loop:
         if len(self.known):
             hit = np.isfinite(ranges)
             if hit.any():
-                px = x + ranges[hit] * np.cos(scan.angles[hit])
-                py = y + ranges[hit] * np.sin(scan.angles[hit])
+                pts = scan.hits()
                 k = self.known
-                d = np.hypot(px[:, None] - k[None, :, 0], py[:, None] - k[None, :, 1]) - k[None, :, 2]
+                d = np.hypot(pts[:, None, 0] - k[None, :, 0], pts[:, None, 1] - k[None, :, 1]) - k[None, :, 2]
                 on_known = (d <= self._pad).any(axis=1)
                 if on_known.any():
                     ranges = ranges.copy()

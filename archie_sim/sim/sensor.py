@@ -238,7 +238,7 @@ class RangeSensor:
         self._cylinders = np.zeros((0, 3))
         self._calls = scene.calls
         self._skip = {scene.robot_id, *scene.obstacle_ids}
-        if getattr(scene, "ground_id", None) is not None:
+        if scene.ground_id is not None:
             self._skip.add(scene.ground_id)  # it collides with nothing, rays included
         self._n_bodies = -1
         self._cast = True

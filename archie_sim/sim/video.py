@@ -226,7 +226,7 @@ def render_gif(
     trajectory = np.asarray(trajectory, dtype=float).reshape(-1, 4)
     if len(trajectory) == 0:
         raise SimError(f"{path}: nothing to render (empty trajectory)")
-    camera = frame_camera(scene.scenario, width, height, walls=getattr(scene, "walls", None))
+    camera = frame_camera(scene.scenario, width, height, walls=scene.walls)
     view = camera.view().T.reshape(-1).tolist()  # PyBullet wants column-major 16-lists
     projection = camera.projection().T.reshape(-1).tolist()
     planned_px = camera.pixels(np.column_stack([np.asarray(planned).reshape(-1, 2), np.full(len(planned), 0.01)]))
@@ -235,7 +235,7 @@ def render_gif(
     if contact_s is not None:
         k = min(int(np.searchsorted(trajectory[:, 0], contact_s - 1e-9)), len(trajectory) - 1)
         contact = (float(trajectory[k, 1]), float(trajectory[k, 2]), float(contact_s))
-    footprint = getattr(scene, "footprint_radius", scene.scenario.hip_length / 2)
+    footprint = scene.footprint_radius
     times = frame_times(float(trajectory[-1, 0]), fps, max_frames)
     if contact is not None:  # the contact's own tick is one of the frames
         times = np.union1d(times, [min(contact[2], float(trajectory[-1, 0]))])

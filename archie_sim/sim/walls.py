@@ -26,7 +26,9 @@ import weakref
 
 import numpy as np
 
-__all__ = ["BORDER_M", "border_cells", "box_gaps", "map_walls", "merged_rectangles", "touching_free", "wall_boxes"]
+from planner.occupancy_cover import boundary_cells, closed_grid
+
+__all__ = ["BORDER_M", "border_cells", "box_gaps", "map_walls", "merged_rectangles", "wall_boxes"]
 
 BORDER_M = 0.25
 """Thickness (m, at least one cell) of the closing border built around the image's extent."""
@@ -71,17 +73,6 @@ def merged_rectangles(grid: np.ndarray) -> np.ndarray:
     return np.array(sorted(done), dtype=np.int64).reshape(-1, 4)
 
 
-def touching_free(grid: np.ndarray) -> np.ndarray:
-    """Blocked cells of `grid` (True = blocked) that have a free 4-neighbour inside `grid`."""
-    free = ~grid
-    near = np.zeros_like(grid)
-    near[1:, :] |= free[:-1, :]
-    near[:-1, :] |= free[1:, :]
-    near[:, 1:] |= free[:, :-1]
-    near[:, :-1] |= free[:, 1:]
-    return grid & near
-
-
 def wall_boxes(occupied, resolution: float, origin, border: int | None = None) -> np.ndarray:
     """``(K, 4)`` boxes ``xmin, ymin, xmax, ymax`` (metres) of the blocked cells of
     `occupied` (``(H, W)`` bool, row 0 at the top) with cells of side `resolution` and the
@@ -90,10 +81,9 @@ def wall_boxes(occupied, resolution: float, origin, border: int | None = None) -
     occupied = np.asarray(occupied, dtype=bool)
     h, w = occupied.shape
     k = border_cells(resolution) if border is None else int(border)
-    grid = np.ones((h + 2 * k, w + 2 * k), dtype=bool)
-    grid[k : k + h, k : k + w] = occupied
+    grid = closed_grid(occupied, k)
     rects = merged_rectangles(grid)
-    reach = touching_free(grid).astype(np.int64)
+    reach = boundary_cells(grid).astype(np.int64)
     sums = np.zeros((grid.shape[0] + 1, grid.shape[1] + 1), dtype=np.int64)
     sums[1:, 1:] = reach.cumsum(axis=0).cumsum(axis=1)
     r0, r1, c0, c1 = rects.T
