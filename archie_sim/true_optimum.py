@@ -8,19 +8,34 @@ disk's radius is the scenario's `inflation` (hip_length / 2 + margin, metres).
 
 from __future__ import annotations
 
+import threading
+import weakref
 from dataclasses import dataclass
 
 from archie_sim.scenario import Scenario
 from planner.map_optimum import MapGeometry, TrueOptimum, map_geometry, true_min_clearance, true_optimum
 from planner.problem import Plan, PlanStatus
 
+_BY_MAP: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # RosMap -> {(unknown, radius): geometry}
+_LOCK = threading.Lock()
+
 
 def scenario_geometry(scenario: Scenario) -> MapGeometry | None:
-    """The prepared map of a map scenario (None without a map)."""
+    """The prepared map of a map scenario (None without a map). Looked up per loaded map and
+    (unknown rule, radius) first, so that a run does not hash the whole grid again to find it
+    in `map_geometry`'s content-keyed cache."""
     if scenario.map is None:
         return None
     m = scenario.map.load()
-    return map_geometry(m.occupied(scenario.map.unknown), m.resolution, m.origin, scenario.inflation)
+    key = (scenario.map.unknown, scenario.inflation)
+    with _LOCK:
+        per_map = _BY_MAP.setdefault(m, {})
+        found = per_map.get(key)
+    if found is None:
+        found = map_geometry(m.occupied(scenario.map.unknown), m.resolution, m.origin, scenario.inflation)
+        with _LOCK:
+            per_map[key] = found
+    return found
 
 
 def _geometry(scenario: Scenario) -> MapGeometry:
