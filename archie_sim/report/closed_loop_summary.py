@@ -8,13 +8,13 @@ A run *succeeds* when it reached the goal without touching anything (``sim_statu
 
 from __future__ import annotations
 
-import html
 import statistics
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from archie_sim.results import RunResult
 from archie_sim.sim.status import SimStatus
+from archie_sim.tables import html_table
 
 
 @dataclass(frozen=True)
@@ -130,13 +130,10 @@ def closed_loop_section(rows: Iterable[RunResult], order: Sequence[str] = ()) ->
     table = summarize_closed_loop(rows, order)
     if not table:
         return ""
-    esc = html.escape
-    head = "".join(f"<th>{esc(h)}</th>" for h in HEADER)
-    body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in _cells(s)) + "</tr>" for s in table)
     return (
         "<h2>Closed loop</h2>"
         "<p>The robot mapped what its range sensor saw and planned again as it walked. Success: reached the goal "
         "without contact, over the runs whose full-knowledge optimum exists; executed ratio: executed length over "
         "that optimum (runs that reached the goal); replan ms: wall time of one planning call.</p>"
-        f"<table><tr>{head}</tr>{body}</table>"
+        + html_table(HEADER, [_cells(s) for s in table])
     )

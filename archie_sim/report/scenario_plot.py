@@ -525,40 +525,26 @@ def render(picture: Picture):
                     label=f"{TREE_NOTE} ({len(edges) + 1} nodes{', cut at the cap' if cut else ''})",
                 )
                 handles.append(dots)
-        if picture.true_optimum is not None:
-            pts = picture.true_optimum.points
-            (line,) = ax.plot(
-                pts[:, 0],
-                pts[:, 1],
-                color="#ffb300",
-                lw=TRUE_OPTIMUM_WIDTH,
-                alpha=0.5,
-                solid_capstyle="round",
-                zorder=2.8,
-                gid="true-optimum",
-                label=picture.true_optimum.label,
-            )
-            handles.append(line)
-        elif picture.true_optimum_note:
-            handles.append(
-                Line2D([], [], color="#ffb300", lw=TRUE_OPTIMUM_WIDTH, alpha=0.5, label=picture.true_optimum_note)
-            )
-        if picture.optimum is not None:
-            pts = picture.optimum.points
-            (line,) = ax.plot(
-                pts[:, 0],
-                pts[:, 1],
-                color="black",
-                lw=OPTIMUM_WIDTH,
-                alpha=0.22,
-                solid_capstyle="round",
-                zorder=3,
-                gid="optimum",
-                label=picture.optimum.label + " (wide grey)",
-            )
-            handles.append(line)
-        elif picture.optimum_note:
-            handles.append(Line2D([], [], color="black", lw=OPTIMUM_WIDTH, alpha=0.22, label=picture.optimum_note))
+        bands = (  # the optima as wide translucent bands under the paths (or a legend note)
+            (picture.true_optimum, picture.true_optimum_note, "#ffb300", TRUE_OPTIMUM_WIDTH, 0.5, 2.8, "true-optimum"),
+            (picture.optimum, picture.optimum_note, "black", OPTIMUM_WIDTH, 0.22, 3, "optimum"),
+        )
+        for band, note, colour, width, alpha, zorder, gid in bands:
+            style = dict(color=colour, lw=width, alpha=alpha)
+            if band is not None:
+                pts = band.points
+                (line,) = ax.plot(
+                    pts[:, 0],
+                    pts[:, 1],
+                    **style,
+                    solid_capstyle="round",
+                    zorder=zorder,
+                    gid=gid,
+                    label=band.label + (" (wide grey)" if gid == "optimum" else ""),
+                )
+                handles.append(line)
+            elif note:
+                handles.append(Line2D([], [], **style, label=note))
         entries = contacts = footprints = walked = False
         for layer in picture.planners:
             z = 4 + 0.01 * layer.rank
