@@ -196,12 +196,14 @@ def write_report(
         )
         note += " " + tree_note
         print(f"archie-sim report: --tree: {tree_note}", file=sys.stderr)
-    from archie_sim.report.closed_loop_summary import closed_loop_section, format_closed_loop, summarize_closed_loop
-    from archie_sim.report.maps import format_map_table, map_table, maps_section, scenario_maps
+    from archie_sim.report.closed_loop_summary import closed_loop_html, format_closed_loop, summarize_closed_loop
+    from archie_sim.report.maps import format_map_table, map_table, maps_html
     from archie_sim.report.strata import strata_section
 
-    map_section = maps_section(sweep.root, rows)
-    closed = closed_loop_section(rows, planners)
+    maps = map_table(rows, {name: Path(file).stem for name, file in index.maps.items()})
+    map_section = maps_html(maps)
+    closed_table = summarize_closed_loop(rows, planners)
+    closed = closed_loop_html(closed_table)
     write_site(
         sweep,
         rows,
@@ -217,8 +219,8 @@ def write_report(
         single_file=single_file,
     )
     print(format_table(table), file=stream)
-    if map_section:
-        print(format_map_table(map_table(rows, scenario_maps(sweep.paths))), file=stream)
-    if closed:
-        print("closed loop:\n" + format_closed_loop(summarize_closed_loop(rows, planners)), file=stream)
+    if maps:
+        print(format_map_table(maps), file=stream)
+    if closed_table:
+        print("closed loop:\n" + format_closed_loop(closed_table), file=stream)
     return table

@@ -125,9 +125,8 @@ def format_closed_loop(table: Sequence[ClosedLoopSummary]) -> str:
     return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows)
 
 
-def closed_loop_section(rows: Iterable[RunResult], order: Sequence[str] = ()) -> str:
-    """The report page's closed-loop section ('' without closed-loop rows)."""
-    table = summarize_closed_loop(rows, order)
+def closed_loop_html(table: Sequence[ClosedLoopSummary]) -> str:
+    """The closed-loop section of a `summarize_closed_loop` table ('' without rows)."""
     if not table:
         return ""
     return (

@@ -1,9 +1,9 @@
 """The report's map section: per map and planner, success and the ratio to the map's own
 optimum (`true_ratio`), and the circle model's own cost (`model_cost`, per scenario).
 
-Map scenarios are told apart by the ``map`` block of their stored scenario (paths.jsonl,
-read line by line); a map is named by its file's stem. Quantiles are the inverted-CDF ones of
-the summary; a run that did not solve a scenario with a true optimum counts as an infinite
+Map scenarios are told apart by the ``map`` block of their stored scenario (paths.jsonl, as
+`archie_sim.sweep.folder.ArtifactIndex.maps` reads it); a map is named by its file's stem.
+Quantiles are the inverted-CDF ones of the summary; a run that did not solve a scenario with a true optimum counts as an infinite
 `true_ratio`, as in the summary's ratio.
 """
 
@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import html
 import math
-from pathlib import Path, PurePosixPath
 
 from archie_sim.report.summary import quantile
 from archie_sim.results import RunResult
-from archie_sim.sweep.folder import read_jsonl
 from archie_sim.tables import html_table, text_table
 
 MAP_COLUMNS = (
@@ -28,18 +26,6 @@ MAP_COLUMNS = (
     "true_ratio_p95",
     "model_cost_median",
 )
-
-
-def scenario_maps(paths_file) -> dict[str, str]:
-    """Scenario name -> map name (its map file's stem), for the map scenarios of paths.jsonl."""
-    found: dict[str, str] = {}
-    for record in read_jsonl(Path(paths_file)):
-        if record.get("kind") != "scenario":
-            continue
-        block = (record.get("data") or {}).get("map")
-        if isinstance(block, dict) and isinstance(block.get("file"), str):
-            found[str(record.get("scenario"))] = PurePosixPath(block["file"].replace("\\", "/")).stem
-    return found
 
 
 def map_table(rows, maps: dict[str, str]) -> list[dict]:
@@ -93,9 +79,8 @@ def format_map_table(table: list[dict]) -> str:
     return text_table(list(MAP_COLUMNS), [_cells(e) for e in table])
 
 
-def maps_section(sweep_root, rows) -> str:
-    """The HTML block (empty without map scenarios)."""
-    table = map_table(rows, scenario_maps(Path(sweep_root) / "paths.jsonl"))
+def maps_html(table: list[dict]) -> str:
+    """The HTML block of a `map_table` (empty without map scenarios)."""
     if not table:
         return ""
     note = (
