@@ -3,8 +3,8 @@ optimum (`true_ratio`), and the circle model's own cost (`model_cost`, per scena
 
 Map scenarios are told apart by the ``map`` block of their stored scenario (paths.jsonl, as
 `archie_sim.sweep.folder.ArtifactIndex.maps` reads it); a map is named by its file's stem.
-Quantiles are the inverted-CDF ones of the summary; a run that did not solve a scenario with a true optimum counts as an infinite
-`true_ratio`, as in the summary's ratio.
+Quantiles are the inverted-CDF ones of the summary; a run that did not solve a scenario with a
+true optimum counts as an infinite `true_ratio`, as in the summary's ratio.
 """
 
 from __future__ import annotations
