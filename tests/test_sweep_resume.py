@@ -80,3 +80,37 @@ def test_resume_after_kill(tmp_path, testing_planners, kill_blocked_sweep, execu
 
     again = run_sweep(SweepOptions(jobs=1, **options), stream=io.StringIO())
     assert again.ran == 0 and len(read_results(results)) == len(keys)
+
+
+class _Crash(Exception):
+    """Stands for the sweep process dying in the middle of storing a task."""
+
+
+@pytest.mark.parametrize("writer", ["append_rows", "append_jsonl"])
+def test_resume_after_a_crash_between_the_writes_of_a_task(tmp_path, monkeypatch, writer):
+    """A sweep that dies after writing some of a task's files (here: the third task's
+    `writer` call fails) and is resumed ends with every scenario's row, scenario record and
+    path: a run counted done on resume has its paths.jsonl records."""
+    import archie_sim.sweep.driver as driver
+
+    maps = tmp_path / "maps"
+    for scenario in generate_scenarios(5, 3, seed=5):
+        save_scenario(scenario, maps / f"{scenario.name}.yaml")
+    options = dict(paths=(str(maps),), planners=("bintree",), out=tmp_path / "out", simulate=False, plots="none")
+    real, calls = getattr(driver, writer), []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise _Crash
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(driver, writer, failing)
+    with pytest.raises(_Crash):
+        run_sweep(SweepOptions(jobs=1, **options), stream=io.StringIO())
+    monkeypatch.setattr(driver, writer, real)
+    run_sweep(SweepOptions(jobs=1, resume=True, **options), stream=io.StringIO())
+    rows = read_results(tmp_path / "out" / "results.csv")
+    artifacts = read_artifacts(SweepDir(tmp_path / "out"))
+    assert sorted(r.scenario for r in rows) == sorted(artifacts.scenarios) == sorted(artifacts.paths)
+    assert len(rows) == 5

@@ -236,7 +236,10 @@ def _record_resume(meta: dict, previous: dict, resumed: dict, skipped: int) -> N
 
 
 def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
-    append_rows(sweep.results, (run.result for run in output.runs))
+    """Write one finished task: its trajectories and paths.jsonl records first, its
+    results.csv rows last. `--resume` counts a run done by its row, so a sweep killed between
+    the writes reruns the task (paths.jsonl then holds its records twice; readers keep the
+    last) instead of keeping a row whose scenario and path were never written."""
     records = [
         {"kind": "scenario", "scenario": output.scenario, "file": source, "data": output.scenario_data},
         {"kind": "reference", "scenario": output.scenario, **output.reference},
@@ -258,6 +261,7 @@ def _store(sweep: SweepDir, output: TaskOutput, source: str) -> None:
                 keep_times=(run.result.sim_first_contact_s,),  # the report marks the contact there
             )
     append_jsonl(sweep.paths, records)
+    append_rows(sweep.results, (run.result for run in output.runs))
 
 
 def _show(value) -> str:
