@@ -16,6 +16,10 @@ skips it).
 default range sensor scanning at 10 Hz, the online mapper, replanning with `--planner`,
 default bintree-plus, starting with no obstacle known), with its own table and overall
 factor, and the ratio of the closed-loop and open-loop factors (both measured in this run).
+`--sensor KEY=VALUE,...` (repeatable; the `--sensor` syntax of `archie-sim run`) replaces the
+default sensor by one or more sensors: each gets its own table, their runs interleaved map by
+map (so that the machine's load falls on all of them alike), and with two or more the ratio
+of each one's factor to the first's. The load average is printed before and after.
 
 `--exact` queries the clearance on every tick instead of only where it can lower the run's
 minimum (same result, slower). The machine is shared: compare figures within one run. Beside
@@ -26,6 +30,7 @@ PyBullet DIRECT runs in it), which other processes competing for the cores distu
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -61,11 +66,22 @@ def main(argv=None) -> int:
         "--closed-loop", action="store_true", help="also the closed-loop case (sensor, mapper, replans)"
     )
     parser.add_argument("--planner", default="bintree-plus", help="the closed-loop case's planner")
+    parser.add_argument(
+        "--sensor",
+        action="append",
+        default=[],
+        help="a closed-loop sensor, KEY=VALUE,... (repeatable: one table each; default: the default sensor)",
+    )
     args = parser.parse_args(argv)
+    print(f"load average {load_average()}")
     open_rtf = table(load_scenarios([args.maps]), args, "seed maps")
     if args.closed_loop and open_rtf:
-        loop_rtf = closed_loop_case(args)
-        print(f"closed loop / open loop real-time factor: {loop_rtf / open_rtf:.2f}")
+        factors = closed_loop_case(args)
+        for text, loop_rtf in factors.items():
+            print(f"closed loop ({text}) / open loop real-time factor: {loop_rtf / open_rtf:.2f}")
+        first = next(iter(factors.values()))
+        for text, loop_rtf in list(factors.items())[1:]:
+            print(f"closed loop ({text}) / closed loop ({next(iter(factors))}): {loop_rtf / first:.2f}")
     if args.ros_queries > 0:
         from archie_sim.scenario.import_ros_map import import_ros_map
         from archie_sim.sim.walls import map_walls
@@ -75,7 +91,16 @@ def main(argv=None) -> int:
             scenarios = load_scenarios([folder])
             print(f"\nROS map {args.ros_map}: {len(map_walls(scenarios[0]))} wall boxes")
             table(scenarios, args, "the ROS map's queries, against its walls")
+    print(f"load average {load_average()}")
     return 0
+
+
+def load_average() -> str:
+    """The 1, 5 and 15 minute load averages (``uptime``'s), as text."""
+    try:
+        return " ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "unavailable"
 
 
 def table(scenarios, args, what: str) -> float | None:
@@ -119,48 +144,61 @@ def table(scenarios, args, what: str) -> float | None:
     return None
 
 
-def closed_loop_case(args) -> float:
-    """The closed-loop table on the seed maps; returns the overall wall-clock real-time factor."""
+def closed_loop_case(args) -> dict[str, float]:
+    """The closed-loop tables on the seed maps, one per sensor of `args.sensor` (the runs
+    interleaved map by map); returns each sensor's overall wall-clock real-time factor, keyed
+    by its ``--sensor`` text (``default`` for the default sensor)."""
     from archie_sim.runner import reference_plan
     from archie_sim.sim.closed_loop import simulate_closed_loop
-    from archie_sim.sim.sensor import Sensing
+    from archie_sim.sim.sensor import Sensing, parse_sensor_text
     from planner.registry import parse_config
 
-    sensing = Sensing()
+    texts = args.sensor or ["default"]
+    sensings = {t: Sensing(parse_sensor_text("" if t == "default" else t)) for t in texts}
     planner = parse_config(args.planner).make()
-    print(f"\nclosed loop: {args.planner}, sensor {sensing.to_dict()}")
-    print(
-        f"{'map':<8} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'rtf':>6} {'cpu_rtf':>7} {'scans':>5} {'replans':>7}"
-        f" {'replan_max_ms':>13} {'ratio':>6}"
-    )
-    total_sim = total_wall = total_cpu = 0.0
+    rows: dict[str, list[str]] = {t: [] for t in texts}
+    totals = {t: [0.0, 0.0, 0.0] for t in texts}  # simulated s, wall s, CPU s
     for scenario in load_scenarios([args.maps]):
         reference = reference_plan(scenario.problem())
-        runs, cpus = [], []
+        runs: dict[str, list] = {t: [] for t in texts}
+        cpus: dict[str, list[float]] = {t: [] for t in texts}
         for _ in range(args.repeats):
-            cpu0 = time.process_time()
-            runs.append(simulate_closed_loop(scenario, planner, sensing, reference=reference, follower=args.follower))
-            cpus.append(time.process_time() - cpu0)
-        best = min(runs, key=lambda r: r.sim.wall_s)
-        cpu = min(cpus)
-        sim = best.sim
-        total_sim += sim.duration_s
-        total_wall += sim.wall_s
-        total_cpu += cpu
-        ratio = sim.path_length_m / reference.length if reference.solved and reference.length else float("nan")
+            for text, sensing in sensings.items():
+                cpu0 = time.process_time()
+                runs[text].append(
+                    simulate_closed_loop(scenario, planner, sensing, reference=reference, follower=args.follower)
+                )
+                cpus[text].append(time.process_time() - cpu0)
+        for text in texts:
+            best = min(runs[text], key=lambda r: r.sim.wall_s)
+            cpu = min(cpus[text])
+            sim = best.sim
+            total = totals[text]
+            total[0] += sim.duration_s
+            total[1] += sim.wall_s
+            total[2] += cpu
+            ratio = sim.path_length_m / reference.length if reference.solved and reference.length else float("nan")
+            rows[text].append(
+                f"{scenario.name:<8} {sim.status:<8} {sim.duration_s:7.2f} {sim.wall_s:7.3f} "
+                f"{sim.duration_s / sim.wall_s:5.0f}x"
+                f" {sim.duration_s / cpu:6.0f}x {len(best.scans):5d} {len(best.replans):7d}"
+                f" {max(best.replan_ms):13.2f} {ratio:6.3f}"
+            )
+    factors = {}
+    for text, sensing in sensings.items():
+        print(f"\nclosed loop: {args.planner}, sensor {text}: {sensing.to_dict()}")
         print(
-            f"{scenario.name:<8} {sim.status:<8} {sim.duration_s:7.2f} {sim.wall_s:7.3f} "
-            f"{sim.duration_s / sim.wall_s:5.0f}x"
-            f" {sim.duration_s / cpu:6.0f}x {len(best.scans):5d} {len(best.replans):7d} {max(best.replan_ms):13.2f}"
-            f" {ratio:6.3f}",
-            flush=True,
+            f"{'map':<8} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'rtf':>6} {'cpu_rtf':>7} {'scans':>5}"
+            f" {'replans':>7} {'replan_max_ms':>13} {'ratio':>6}"
         )
-    rtf = total_sim / total_wall
-    print(
-        f"closed-loop real-time factor: {rtf:.0f}x wall ({total_sim:.1f} simulated s in {total_wall:.2f} wall s),"
-        f" {total_sim / total_cpu:.0f}x CPU ({total_cpu:.2f} CPU s)"
-    )
-    return rtf
+        print("\n".join(rows[text]))
+        sim_s, wall_s, cpu_s = totals[text]
+        factors[text] = sim_s / wall_s
+        print(
+            f"closed-loop real-time factor ({text}): {sim_s / wall_s:.0f}x wall ({sim_s:.1f} simulated s in"
+            f" {wall_s:.2f} wall s), {sim_s / cpu_s:.0f}x CPU ({cpu_s:.2f} CPU s)"
+        )
+    return factors
 
 
 if __name__ == "__main__":

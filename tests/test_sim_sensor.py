@@ -112,7 +112,10 @@ def test_noise_is_seeded_and_gaussian():
         b = RangeSensor(scene, SensorConfig(noise_m=0.01, seed=7)).scan(0.0, 0.0, 0.0, 0.0)
         c = RangeSensor(scene, SensorConfig(noise_m=0.01, seed=8)).scan(0.0, 0.0, 0.0, 0.0)
         exact = RangeSensor(scene, SensorConfig(noise_m=0.0)).scan(0.0, 0.0, 0.0, 0.0)
+        noisy = RangeSensor(scene, SensorConfig(noise_m=0.01, seed=7))
+        d = noisy.scan(0.0, 0.0, 0.0, 0.0)
     assert np.array_equal(a.ranges, b.ranges)
+    assert np.array_equal(noisy.exact_ranges, exact.ranges) and np.array_equal(d.ranges, a.ranges)
     hit = np.isfinite(exact.ranges)
     assert not np.array_equal(a.ranges[hit], c.ranges[hit])
     error = a.ranges[hit] - exact.ranges[hit]

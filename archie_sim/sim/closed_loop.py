@@ -24,6 +24,16 @@ checked against the true obstacles by `archie_sim.sim.checker.PhysicsChecker`, a
 open-loop run. The same scenario, sensor seed and planner give the same trajectory, replans
 and map (only the wall times differ).
 
+A map scenario (one with a ``map``) runs in the frame of its open-loop run
+(`archie_sim.sim.simulate.physics_origin`), against the map's real walls: the scene holds the
+wall boxes (`archie_sim.sim.scene`), so the sensor sees the walls, and contacts and clearance
+are measured to them. The obstacles that can be known are the scenario's circle model (what
+an open-loop run gives the planner: ``known: all`` plans once on the model, as the open-loop
+run does; a fraction is a fraction of the model's circles); the hits on them are dropped as
+for any known obstacle. The map error is taken against the walls, not the model
+(`archie_sim.sim.map_truth`: missed wall pieces, and the farthest seen wall point outside the
+map).
+
 Units: metres, radians, seconds (simulated unless named ``wall``), milliseconds for ``_ms``.
 """
 
@@ -41,9 +51,18 @@ from archie_sim.scenario import Scenario
 from archie_sim.sim import bullet
 from archie_sim.sim.checker import PhysicsChecker
 from archie_sim.sim.follower import DEFAULT_FOLLOWER, follower_params, make_follower
+from archie_sim.sim.map_truth import seen_points, wall_map_error
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
 from archie_sim.sim.sensor import RangeSensor, Scan, Sensing, SensorConfig
-from archie_sim.sim.simulate import STALL_MOVE_M, STALL_S, STALL_TURN_RAD, SimOutcome, default_timeout, local_scenario
+from archie_sim.sim.simulate import (
+    STALL_MOVE_M,
+    STALL_S,
+    STALL_TURN_RAD,
+    SimOutcome,
+    default_timeout,
+    local_scenario,
+    physics_origin,
+)
 from archie_sim.sim.status import SimStatus
 from archie_sim.sim.tracking import distances_to_polyline
 from planner.geometry import segments_enter_disks
@@ -77,9 +96,10 @@ class ClosedLoopOutcome:
     """A closed-loop run: `sim` (what physically happened, as for an open-loop run; its
     tracking error is measured against the path being followed at each tick), the `replans`,
     the `plans` followed (``(t_s, (K, 2) waypoints)``, user frame), the final `mapped` circles
-    (``(N, 3)`` physical ``x, y, r``, user frame, known obstacles excluded), the `map_error`
-    of the map (known obstacles included) against the true obstacles, and the `scans`
-    (``Scan`` values, user frame)."""
+    (``(N, 3)`` physical ``x, y, r``, user frame, known obstacles excluded), the `known`
+    obstacles (the same, user frame), the `map_error` of the map (known obstacles included)
+    against the true obstacles (a map scenario's: its walls, `archie_sim.sim.map_truth`), and
+    the `scans` (``Scan`` values, user frame)."""
 
     sim: SimOutcome
     replans: tuple[Replan, ...]
@@ -139,7 +159,7 @@ def simulate_closed_loop(
     mode = follower or DEFAULT_FOLLOWER
     params = follower_params(mode, **(follower_options or {}))
     sensing.sensor.check_rate(1.0 / timestep)
-    origin = scenario.world().origin
+    origin = physics_origin(scenario)  # the scene's frame, as for an open-loop run
     local = local_scenario(scenario, origin)
     if timeout_s is None:
         ends = np.array([scenario.start, scenario.goal], dtype=float)
@@ -149,21 +169,25 @@ def simulate_closed_loop(
         raise SimError(f"timeout must be a positive number of seconds, got {timeout_s!r}")
     start, goal = np.array(local.start, dtype=float), np.array(local.goal, dtype=float)
     yaw0 = math.atan2(goal[1] - start[1], goal[0] - start[0]) if np.any(goal != start) else 0.0
-    truth = np.array(local.obstacles, dtype=float).reshape(-1, 3)
-    known = truth[sensing.known_indices(len(truth))]
+    model = np.array(local.obstacles, dtype=float).reshape(-1, 3)  # a map's circle model
+    known = model[sensing.known_indices(len(model))]
     cfg = mapper or MapperConfig(noise_m=sensing.sensor.noise_m)
-    with Scene(local, start_yaw=yaw0, urdf=urdf, timestep=timestep, drive=drive, visuals=False) as scene:
+    with Scene(local, start_yaw=yaw0, urdf=urdf, timestep=timestep, drive=drive, visuals=False, origin=origin) as scene:
         loop = _Loop(scene, planner, sensing.sensor, cfg, known, goal, mode, params, scenario.inflation, stall_s)
         try:
             loop.execute(timeout_s)
         except pybullet.error as exc:
             loop.error = f"pybullet: {exc}"
+        walls = scene.walls
     wall_s = time.perf_counter() - began
     trajectory = np.array(loop.rows, dtype=float).reshape(-1, 4)
     xy = trajectory[:, 1:3].copy()
     status, message = loop.verdict()
     mapped = loop.mapper.circles()
-    error = map_error(np.vstack([known, mapped]), truth)
+    if walls is None:
+        error = map_error(np.vstack([known, mapped]), model)
+    else:  # the walls the sensor saw and the physics holds, not the circle model
+        error = wall_map_error(np.vstack([known, mapped]), walls, seen_points(loop.seen))
     shift = np.asarray(origin, dtype=float)
     trajectory[:, 1:3] += shift
     plans = tuple((t, np.asarray(p) + shift) for t, p in loop.plans)
@@ -225,12 +249,16 @@ class _Loop:
         self.stalled = False
         self.error = ""
         self._pad = cfg.pad + 2.0 * cfg.noise_m  # a hit this close to a known obstacle is its
+        self.walls = scene.walls
+        self.seen: list[np.ndarray] = []  # on a map: each scan's wall points, before the noise
 
     # ------------------------------------------------------------------ sensing and planning
 
     def _scan(self, t: float, x: float, y: float, yaw: float):
         scan = self.sensor.scan(t, x, y, yaw)
         self.scans.append(scan)
+        if self.walls is not None:
+            self.seen.append(scan._replace(ranges=self.sensor.exact_ranges).hits())
         ranges = scan.ranges
         if len(self.known):
             hit = np.isfinite(ranges)
@@ -368,6 +396,10 @@ class _Loop:
             where = (
                 f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
             )
+            if self.walls is not None:
+                where = "a wall of the map" + (
+                    f" (box {self.first_contact_obstacle})" if self.first_contact_obstacle is not None else ""
+                )
             touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
             return SimStatus.CONTACT, f"{touched}; {ending}"
         return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending

@@ -242,7 +242,9 @@ class RangeSensor:
             self._skip.add(scene.ground_id)  # it collides with nothing, rays included
         self._n_bodies = -1
         self._cast = True
-        if config.exact_cylinders and len(scene.obstacle_ids):
+        self.exact_ranges = np.zeros(0)
+        """The ranges of the last scan before the noise (``inf`` where nothing was hit)."""
+        if config.exact_cylinders and len(scene.obstacle_ids) and scene.walls is None:
             from archie_sim.sim.scene import OBSTACLE_HEIGHT
 
             for body in sorted(set(scene.obstacle_ids)):
@@ -271,6 +273,7 @@ class RangeSensor:
                     ranges[k] = self.start_m + hit[2] * span
         if len(self._cylinders):
             np.minimum(ranges, self._cylinder_ranges(x, y, c, s), out=ranges)
+        self.exact_ranges = ranges.copy()
         hit = np.isfinite(ranges)
         if cfg.noise_m > 0:
             noise = self._rng.normal(0.0, cfg.noise_m, len(angles))  # one draw per ray: the stream
