@@ -10,7 +10,7 @@ control tick, and print simulated s, wall s and their ratio; then the overall fi
 Then the map case: `--ros-queries` queries (seed 1) imported from the ROS map `--ros-map`
 (default `depot`) into a temporary folder and walked against the map's walls (its blocked
 cells as boxes, `archie_sim.sim.walls`), with its own real-time factor (`--ros-queries 0`
-skips it).
+skips it), and with `--closed-loop` its closed-loop case too (the sensor ray-casts the walls).
 
 `--closed-loop` adds the closed-loop case on the seed maps (`archie_sim.sim.closed_loop`: the
 default range sensor scanning at 10 Hz, the online mapper, replanning with `--planner`,
@@ -76,7 +76,7 @@ def main(argv=None) -> int:
     print(f"load average {load_average()}")
     open_rtf = table(load_scenarios([args.maps]), args, "seed maps")
     if args.closed_loop and open_rtf:
-        factors = closed_loop_case(args)
+        factors = closed_loop_case(args, load_scenarios([args.maps]), "seed maps")
         for text, loop_rtf in factors.items():
             print(f"closed loop ({text}) / open loop real-time factor: {loop_rtf / open_rtf:.2f}")
         first = next(iter(factors.values()))
@@ -91,6 +91,8 @@ def main(argv=None) -> int:
             scenarios = load_scenarios([folder])
             print(f"\nROS map {args.ros_map}: {len(map_walls(scenarios[0]))} wall boxes")
             table(scenarios, args, "the ROS map's queries, against its walls")
+            if args.closed_loop:
+                closed_loop_case(args, scenarios, "the ROS map's queries, against its walls")
     print(f"load average {load_average()}")
     return 0
 
@@ -144,8 +146,8 @@ def table(scenarios, args, what: str) -> float | None:
     return None
 
 
-def closed_loop_case(args) -> dict[str, float]:
-    """The closed-loop tables on the seed maps, one per sensor of `args.sensor` (the runs
+def closed_loop_case(args, scenarios, what: str) -> dict[str, float]:
+    """The closed-loop tables of `scenarios`, one per sensor of `args.sensor` (the runs
     interleaved map by map); returns each sensor's overall wall-clock real-time factor, keyed
     by its ``--sensor`` text (``default`` for the default sensor)."""
     from archie_sim.runner import reference_plan
@@ -158,7 +160,8 @@ def closed_loop_case(args) -> dict[str, float]:
     planner = parse_config(args.planner).make()
     rows: dict[str, list[str]] = {t: [] for t in texts}
     totals = {t: [0.0, 0.0, 0.0] for t in texts}  # simulated s, wall s, CPU s
-    for scenario in load_scenarios([args.maps]):
+    width = max(8, *(len(s.name) for s in scenarios))
+    for scenario in scenarios:
         reference = reference_plan(scenario.problem())
         runs: dict[str, list] = {t: [] for t in texts}
         cpus: dict[str, list[float]] = {t: [] for t in texts}
@@ -179,23 +182,23 @@ def closed_loop_case(args) -> dict[str, float]:
             total[2] += cpu
             ratio = sim.path_length_m / reference.length if reference.solved and reference.length else float("nan")
             rows[text].append(
-                f"{scenario.name:<8} {sim.status:<8} {sim.duration_s:7.2f} {sim.wall_s:7.3f} "
+                f"{scenario.name:<{width}} {sim.status:<8} {sim.duration_s:7.2f} {sim.wall_s:7.3f} "
                 f"{sim.duration_s / sim.wall_s:5.0f}x"
                 f" {sim.duration_s / cpu:6.0f}x {len(best.scans):5d} {len(best.replans):7d}"
                 f" {max(best.replan_ms):13.2f} {ratio:6.3f}"
             )
     factors = {}
     for text, sensing in sensings.items():
-        print(f"\nclosed loop: {args.planner}, sensor {text}: {sensing.to_dict()}")
+        print(f"\nclosed loop, {what}: {args.planner}, sensor {text}: {sensing.to_dict()}")
         print(
-            f"{'map':<8} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'rtf':>6} {'cpu_rtf':>7} {'scans':>5}"
+            f"{'map':<{width}} {'status':<8} {'sim_s':>7} {'wall_s':>7} {'rtf':>6} {'cpu_rtf':>7} {'scans':>5}"
             f" {'replans':>7} {'replan_max_ms':>13} {'ratio':>6}"
         )
         print("\n".join(rows[text]))
         sim_s, wall_s, cpu_s = totals[text]
         factors[text] = sim_s / wall_s
         print(
-            f"closed-loop real-time factor ({text}): {sim_s / wall_s:.0f}x wall ({sim_s:.1f} simulated s in"
+            f"{what}: closed-loop real-time factor ({text}): {sim_s / wall_s:.0f}x wall ({sim_s:.1f} simulated s in"
             f" {wall_s:.2f} wall s), {sim_s / cpu_s:.0f}x CPU ({cpu_s:.2f} CPU s)"
         )
     return factors

@@ -11,10 +11,10 @@ axis (metres), up to `range_m`; each hit's range gets Gaussian noise of standard
 `noise_m` from the sensor's own seeded generator (the same seed and the same poses give the
 same scans). A ray that hits nothing has range ``inf``.
 
-The scene's obstacle cylinders (`archie_sim.sim.scene.Scene.obstacle_ids`, built from the
-scenario's obstacles) are, with `exact_cylinders` (the default), intersected analytically
-instead (numpy, exact), and ``rayTestBatch`` is cast only when the scene holds other static
-bodies (a map's walls, anything added to the scene), which it then finds as before; the
+The obstacle cylinders of a scene without a map (`archie_sim.sim.scene.Scene.obstacle_ids`,
+built from the scenario's obstacles) are, with `exact_cylinders` (the default), intersected
+analytically instead (numpy, exact), and ``rayTestBatch`` is cast only when the scene holds
+other static bodies (anything added to the scene), which it then finds as before; the
 nearer of the two answers counts. Why: Bullet's ray test against an implicit cylinder runs a
 convex cast per ray and cylinder whose bounding box the ray crosses, whatever the collision
 mask (the mask filters hits after that work), which makes a 360-ray scan of a seed map cost
@@ -23,6 +23,10 @@ about 10 ms (a scan at 10 Hz then costs more than the physics), and it is short 
 `CYLINDER_GROUP` (their mask is kept, so the physics is unchanged) and the batch's mask
 leaves that group out. With ``exact_cylinders=False`` every ray goes through
 ``rayTestBatch``.
+
+A map scene's obstacle bodies are the map's wall boxes (`archie_sim.sim.scene`), never its
+circle model: every scan casts ``rayTestBatch`` at them, whatever `exact_cylinders` says
+(there are no cylinders to intersect), so the sensor sees the real walls.
 
 Units: metres, radians (counter-clockwise from +x), seconds, hertz.
 """
@@ -50,10 +54,11 @@ DYNAMIC_GROUP = 1
 @dataclass(frozen=True)
 class SensorConfig:
     """The range sensor's parameters: `rays` per scan (over 360 degrees), `range_m` (m),
-        `rate_hz` (scans per simulated second), `noise_m` (standard deviation of the Gaussian
-        noise on each range, m), `height_m` (height of the scan plane above the ground, m) and
-        the `seed` of the noise; `exact_cylinders`: intersect the scene's obstacle cylinders
-    analytically (see the module). Invalid values raise `SimError` with one line."""
+    `rate_hz` (scans per simulated second), `noise_m` (standard deviation of the Gaussian
+    noise on each range, m), `height_m` (height of the scan plane above the ground, m) and
+    the `seed` of the noise; `exact_cylinders`: intersect the obstacle cylinders of a scene
+    without a map analytically (see the module; a map's walls are always ray-cast). Invalid
+    values raise `SimError` with one line."""
 
     rays: int = 360
     range_m: float = 4.0
