@@ -104,6 +104,14 @@ def test_known_all_on_a_map_plans_once_on_the_circle_model_as_the_open_loop_run(
     assert loop.sim.status == "reached" and loop.sim.contact_ticks == 0, loop.sim.message
     error = loop.map_error  # the model covers every wall: nothing missed, every seen point inside
     assert error.missed == 0 and error.uncovered_m <= 2e-3 and error.circles == len(scenario.obstacles)
+    from PIL import Image
+
+    from archie_sim.report.closed_loop_plot import draw_closed_loop
+
+    png = np.asarray(Image.open(draw_closed_loop(tmp_path / "cl.png", scenario, loop)).convert("RGB")).astype(int)
+    wall_grey = (np.abs(png - 48) <= 3).all(axis=2)  # the map image's occupied cells (0.19 grey)
+    model_grey = (np.abs(png - 208) <= 3).all(axis=2)  # the circle model's fill (#b0b0b0 at 0.6)
+    assert wall_grey.sum() > 500 and model_grey.sum() < 2000, (wall_grey.sum(), model_grey.sum())
 
 
 def test_wall_pieces_join_boxes_that_share_an_edge_or_a_corner():

@@ -1,6 +1,7 @@
 """Pictures of a closed-loop run (`archie_sim.sim.closed_loop.ClosedLoopOutcome`), top view.
 
-`draw_closed_loop` writes one PNG: the true obstacles (grey), the obstacles known at the start
+`draw_closed_loop` writes one PNG: the true obstacles (grey; a map scenario's map image, whose
+walls are what the sensor saw and the robot walked among), the obstacles known at the start
 (green outline), the mapped circles at the end (blue outline), the hits of a few scans
 (faint dots), every plan the robot followed (thin, lighter the older) and the executed
 trajectory (black), start and goal. `animate_closed_loop` writes an animated GIF of the same
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from archie_sim.report.scenario_plot import pyplot
+from archie_sim.report.scenario_plot import _draw_map, pyplot
 
 TRUE_COLOUR = "#b0b0b0"
 KNOWN_COLOUR = "#2ca02c"
@@ -49,7 +50,10 @@ def _base(ax, scenario, loop, title: str) -> None:
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_title(title, fontsize=9)
-    _circles(ax, scenario.obstacles, facecolor=TRUE_COLOUR, edgecolor="none", alpha=0.6)
+    if scenario.map is not None:  # the walls, not the circle model
+        _draw_map(ax, scenario.map.load(), scenario.map.unknown)
+    else:
+        _circles(ax, scenario.obstacles, facecolor=TRUE_COLOUR, edgecolor="none", alpha=0.6)
     _circles(ax, loop.known, facecolor="none", edgecolor=KNOWN_COLOUR, linewidth=1.0)
     ax.plot(*scenario.start, "o", color="black", markersize=5)
     ax.plot(*scenario.goal, "*", color="black", markersize=9)
@@ -95,7 +99,8 @@ def draw_closed_loop(path, scenario, loop, planner: str = "", n_scans: int = 4) 
     trajectory = loop.sim.trajectory
     ax.plot(trajectory[:, 1], trajectory[:, 2], "-", color="black", linewidth=1.4, label="executed")
     ax.plot([], [], "o", markerfacecolor="none", markeredgecolor=MAP_COLOUR, label="mapped circles")
-    ax.plot([], [], "o", color=TRUE_COLOUR, label="true obstacles")
+    if scenario.map is None:
+        ax.plot([], [], "o", color=TRUE_COLOUR, label="true obstacles")
     ax.legend(loc="best", fontsize=7)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
