@@ -152,3 +152,14 @@ def test_seen_points_keep_the_first_point_of_each_centimetre_square():
     b = np.array([[0.004, 0.002], [0.021, 0.0]])
     assert seen_points([a, b]).tolist() == [[0.001, 0.001], [0.5, 0.5], [0.021, 0.0]]
     assert seen_points([]).shape == (0, 2)
+
+
+@pytest.mark.sim
+def test_a_sensor_above_the_walls_walks_into_one_and_the_contact_names_the_map_wall(tmp_path):
+    """Scanning 1.5 m up, over the 1 m walls, the robot sees nothing, walks straight at the
+    wall and touches it: a contact with a wall of the map, as the open-loop run says it."""
+    scenario, loop = _run(tmp_path, (0.0, 0.0), sensing=Sensing(SensorConfig(noise_m=0.0, height_m=1.5)))
+    assert not any(np.isfinite(s.ranges).any() for s in loop.scans)
+    assert loop.sim.status == "contact" and loop.sim.contact_ticks > 0
+    assert loop.sim.message.startswith("touched a wall of the map (box "), loop.sim.message
+    assert 2.45 - 0.3 < loop.sim.trajectory[:, 1].max() < 2.45  # the footprint at the wall's face
