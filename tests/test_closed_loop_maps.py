@@ -163,3 +163,13 @@ def test_a_sensor_above_the_walls_walks_into_one_and_the_contact_names_the_map_w
     assert loop.sim.status == "contact" and loop.sim.contact_ticks > 0
     assert loop.sim.message.startswith("touched a wall of the map (box "), loop.sim.message
     assert 2.45 - 0.3 < loop.sim.trajectory[:, 1].max() < 2.45  # the footprint at the wall's face
+
+
+@pytest.mark.sim
+def test_run_prints_the_map_error_of_a_map_scenario_in_wall_pieces(tmp_path, capsys):
+    from archie_sim.cli import main
+
+    scenario = wall_scenario(tmp_path, circles=False)
+    assert main(["run", scenario.file, "--sensing", "--sensor", "height_m=1.5", "--planner", "bintree-plus"]) == 0
+    out = capsys.readouterr().out
+    assert "map           0 circles, 1 wall pieces missed, farthest uncovered seen wall point -" in out, out

@@ -176,12 +176,15 @@ def summary(outcome) -> str:
     loop = getattr(outcome, "closed_loop", None)
     if loop is not None:
         known = loop.sensing.known
+        missed, point = (
+            ("wall pieces", "seen wall point") if loop.against_walls else ("true obstacles", "obstacle point")
+        )
         lines += [
             f"closed loop   {row.replans} planning calls, median {_fmt(row.replan_ms_median, ' ms', 2)},"
             f" max {_fmt(row.replan_ms_max, ' ms', 2)}; known at the start: {known}",
             f"executed      ratio {_fmt(row.executed_ratio, '', 4)} to the full-knowledge optimum",
-            f"map           {row.map_circles} circles, {row.map_missed} true obstacles missed,"
-            f" farthest uncovered obstacle point {_fmt(row.map_uncovered_m, ' m', 3)}",
+            f"map           {row.map_circles} circles, {row.map_missed} {missed} missed,"
+            f" farthest uncovered {point} {_fmt(row.map_uncovered_m, ' m', 3)}",
         ]
     return "\n".join(lines)
 

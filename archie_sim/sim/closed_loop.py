@@ -98,8 +98,8 @@ class ClosedLoopOutcome:
     the `plans` followed (``(t_s, (K, 2) waypoints)``, user frame), the final `mapped` circles
     (``(N, 3)`` physical ``x, y, r``, user frame, known obstacles excluded), the `known`
     obstacles (the same, user frame), the `map_error` of the map (known obstacles included)
-    against the true obstacles (a map scenario's: its walls, `archie_sim.sim.map_truth`), and
-    the `scans` (``Scan`` values, user frame)."""
+    against the true obstacles (a map scenario's: its walls, `archie_sim.sim.map_truth`, and
+    `against_walls` is then True), and the `scans` (``Scan`` values, user frame)."""
 
     sim: SimOutcome
     replans: tuple[Replan, ...]
@@ -109,6 +109,7 @@ class ClosedLoopOutcome:
     map_error: MapError
     scans: tuple[Scan, ...]
     sensing: Sensing
+    against_walls: bool = False
 
     @property
     def replan_ms(self) -> list[float]:
@@ -217,6 +218,7 @@ def simulate_closed_loop(
         map_error=error,
         scans=scans,
         sensing=sensing,
+        against_walls=walls is not None,
     )
 
 
