@@ -173,3 +173,6 @@ def test_run_prints_the_map_error_of_a_map_scenario_in_wall_pieces(tmp_path, cap
     assert main(["run", scenario.file, "--sensing", "--sensor", "height_m=1.5", "--planner", "bintree-plus"]) == 0
     out = capsys.readouterr().out
     assert "map           0 circles, 1 wall pieces missed, farthest uncovered seen wall point -" in out, out
+    labels = [line[:14].strip() for line in out.splitlines() if line[:1].isalpha()]
+    assert len(labels) == len(set(labels)), labels  # each summary line has a label of its own
+    assert "exec ratio" in labels
