@@ -17,7 +17,7 @@ import numpy as np
 from planner.problem import TOL
 
 TWO_PI = 2.0 * math.pi
-_PYTHON_BELOW = 32  # up to this many disks, `angular_extent` runs in plain Python
+PYTHON_BELOW = 32  # up to this many disks, `angular_extent` runs in plain Python
 
 
 class DiskClusters:
@@ -88,23 +88,34 @@ def angular_extent(point, centres: np.ndarray, radii: np.ndarray) -> tuple[float
     inside a disk (a disk that touches it hides a half-plane).
     """
     centres = np.asarray(centres, dtype=float).reshape(-1, 2)
-    if len(centres) <= _PYTHON_BELOW:
-        intervals = _hidden_intervals_py(point, centres, radii)
-        if intervals is None:
-            return None
-    else:
-        rel = centres - np.asarray(point, dtype=float)
-        d = np.hypot(rel[:, 0], rel[:, 1])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            half = np.where(d > 0.0, np.arcsin(np.clip(np.asarray(radii) / np.where(d > 0, d, 1.0), 0.0, 1.0)), math.pi)
-        if np.any(half >= math.pi):
-            return None
-        centre_angle = np.arctan2(rel[:, 1], rel[:, 0])
-        starts = np.mod(centre_angle - half, TWO_PI)
-        order = np.argsort(starts)
-        starts = starts[order]
-        ends = starts + 2.0 * half[order]
-        intervals = zip(starts.tolist(), ends.tolist())
+    if len(centres) <= PYTHON_BELOW:
+        xs, ys = centres[:, 0].tolist(), centres[:, 1].tolist()
+        return angular_extent_lists(point, xs, ys, np.asarray(radii, dtype=float).reshape(-1).tolist())
+    rel = centres - np.asarray(point, dtype=float)
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        half = np.where(d > 0.0, np.arcsin(np.clip(np.asarray(radii) / np.where(d > 0, d, 1.0), 0.0, 1.0)), math.pi)
+    if np.any(half >= math.pi):
+        return None
+    centre_angle = np.arctan2(rel[:, 1], rel[:, 0])
+    starts = np.mod(centre_angle - half, TWO_PI)
+    order = np.argsort(starts)
+    starts = starts[order]
+    ends = starts + 2.0 * half[order]
+    return _extent(zip(starts.tolist(), ends.tolist()))
+
+
+def angular_extent_lists(point, xs: list, ys: list, rs: list) -> tuple[float, float] | None:
+    """`angular_extent` of the disks ``(xs[k], ys[k])``, ``rs[k]`` given as plain lists, in
+    plain Python (faster than numpy for a few disks); the same arithmetic."""
+    intervals = _hidden_intervals_py(point, xs, ys, rs)
+    if intervals is None:
+        return None
+    return _extent(intervals)
+
+
+def _extent(intervals) -> tuple[float, float] | None:
+    """`angular_extent` from the hidden intervals ``(start, end)`` sorted by start."""
     merged: list[list[float]] = []
     for s, e in intervals:
         if merged and s <= merged[-1][1]:
@@ -133,13 +144,13 @@ def angular_extent(point, centres: np.ndarray, radii: np.ndarray) -> tuple[float
     return right, left
 
 
-def _hidden_intervals_py(point, centres: np.ndarray, radii) -> list[tuple[float, float]] | None:
+def _hidden_intervals_py(point, xs: list, ys: list, rs: list) -> list[tuple[float, float]] | None:
     """`angular_extent`'s hidden direction intervals ``(start, end)`` (start in
     ``[0, 2 pi)``, sorted by start) in plain Python, faster than numpy for a few disks; None
     when a centre coincides with `point`."""
     px, py = float(point[0]), float(point[1])
     out = []
-    for (cx, cy), r in zip(centres.tolist(), np.asarray(radii, dtype=float).reshape(-1).tolist()):
+    for cx, cy, r in zip(xs, ys, rs):
         dx, dy = cx - px, cy - py
         d = math.hypot(dx, dy)
         if d <= 0.0:

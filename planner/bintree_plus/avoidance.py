@@ -19,7 +19,7 @@ import numpy as np
 from planner.bintree_plus.circles import tangent_angle
 from planner.bintree_plus.disks import DiskSet
 from planner.bintree_plus.polygons import Polygons
-from planner.clusters import TWO_PI, angular_extent
+from planner.clusters import PYTHON_BELOW, TWO_PI, angular_extent, angular_extent_lists
 from planner.geometry import segment_enters_disk, segments_points_distance
 from planner.problem import TOL, Problem
 
@@ -70,7 +70,8 @@ class Avoidance:
             pts, owners, idx, rel = pts[far], owners[far], idx[far], rel[far]
             if len(pts) == 0:
                 return []
-        members = np.array([blocker]) if alone else poly.group(blocker)
+        group = None if alone else poly.group_of(blocker)
+        members = np.array([blocker]) if group is None else group.members
         angle = np.arctan2(rel[:, 1], rel[:, 0])
         if len(members) == 1:
             i = int(members[0])
@@ -83,7 +84,8 @@ class Avoidance:
                 mid, half = math.atan2(dy, dx), math.asin(r / dist)
                 extent = (mid - half, mid + half)
         else:
-            extent = angular_extent(x, d.centres[members], d.radii[members])
+            assert group is not None  # a group of two or more
+            extent = _group_extent(x, group)
         if extent is not None:
             right, left = extent
             cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
@@ -258,12 +260,12 @@ class Avoidance:
         disks): within its convex hull, where no line through `target` leaves the whole
         cluster on one side (the cluster hides at least half a turn, or surrounds it). A walk
         along the hull (`chain`) passes over such a pocket."""
-        poly = self.polygons
-        if not self.p.clusters or poly.group_size(disk) < 2:
+        if not self.p.clusters:
             return False
-        members = poly.group(disk)
-        d = self.disks
-        extent = angular_extent(target, d.centres[members], d.radii[members])
+        group = self.polygons.group_of(disk)
+        if len(group.member_list) < 2 or group.outside_box(float(target[0]), float(target[1])):
+            return False  # (outside the box, the members lie within less than half a turn)
+        extent = _group_extent(target, group)
         return extent is None or extent[1] - extent[0] >= math.pi
 
     def hug_step(self, cur, side: int, disk: int, j: int, target, notch: bool, members: list):
@@ -504,6 +506,14 @@ class Avoidance:
             elif depth < self.p.max_leg_depth and hit != blocker:
                 out.extend(self.reach_apex(x, point, hit, depth + 1))
         return out
+
+
+def _group_extent(point, group) -> tuple[float, float] | None:
+    """`planner.clusters.angular_extent` of the member disks of `group` (a `Group`) seen from
+    `point`, from the group's cached lists when it is small."""
+    if len(group.member_list) <= PYTHON_BELOW:
+        return angular_extent_lists(point, group.xs, group.ys, group.rs)
+    return angular_extent(point, group.centres, group.radii)
 
 
 def _extreme(key: np.ndarray, rel: np.ndarray, sign: int, eps: float = 1e-9) -> int:

@@ -157,8 +157,10 @@ class DiskSet:
 
     def _grid_first_blocker(self, a: np.ndarray | tuple[float, float], b: np.ndarray | tuple[float, float]) -> int:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
-        walked from a; once a blocker is found, the walk ends at the cell holding its entry
-        point, since a disk entered earlier is registered in a cell crossed before it."""
+        walked from a (the cells of `DiskGrid.walk`, in its order); once a blocker is found, the
+        walk ends at the cell holding its entry point, since a disk entered earlier is
+        registered in a cell crossed before it. The walk and the entry test (`_entry`) are
+        written out in one loop: this is the planner's innermost loop."""
         grid = self.grid
         assert grid is not None  # called only when the grid is built
         ax, ay = float(a[0]), float(a[1])
@@ -166,10 +168,26 @@ class DiskSet:
         dd = dx * dx + dy * dy
         length = math.sqrt(dd)
         cells = grid.cells
+        cxl, cyl, liml, rl = self.cxl, self.cyl, self.liml, self.rl
+        h = grid.cell
+        ox, oy = grid.origin
+        # DiskGrid.walk((ax, ay), (ax + dx, ay + dy)), inlined
+        gx, gy = (ax - ox) / h, (ay - oy) / h
+        hx, hy = (ax + dx - ox) / h, (ay + dy - oy) / h
+        ix, iy = math.floor(gx), math.floor(gy)
+        jx, jy = math.floor(hx), math.floor(hy)
+        wx, wy = hx - gx, hy - gy
+        step_x = 1 if wx > 0 else -1
+        step_y = 1 if wy > 0 else -1
+        t_max_x = ((ix + (wx > 0)) - gx) / wx if wx != 0 else math.inf
+        t_max_y = ((iy + (wy > 0)) - gy) / wy if wy != 0 else math.inf
+        t_dx = abs(1.0 / wx) if wx != 0 else math.inf
+        t_dy = abs(1.0 / wy) if wy != 0 else math.inf
         seen: set = set()
         walked: set = set()
         best, best_entry, stop = -1, math.inf, None
-        for key in grid.walk((ax, ay), (ax + dx, ay + dy)):
+        for _ in range(abs(jx - ix) + abs(jy - iy) + 1):
+            key = (ix, iy)
             walked.add(key)
             members = cells.get(key)
             if members:
@@ -177,16 +195,37 @@ class DiskSet:
                     if k in seen:
                         continue
                     seen.add(k)
-                    entry = self._entry(k, ax, ay, dx, dy, dd, length)
+                    limit = liml[k]
+                    if limit <= 0.0:
+                        continue
+                    px, py = cxl[k] - ax, cyl[k] - ay
+                    proj = px * dx + py * dy
+                    t = proj / dd if dd > 0.0 else 0.0
+                    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+                    ex, ey = px - t * dx, py - t * dy
+                    if ex * ex + ey * ey >= limit * limit:
+                        continue
+                    if length <= 0.0:
+                        entry = 0.0
+                    else:
+                        along = proj / length
+                        perp2 = max(px * px + py * py - along * along, 0.0)
+                        radius = rl[k]
+                        entry = along - math.sqrt(max(radius * radius - perp2, 0.0))
                     if entry < best_entry:
                         best, best_entry = k, entry
                         s = min(max(entry / length, 0.0), 1.0) if length > 0.0 else 0.0
-                        stop = (
-                            math.floor((ax + s * dx - grid.origin[0]) / grid.cell),
-                            math.floor((ay + s * dy - grid.origin[1]) / grid.cell),
-                        )
+                        stop = (math.floor((ax + s * dx - ox) / h), math.floor((ay + s * dy - oy) / h))
             if stop is not None and stop in walked:
                 break
+            if ix == jx and iy == jy:
+                break
+            if t_max_x < t_max_y:
+                ix += step_x
+                t_max_x += t_dx
+            else:
+                iy += step_y
+                t_max_y += t_dy
         return best
 
     def local_free(self, ax: float, ay: float, bx: float, by: float, disks) -> bool:

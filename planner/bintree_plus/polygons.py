@@ -11,12 +11,51 @@ and cached, so a call pays only for the disks near its path.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from planner.bintree_plus.disks import DiskSet
 from planner.clusters import TWO_PI, DiskClusters
 from planner.problem import TOL
+
+
+@dataclass(frozen=True, eq=False)
+class Group:
+    """One obstacle as the search reads it: a disk's cluster (or the disk alone), with its
+    members as an array, a list and a set, their centres and radii (arrays and plain lists)
+    and the bounding box ``(x_lo, y_lo, x_hi, y_hi)`` of the member disks (metres)."""
+
+    label: int
+    members: np.ndarray
+    member_list: list
+    member_set: frozenset
+    centres: np.ndarray
+    radii: np.ndarray
+    xs: list
+    ys: list
+    rs: list
+    bounds: tuple[float, float, float, float]
+
+    @classmethod
+    def of(cls, label: int, members: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> Group:
+        c, r = centres[members], radii[members]
+        listed = members.tolist()
+        bounds = (
+            float((c[:, 0] - r).min()),
+            float((c[:, 1] - r).min()),
+            float((c[:, 0] + r).max()),
+            float((c[:, 1] + r).max()),
+        )
+        return cls(
+            label, members, listed, frozenset(listed), c, r, c[:, 0].tolist(), c[:, 1].tolist(), r.tolist(), bounds
+        )
+
+    def outside_box(self, x: float, y: float, margin: float = 1e-6) -> bool:
+        """``(x, y)`` lies more than `margin` metres outside the bounding box: then a line
+        through it leaves every member on one side."""
+        lo_x, lo_y, hi_x, hi_y = self.bounds
+        return x < lo_x - margin or x > hi_x + margin or y < lo_y - margin or y > hi_y + margin
 
 
 class PolygonCache:
@@ -33,9 +72,8 @@ class PolygonCache:
         self.vlists: dict[int, tuple[list, list]] = {}
         self.oklists: dict[int, list] = {}
         self.cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self.group: dict[int, np.ndarray] = {}
-        self.label: dict[int, int] = {}
-        self.group_set: dict[int, frozenset] = {}
+        self.groups: dict[int, Group] = {}  # by disk
+        self.labelled: dict[int, Group] = {}  # by label
 
 
 class Polygons:
@@ -61,9 +99,8 @@ class Polygons:
         self._vlists = cache.vlists
         self._oklists = cache.oklists
         self._cluster_vertices = cache.cluster_vertices
-        self._group = cache.group
-        self._label = cache.label
-        self._group_set = cache.group_set
+        self._groups = cache.groups
+        self._labelled = cache.labelled
         self.touched: set[int] = set()
 
     def vertices(self, disk: int) -> np.ndarray:
@@ -123,39 +160,40 @@ class Polygons:
             self._valid[disk] = ok
         return ok
 
+    def group_of(self, disk: int) -> Group:
+        """The `Group` (obstacle) of `disk`: its cluster, or itself alone with clusters off
+        (label ``-1 - disk``). With clusters on, its label counts as touched."""
+        out = self._groups.get(disk)
+        if out is None:
+            if self.use_clusters:
+                label = self.clusters.label(disk)
+                out = self._labelled.get(label)
+                if out is None:
+                    d = self.disks
+                    out = Group.of(label, self.clusters.members(label), d.centres, d.radii)
+                    self._labelled[label] = out
+            else:
+                out = Group.of(-1 - disk, np.array([disk]), self.disks.centres, self.disks.radii)
+            self._groups[disk] = out
+        if self.use_clusters:
+            self.touched.add(out.label)
+        return out
+
     def group(self, disk: int) -> np.ndarray:
         """The disks treated as one obstacle with `disk`: its cluster, or itself alone."""
-        out = self._group.get(disk)
-        if out is None:
-            out = self.clusters.cluster_of(disk) if self.use_clusters else np.array([disk])
-            self._group[disk] = out
-        if self.use_clusters:
-            self.touched.add(self.group_label(disk))
-        return out
+        return self.group_of(disk).members
 
     def group_set(self, disk: int) -> frozenset:
         """`group` of `disk` as a set (fast membership tests)."""
-        out = self._group_set.get(disk)
-        if out is None:
-            out = frozenset(self.group(disk).tolist())
-            self._group_set[disk] = out
-        elif self.use_clusters:
-            self.group_label(disk)
-        return out
+        return self.group_of(disk).member_set
 
     def group_size(self, disk: int) -> int:
         """How many disks `group` of `disk` holds."""
-        return len(self.group(disk))
+        return len(self.group_of(disk).member_list)
 
     def group_label(self, disk: int) -> int:
         """A number naming the obstacle of `disk`: its cluster's label, or ``-1 - disk``."""
-        out = self._label.get(disk)
-        if out is None:
-            out = self.clusters.label(disk) if self.use_clusters else -1 - disk
-            self._label[disk] = out
-        if self.use_clusters:
-            self.touched.add(out)
-        return out
+        return self.group_of(disk).label
 
     def group_vertices(self, disk: int):
         """Valid vertices of the group of `disk`: points ``(K, 2)``, owner disks, indices.
