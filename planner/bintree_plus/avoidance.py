@@ -55,6 +55,11 @@ class Avoidance:
             quick = self._single_extremes(x, blocker)
             if quick is not None:
                 return quick
+            group = self.polygons.group_of(blocker)
+            if len(group.member_list) > 1:
+                extent = _group_extent(x, group)
+                if extent is not None:
+                    return self._cluster_extremes(x, blocker, extent)
         d, poly = self.disks, self.polygons
         if alone:
             js = np.flatnonzero(poly.valid(blocker))
@@ -113,6 +118,31 @@ class Avoidance:
             out.append((side, disk, j))
         return out
 
+    def _cluster_extremes(self, x, blocker: int, extent: tuple[float, float]):
+        """`extremes` of a cluster of two or more disks whose angular `extent` seen from x
+        leaves a gap (x outside every polygon of it): its extreme valid vertices on each side
+        of the gap, as the general way finds them, with fewer array passes."""
+        pts, owners, idx = self.polygons.group_vertices(blocker)
+        if len(pts) == 0:
+            return []
+        relx, rely = pts[:, 0] - x[0], pts[:, 1] - x[1]
+        far = np.hypot(relx, rely) > SAME_POINT
+        if not far.all():
+            owners, idx, relx, rely = owners[far], idx[far], relx[far], rely[far]
+            if len(relx) == 0:
+                return []
+        right, left = extent
+        cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
+        key = np.mod(np.arctan2(rely, relx) - cut, TWO_PI)
+        out = []
+        for side, sign in ((LEFT, +1), (RIGHT, -1)):
+            k = int(np.argmax(key)) if sign > 0 else int(np.argmin(key))
+            ties = np.flatnonzero(np.abs(key - key[k]) <= 1e-9)
+            if len(ties) > 1:
+                k = int(ties[np.argmax(relx[ties] ** 2 + rely[ties] ** 2)])
+            out.append((side, int(owners[k]), int(idx[k])))
+        return out
+
     def _single_extremes(self, x, disk: int):
         """`extremes` for a disk alone in its group, in closed form: the supporting vertex
         on each side is one of the two vertices around the point where the tangent from x
@@ -127,14 +157,14 @@ class Avoidance:
         px, py = float(x[0]) - cx, float(x[1]) - cy
         dist = math.hypot(px, py)
         rho = float(poly.rho[disk])
-        if dist <= rho * (1.0 + 1e-9):
-            return None
-        theta = math.atan2(py, px)
-        gamma = math.acos(rho / dist)
         vx, vy = poly.vertex_lists(disk)
         ok = poly.valid_list(disk)
         m = poly.m
         step = TWO_PI / m
+        theta = math.atan2(py, px)
+        if dist <= rho * (1.0 + 1e-9):
+            return self._vertex_extremes(x, disk, theta)
+        gamma = math.acos(rho / dist)
         out = []
         for side, psi, sign in ((LEFT, theta - gamma, 1.0), (RIGHT, theta + gamma, -1.0)):
             lo = int(math.floor(psi / step)) % m
@@ -147,6 +177,24 @@ class Avoidance:
             j = hi if turn * sign > 0 else lo
             out.append((side, disk, j))
         return out
+
+    def _vertex_extremes(self, x, disk: int, theta: float):
+        """`_single_extremes` where x is vertex j of the disk's own polygon (the same point,
+        bit for bit; `theta`: direction centre -> x): the two polygon edges from x are the
+        tangents from x to the disk, so the extreme vertices seen from x are its neighbours,
+        j - 1 on the LEFT and j + 1 on the RIGHT. None when x is not a vertex or a neighbour
+        lies inside another disk."""
+        poly = self.polygons
+        m = poly.m
+        j = round(theta / (TWO_PI / m)) % m
+        vx, vy = poly.vertex_lists(disk)
+        if vx[j] != float(x[0]) or vy[j] != float(x[1]):
+            return None
+        ok = poly.valid_list(disk)
+        before, after = (j - 1) % m, (j + 1) % m
+        if not (ok[before] and ok[after]):
+            return None
+        return [(LEFT, disk, before), (RIGHT, disk, after)]
 
     def reach(self, x, target, blocker: int, depth: int, seen: set) -> list:
         """Waypoints ``(side, disk, j, target, prefix)`` around `blocker` whose leg from `x`

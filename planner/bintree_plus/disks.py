@@ -266,13 +266,18 @@ class DiskSet:
         """Centres and limits of the disks whose bounding box meets the box ``lo, hi``."""
         if self.n <= 64:
             return self.centres, self.limits
-        keep = (
-            (self.cx + self.radii > lo[0])
-            & (self.cx - self.radii < hi[0])
-            & (self.cy + self.radii > lo[1])
-            & (self.cy - self.radii < hi[1])
-        )
-        return self.centres[keep], self.limits[keep]
+        lo_x, lo_y, hi_x, hi_y = float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+        half = 0.5 * max(hi_x - lo_x, hi_y - lo_y) + 1e-6  # (a margin over the rounding of the centre)
+        cand = self.arrays.around(0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y), half)
+        if cand is None:  # a mid-sized map: every disk
+            cx, cy, radii = self.cx, self.cy, self.radii
+        else:  # the grid's cells over the box hold every disk whose bounding box meets it
+            cx, cy, radii = self.cx[cand], self.cy[cand], self.radii[cand]
+        keep = (cx + radii > lo[0]) & (cx - radii < hi[0]) & (cy + radii > lo[1]) & (cy - radii < hi[1])
+        if cand is None:
+            return self.centres[keep], self.limits[keep]
+        rows = cand[keep]
+        return self.centres[rows], self.limits[rows]
 
     def path_free(self, waypoints: np.ndarray, chunk: int = 16) -> bool:
         """The final exact check: no leg enters a disk (``polyline_clearance >= -TOL``),

@@ -50,12 +50,23 @@ class TreeSearch:
         self.goal = goal
         self.expanded = 0
         self.pushed = 0
+        self._children: dict = {}  # (x, came) -> children, for a node re-expanded with a lower g
 
     def children(self, x: np.ndarray, came=None):
         """``(points (K, 2), disks, key, came)`` for each child of a node at x, or None when
         x sees the goal. `came` is ``(group, side)`` of the walk that ended at x: a child
         turning back around that same group on the other side is not made (a shortest path
-        never reverses around the obstacle it is wrapping)."""
+        never reverses around the obstacle it is wrapping). The same x and `came` give the same
+        children (they depend on neither the length nor the path so far): computed once."""
+        memo = (np.asarray(x, dtype=float).tobytes(), came)
+        out = self._children.get(memo, False)
+        if out is False:
+            out = self._make_children(x, came)
+            self._children[memo] = out
+        return out
+
+    def _make_children(self, x: np.ndarray, came):
+        """`children`, computed."""
         blocker = self.disks.first_blocker(x, self.goal)
         if blocker < 0:
             return None
