@@ -48,8 +48,11 @@ def prepare(name: str, world) -> None:
             if hasattr(prepared, "cells"):
                 prepared.cells()
     else:
-        from planner.bintree_plus import call, disks
+        from planner.bintree_plus import BintreePlusPlanner, call, disks
 
+        if hasattr(BintreePlusPlanner, "prepare"):
+            BintreePlusPlanner().prepare(world)
+            return
         arrays = disks.DiskArrays.of(world)
         world.derived("bintree_plus.grid", disks._grid)
         world.derived("bintree_plus.clusters", call._clusters)

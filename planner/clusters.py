@@ -36,6 +36,35 @@ class DiskClusters:
         self._label = np.full(len(self.radii), -1, dtype=int)
         self._members: list[np.ndarray] = []
 
+    @classmethod
+    def from_pairs(cls, centres: np.ndarray, radii: np.ndarray, first: np.ndarray, second: np.ndarray) -> DiskClusters:
+        """Every cluster at once (numpy only), from candidate pairs ``first[k], second[k]``
+        (index arrays: a superset of the overlapping pairs, e.g. the pairs of nearby disks
+        from a spatial index); the same clusters as the lazy search, numbered otherwise."""
+        out = cls(centres, radii)
+        n = len(out.radii)
+        c, r = out.centres, out.radii
+        gap = np.hypot(c[second, 0] - c[first, 0], c[second, 1] - c[first, 1])
+        gap -= r[second] + r[first]
+        touch = gap < -TOL
+        a, b = first[touch], second[touch]
+        root = np.arange(n)
+        while len(a):  # each disk points to the smallest disk known in its cluster
+            low = np.minimum(root[a], root[b])
+            new = root.copy()
+            np.minimum.at(new, a, low)
+            np.minimum.at(new, b, low)
+            new = new[new]
+            if np.array_equal(new, root):
+                break
+            root = new
+        _, label = np.unique(root, return_inverse=True)
+        order = np.argsort(label, kind="stable")
+        bounds = np.searchsorted(label[order], np.arange(int(label.max()) + 2 if n else 1))
+        out._label = label.astype(int)
+        out._members = [order[bounds[k] : bounds[k + 1]] for k in range(len(bounds) - 1)]
+        return out
+
     def label(self, disk: int) -> int:
         """Cluster number of `disk` (numbers are given in the order clusters are found)."""
         if self._label[disk] < 0:

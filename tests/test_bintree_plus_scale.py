@@ -85,3 +85,49 @@ def test_plans_on_a_large_map_equal_those_without_the_grid_lookups(monkeypatch):
     plain = BintreePlusPlanner().plan(Problem(world=World(problem.centres, problem.radii), query=problem.query))
     assert fast.status is plain.status and fast.length == plain.length
     assert np.array_equal(fast.waypoints, plain.waypoints)
+
+
+def test_close_pairs_hold_every_pair_within_reach():
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(0.0, 30.0, size=(400, 2))
+    radii = rng.uniform(0.05, 0.6, size=400)
+    arrays = DiskArrays.of(World(centres, radii))
+    first, second = arrays.close_pairs()
+    found = set(zip(first.tolist(), second.tolist()))
+    assert len(found) == len(first) and all(i < j for i, j in found)  # each pair once, i < j
+    reach = bp_disks.PAIR_REACH * arrays.rmax
+    d = np.hypot(*(centres[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
+    within = {(i, j) for i, j in zip(*np.nonzero(d < reach)) if i < j}
+    assert within and within <= found
+
+
+def test_close_pairs_give_up_beside_a_very_large_disk():
+    rng = np.random.default_rng(5)
+    centres = np.vstack([rng.uniform(0.0, 20.0, size=(300, 2)), [[10.0, 10.0]]])
+    radii = np.concatenate([rng.uniform(0.05, 0.2, size=300), [30.0]])
+    assert DiskArrays.of(World(centres, radii)).close_pairs() is None
+
+
+def test_a_prepared_world_has_the_lazy_polygons_and_clusters():
+    problem = field(600, seed=4, touching=12)
+    world = World(problem.centres, problem.radii)
+    BintreePlusPlanner().prepare(world)
+    prepared = bp_call.polygon_cache(world, 24, True)
+    lazy = parts(problem)[2]
+    for i in range(problem.n_disks):
+        assert prepared.near[i] == lazy.near(i), i
+        assert np.array_equal(prepared.valid[i], lazy.valid(i)), i
+        assert np.array_equal(prepared.vertices[i], lazy.vertices(i)), i
+    assert sum(len(prepared.near[i]) for i in range(problem.n_disks)) > 0
+    assert not all(prepared.valid[i].all() for i in range(problem.n_disks))
+
+
+def test_plans_on_a_prepared_world_equal_those_on_a_fresh_one():
+    problem = field(400, seed=9)
+    fresh = BintreePlusPlanner().plan(Problem(world=World(problem.centres, problem.radii), query=problem.query))
+    world = World(problem.centres, problem.radii)
+    BintreePlusPlanner().prepare(world)
+    prepared = BintreePlusPlanner().plan(Problem(world=world, query=problem.query))
+    assert prepared.stats["nodes_expanded"] > 0
+    assert fresh.status is prepared.status and fresh.length == prepared.length
+    assert np.array_equal(fresh.waypoints, prepared.waypoints)

@@ -22,9 +22,24 @@ from planner.problem import Plan, PlanStatus, Problem, World, polyline_length
 
 
 def _clusters(world: World) -> DiskClusters:
+    """The world's clusters: on large maps every cluster at once from the close pairs of
+    disks (`DiskArrays.close_pairs`), else (or with too many pairs) found lazily."""
     arrays = DiskArrays.of(world)
-    around = (lambda i: arrays.around_disk(i, 0.0)) if arrays.n >= disks_module.GRID_AROUND else None
-    return DiskClusters(world.centres, world.radii, around=around)
+    if arrays.n < disks_module.GRID_AROUND:
+        return DiskClusters(world.centres, world.radii)
+    pairs = arrays.close_pairs()
+    if pairs is not None:
+        return DiskClusters.from_pairs(world.centres, world.radii, *pairs)
+    return DiskClusters(world.centres, world.radii, around=lambda i: arrays.around_disk(i, 0.0))
+
+
+def polygon_cache(world: World, sides: int, use_clusters: bool) -> PolygonCache:
+    """The world's `PolygonCache` for these polygon sides and cluster switch (made on first
+    use, filled lazily)."""
+    return world.derived(
+        ("bintree_plus.polygons", sides, use_clusters),
+        lambda w: PolygonCache(DiskArrays.of(w).radii, sides),
+    )
 
 
 class PlanningCall:
@@ -39,10 +54,7 @@ class PlanningCall:
         world = problem.world
         self.disks = DiskSet(problem, params.first_entered, params.grid_from)
         self.clusters = world.derived("bintree_plus.clusters", _clusters)
-        cache = world.derived(
-            ("bintree_plus.polygons", params.polygon_sides, params.clusters),
-            lambda w: PolygonCache(self.disks.radii, params.polygon_sides),
-        )
+        cache = polygon_cache(world, params.polygon_sides, params.clusters)
         self.polygons = Polygons(self.disks, self.clusters, params.polygon_sides, params.clusters, cache)
         self.search = TreeSearch(params, Avoidance(params, problem, self.disks, self.polygons), self.start, self.goal)
         self.tightener = Tightener(self.disks, params.tight_step)

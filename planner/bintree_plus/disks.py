@@ -36,6 +36,7 @@ class DiskArrays:
         self.rl = self.radii.tolist()
         self.rmax = float(self.radii.max()) if self.n else 0.0
         self._grid: DiskGrid | None = None
+        self._pairs: tuple | None = None  # (): too many pairs
 
     @classmethod
     def of(cls, world: World) -> DiskArrays:
@@ -46,6 +47,51 @@ class DiskArrays:
         if self._grid is None:
             self._grid = DiskGrid.build(self.centres, self.radii)
         return self._grid
+
+    def close_pairs(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Index arrays ``(i, j)``, ``i < j``, of every pair of disks whose centres are closer
+        than `PAIR_REACH` times the largest radius (so every pair of disks that overlap, or
+        whose circumscribed polygons of 6 or more sides reach into each other), and some
+        farther ones: the centres are binned into square cells of that side and each cell is
+        paired with itself and its neighbours (numpy only). Made once; None when the pairs
+        would be more than `MAX_PAIRS_PER_DISK` per disk (a few very large disks)."""
+        if self._pairs is not None:
+            return self._pairs or None
+        empty = np.zeros(0, dtype=np.int64)
+        n = self.n
+        reach = PAIR_REACH * self.rmax
+        if n < 2 or not reach > 0.0:
+            self._pairs = (empty, empty)
+            return self._pairs
+        ix = np.floor((self.cx - self.cx.min()) / reach).astype(np.int64)
+        iy = np.floor((self.cy - self.cy.min()) / reach).astype(np.int64)
+        rows = int(iy.max()) + 3  # a key per cell, with room for a neighbour row on each side
+        key = ix * rows + (iy + 1)
+        order = np.argsort(key, kind="stable")
+        sorted_key = key[order]
+        spans = []
+        for ox, oy in ((0, 0), (1, -1), (1, 0), (1, 1), (0, 1)):
+            near = key + ox * rows + oy
+            lo = np.searchsorted(sorted_key, near, side="left")
+            spans.append((ox == 0 and oy == 0, lo, np.searchsorted(sorted_key, near, side="right") - lo))
+        if sum(int(counts.sum()) for _same, _lo, counts in spans) > MAX_PAIRS_PER_DISK * n:
+            self._pairs = ()
+            return None
+        firsts, seconds = [], []
+        for same, lo, counts in spans:
+            total = int(counts.sum())
+            if total == 0:
+                continue
+            first = np.repeat(np.arange(n, dtype=np.int64), counts)
+            offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
+            second = order[np.repeat(lo, counts) + offsets]
+            if same:
+                keep = first < second
+                first, second = first[keep], second[keep]
+            firsts.append(np.minimum(first, second))
+            seconds.append(np.maximum(first, second))
+        self._pairs = (np.concatenate(firsts), np.concatenate(seconds)) if firsts else (empty, empty)
+        return self._pairs
 
     def around(self, x: float, y: float, reach: float) -> np.ndarray | None:
         """Sorted indices of the disks whose bounding box meets the square of half-side
@@ -70,7 +116,12 @@ class DiskArrays:
 
 
 GRID_AROUND = 256
-"""From this many disks on, the disks near a disk are found through the grid."""
+"""From this many disks on, the disks near a disk are found through the grid (and a prepared
+world labels every cluster and fills every polygon at once)."""
+PAIR_REACH = 1.0 + 1.0 / math.cos(math.pi / 6) + 1e-6
+"""`DiskArrays.close_pairs` finds the disks closer than this many largest radii: a disk and
+the circumscribed polygon (6 sides or more) of another."""
+MAX_PAIRS_PER_DISK = 64
 
 
 def _grid(world: World) -> DiskGrid:

@@ -9,8 +9,9 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+from planner.bintree_plus import call, disks
 from planner.bintree_plus.call import PlanningCall
-from planner.problem import Plan, PlanStatus, Problem, in_local_frame
+from planner.problem import Plan, PlanStatus, Problem, World, in_local_frame
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,20 @@ class BintreePlusPlanner:
             raise ValueError(f"tighten_passes must be a positive integer, got {self.tighten_passes!r}")
         if not (isinstance(self.max_leg_depth, int) and self.max_leg_depth >= 0):
             raise ValueError(f"max_leg_depth must be a non-negative integer, got {self.max_leg_depth!r}")
+
+    def prepare(self, world: World) -> None:
+        """Build what every query on `world` shares, once (OMPL's space information): the
+        disk arrays, the grid, the clusters and, on maps of `disks.GRID_AROUND` disks or more,
+        every disk's polygon, its neighbours and the validity of its vertices (otherwise each
+        is made when a query first needs it). Planning works without it; the answers are the
+        same. Prepares the world's local frame, where planning happens."""
+        world = world.local
+        arrays = disks.DiskArrays.of(world)
+        if arrays.n >= self.grid_from and self.first_entered:
+            world.derived("bintree_plus.grid", disks._grid)
+        world.derived("bintree_plus.clusters", call._clusters)
+        if arrays.n >= disks.GRID_AROUND:
+            call.polygon_cache(world, self.polygon_sides, self.clusters).fill(arrays)
 
     def plan(self, problem: Problem) -> Plan:
         """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""

@@ -75,6 +75,39 @@ class PolygonCache:
         self.groups: dict[int, Group] = {}  # by disk
         self.labelled: dict[int, Group] = {}  # by label
 
+    def fill(self, disks) -> bool:
+        """Vertices, `near` lists and validity of every disk at once (numpy), from the close
+        pairs of the world's `DiskArrays` (`disks`); False (nothing done) where there are
+        too many pairs. The arithmetic of `Polygons._prepare`, so the same values."""
+        pairs = disks.close_pairs()
+        if pairs is None:
+            return False
+        n, m = disks.n, len(self.unit)
+        cx, cy, radii, limits = disks.cx, disks.cy, disks.radii, disks.limits
+        verts = disks.centres[:, None, :] + self.rho[:, None, None] * self.unit[None, :, :]
+        a, b = pairs
+        d = np.hypot(cx[a] - cx[b], cy[a] - cy[b])
+        # (i, k): the polygon of disk i reaches into disk k, both ways round
+        i = np.concatenate([a, b])
+        k = np.concatenate([b, a])
+        gap = np.concatenate([d, d])
+        gap -= radii[k] + self.rho[i]
+        close = gap < 0.0
+        i, k = i[close], k[close]
+        order = np.lexsort((k, i))
+        i, k = i[order], k[order]
+        dist = np.hypot(verts[i, :, 0] - cx[k, None], verts[i, :, 1] - cy[k, None])
+        inside = np.zeros((n, m), dtype=np.int64)
+        np.add.at(inside, i, (dist < limits[k, None]).astype(np.int64))
+        valid = inside == 0
+        bounds = np.searchsorted(i, np.arange(n + 1))
+        near = k.tolist()
+        for disk in range(n):
+            self.vertices[disk] = verts[disk]
+            self.valid[disk] = valid[disk]
+            self.near[disk] = near[bounds[disk] : bounds[disk + 1]]
+        return True
+
 
 class Polygons:
     """Lazy polygon vertices, validity, neighbours and cluster vertex sets of a `DiskSet`.
