@@ -151,12 +151,13 @@ class Avoidance:
         d, poly = self.disks, self.polygons
         if self.p.clusters and poly.group_size(disk) != 1:
             return None
-        if d.radii[disk] <= TOL:
+        if d.rl[disk] <= TOL:
             return None
         cx, cy = d.cxl[disk], d.cyl[disk]
-        px, py = float(x[0]) - cx, float(x[1]) - cy
+        x0, x1 = float(x[0]), float(x[1])
+        px, py = x0 - cx, x1 - cy
         dist = math.hypot(px, py)
-        rho = float(poly.rho[disk])
+        rho = poly.rho_list[disk]
         vx, vy = poly.vertex_lists(disk)
         ok = poly.valid_list(disk)
         m = poly.m
@@ -171,8 +172,8 @@ class Avoidance:
             hi = (lo + 1) % m
             if not (ok[lo] and ok[hi]):
                 return None
-            ax, ay = vx[lo] - x[0], vy[lo] - x[1]
-            bx, by = vx[hi] - x[0], vy[hi] - x[1]
+            ax, ay = vx[lo] - x0, vy[lo] - x1
+            bx, by = vx[hi] - x0, vy[hi] - x1
             turn = ax * by - ay * bx  # > 0: hi is counter-clockwise of lo seen from x
             j = hi if turn * sign > 0 else lo
             out.append((side, disk, j))
@@ -263,7 +264,7 @@ class Avoidance:
         last walk stopped at a notch (see `polygon_steps`)."""
         poly = self.polygons
         multi = self.p.clusters and poly.group_size(disk) > 1
-        members = poly.group(disk).tolist() if multi else []
+        members = poly.group_of(disk).member_list if multi else []
         pts: list = []
         labels: list = []
         notch = False

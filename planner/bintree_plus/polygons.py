@@ -66,6 +66,7 @@ class PolygonCache:
         angles = TWO_PI * np.arange(sides) / sides
         self.unit = np.column_stack([np.cos(angles), np.sin(angles)])
         self.rho = radii / math.cos(math.pi / sides)
+        self.rho_list = self.rho.tolist()
         self.vertices: dict[int, np.ndarray] = {}
         self.valid: dict[int, np.ndarray] = {}
         self.near: dict[int, list] = {}
@@ -126,6 +127,7 @@ class Polygons:
         cache = cache if cache is not None else PolygonCache(disks.radii, sides)
         self.unit = cache.unit
         self.rho = cache.rho
+        self.rho_list = cache.rho_list
         self._vertices = cache.vertices
         self._valid = cache.valid
         self._near = cache.near
