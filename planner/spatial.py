@@ -60,20 +60,7 @@ class DiskGrid:
 
     def walk(self, a, b):
         """The cells ``(ix, iy)`` the segment ``a -> b`` crosses, in order from `a`."""
-        h = self.cell
-        ax = (a[0] - self.origin[0]) / h
-        ay = (a[1] - self.origin[1]) / h
-        bx = (b[0] - self.origin[0]) / h
-        by = (b[1] - self.origin[1]) / h
-        ix, iy = math.floor(ax), math.floor(ay)
-        jx, jy = math.floor(bx), math.floor(by)
-        dx, dy = bx - ax, by - ay
-        step_x = 1 if dx > 0 else -1
-        step_y = 1 if dy > 0 else -1
-        t_max_x = ((ix + (dx > 0)) - ax) / dx if dx != 0 else math.inf
-        t_max_y = ((iy + (dy > 0)) - ay) / dy if dy != 0 else math.inf
-        t_dx = abs(1.0 / dx) if dx != 0 else math.inf
-        t_dy = abs(1.0 / dy) if dy != 0 else math.inf
+        ix, iy, jx, jy, step_x, step_y, t_max_x, t_max_y, t_dx, t_dy = self.traversal(a[0], a[1], b[0], b[1])
         for _ in range(abs(jx - ix) + abs(jy - iy) + 1):
             yield ix, iy
             if ix == jx and iy == jy:
@@ -84,6 +71,27 @@ class DiskGrid:
             else:
                 iy += step_y
                 t_max_y += t_dy
+
+    def traversal(self, ax: float, ay: float, bx: float, by: float) -> tuple:
+        """The state `walk` starts from for the segment ``(ax, ay) -> (bx, by)`` (Amanatides
+        and Woo): the first and last cells ``ix, iy, jx, jy``, the steps ``step_x, step_y``
+        and the segment parameters ``t_max_x, t_max_y`` of the next cell boundaries and
+        ``t_dx, t_dy`` between boundaries (infinite along an axis the segment does not move)."""
+        h = self.cell
+        gx = (ax - self.origin[0]) / h
+        gy = (ay - self.origin[1]) / h
+        hx = (bx - self.origin[0]) / h
+        hy = (by - self.origin[1]) / h
+        ix, iy = math.floor(gx), math.floor(gy)
+        jx, jy = math.floor(hx), math.floor(hy)
+        dx, dy = hx - gx, hy - gy
+        step_x = 1 if dx > 0 else -1
+        step_y = 1 if dy > 0 else -1
+        t_max_x = ((ix + (dx > 0)) - gx) / dx if dx != 0 else math.inf
+        t_max_y = ((iy + (dy > 0)) - gy) / dy if dy != 0 else math.inf
+        t_dx = abs(1.0 / dx) if dx != 0 else math.inf
+        t_dy = abs(1.0 / dy) if dy != 0 else math.inf
+        return ix, iy, jx, jy, step_x, step_y, t_max_x, t_max_y, t_dx, t_dy
 
     def segment_blocker(self, a, b, skip: tuple[int, ...] = ()) -> tuple[int, int]:
         """The first disk found that segment ``a -> b`` enters (closer to its centre than

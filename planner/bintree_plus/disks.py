@@ -223,17 +223,7 @@ class DiskSet:
         h = grid.cell
         ox, oy = grid.origin
         # DiskGrid.walk((ax, ay), (ax + dx, ay + dy)), inlined
-        gx, gy = (ax - ox) / h, (ay - oy) / h
-        hx, hy = (ax + dx - ox) / h, (ay + dy - oy) / h
-        ix, iy = math.floor(gx), math.floor(gy)
-        jx, jy = math.floor(hx), math.floor(hy)
-        wx, wy = hx - gx, hy - gy
-        step_x = 1 if wx > 0 else -1
-        step_y = 1 if wy > 0 else -1
-        t_max_x = ((ix + (wx > 0)) - gx) / wx if wx != 0 else math.inf
-        t_max_y = ((iy + (wy > 0)) - gy) / wy if wy != 0 else math.inf
-        t_dx = abs(1.0 / wx) if wx != 0 else math.inf
-        t_dy = abs(1.0 / wy) if wy != 0 else math.inf
+        ix, iy, jx, jy, step_x, step_y, t_max_x, t_max_y, t_dx, t_dy = grid.traversal(ax, ay, ax + dx, ay + dy)
         seen: set = set()
         walked: set = set()
         best, best_entry, stop = -1, math.inf, None
