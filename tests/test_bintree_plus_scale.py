@@ -131,3 +131,20 @@ def test_plans_on_a_prepared_world_equal_those_on_a_fresh_one():
     assert prepared.stats["nodes_expanded"] > 0
     assert fresh.status is prepared.status and fresh.length == prepared.length
     assert np.array_equal(fresh.waypoints, prepared.waypoints)
+
+
+def test_culled_disks_through_the_grid_equal_a_pass_over_every_disk(monkeypatch):
+    problem = field(600, seed=4)
+    disks = parts(problem)[0]
+    rng = np.random.default_rng(8)
+    boxes = []
+    for _ in range(200):
+        lo = rng.uniform(problem.centres.min(axis=0), problem.centres.max(axis=0))
+        boxes.append((lo, lo + rng.uniform(0.0, 1.0, size=2) * rng.choice([0.5, 5.0, 50.0])))
+    fast = [disks.culled(lo, hi) for lo, hi in boxes]
+    assert sum(disks.arrays.in_box(*lo, *hi) is not None for lo, hi in boxes) > 100  # the grid answered most
+    monkeypatch.setattr(bp_disks, "GRID_AROUND", 10**9)
+    plain = [disks.culled(lo, hi) for lo, hi in boxes]
+    assert sum(len(limits) for _c, limits in plain) > 0
+    for (fc, fl), (pc, pl) in zip(fast, plain):
+        assert np.array_equal(fc, pc) and np.array_equal(fl, pl)

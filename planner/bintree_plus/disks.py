@@ -109,6 +109,27 @@ class DiskArrays:
                     found.update(members)
         return np.array(sorted(found), dtype=np.int64)
 
+    def in_box(self, lo_x: float, lo_y: float, hi_x: float, hi_y: float) -> np.ndarray | None:
+        """Sorted indices of the disks registered in the grid's cells over the box (every
+        disk whose bounding box meets it, and some more); None on maps below `GRID_AROUND`
+        disks or where the box covers more than one cell in `BOX_CELLS` of the map's disks
+        count (a numpy pass over every disk is then quicker)."""
+        if self.n < GRID_AROUND:
+            return None
+        grid = self.grid()
+        h, (ox, oy), cells = grid.cell, grid.origin, grid.cells
+        x0, x1 = math.floor((lo_x - 1e-6 - ox) / h), math.floor((hi_x + 1e-6 - ox) / h)
+        y0, y1 = math.floor((lo_y - 1e-6 - oy) / h), math.floor((hi_y + 1e-6 - oy) / h)
+        if (x1 - x0 + 1) * (y1 - y0 + 1) * BOX_CELLS > self.n:
+            return None
+        found: set = set()
+        for ix in range(x0, x1 + 1):
+            for iy in range(y0, y1 + 1):
+                members = cells.get((ix, iy))
+                if members:
+                    found.update(members)
+        return np.array(sorted(found), dtype=np.int64)
+
     def around_disk(self, i: int, extra: float) -> np.ndarray | None:
         """`around` the centre of disk i with reach ``R_i + extra + R_max`` (every disk that
         comes within `extra` of disk i), or None on small maps."""
@@ -122,6 +143,9 @@ PAIR_REACH = 1.0 + 1.0 / math.cos(math.pi / 6) + 1e-6
 """`DiskArrays.close_pairs` finds the disks closer than this many largest radii: a disk and
 the circumscribed polygon (6 sides or more) of another."""
 MAX_PAIRS_PER_DISK = 64
+BOX_CELLS = 64
+"""`DiskArrays.in_box` walks the grid's cells for a box of at most one cell per this many
+disks of the map."""
 
 
 def _grid(world: World) -> DiskGrid:
@@ -307,10 +331,8 @@ class DiskSet:
         """Centres and limits of the disks whose bounding box meets the box ``lo, hi``."""
         if self.n <= 64:
             return self.centres, self.limits
-        lo_x, lo_y, hi_x, hi_y = float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
-        half = 0.5 * max(hi_x - lo_x, hi_y - lo_y) + 1e-6  # (a margin over the rounding of the centre)
-        cand = self.arrays.around(0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y), half)
-        if cand is None:  # a mid-sized map: every disk
+        cand = self.arrays.in_box(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+        if cand is None:  # a mid-sized map or a large box: every disk
             cx, cy, radii = self.cx, self.cy, self.radii
         else:  # the grid's cells over the box hold every disk whose bounding box meets it
             cx, cy, radii = self.cx[cand], self.cy[cand], self.radii[cand]
