@@ -74,6 +74,23 @@ REVERSE_EVERY = 8
 ANGLE_EPS = 1e-12
 """Angles closer than this (radians) are one point: a departure this far behind an arrival
 is taken with a zero arc, not a full turn."""
+REACH_ANGLE = 1e-7
+"""Radians: a departure angle this close to a step of the reach (`_reach_steps`) keeps its
+tangent (the filter cannot tell on which side it lies)."""
+REACH_MARGIN = 1e-7
+"""Metres by which the closed-form arrival distance of `_within_reach_rows` may fall short of
+the one `directed_tangents` gives (rounding is below 1e-12 m on maps of kilometres)."""
+COVER_GROWTH = 1.25
+"""A level of `_Search._cover_levels` beyond the sixth takes the rings from m to this times m."""
+BATCH_RING = 1
+"""`OptimalPlanner.batch`: a circle's departures are made together with those of the circles
+whose centre cell is within this many cells of its own (the search usually reaches them too)."""
+JOIN_MARGIN = 1e-9
+"""Radians: in a batch two blocked intervals count as one only if they overlap by more, so
+that a batch finds a circle covered only where the single-circle levels do too."""
+GROUP = 10.0
+"""Radians between the bases of two (circle, orientation) groups of intervals in a batch (an
+interval lies in ``[-1, 2 pi + 1]`` from its base)."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +107,10 @@ class OptimalPlanner:
     - `visibility`: above `eager_disks`, a circle's departures go only towards circles that
       can be visible from it (see the module docstring), found from cells around it and
       kept for the world; off, towards every circle.
+    - `batch`: with `visibility`, a circle's visible departures are made together with those
+      of the circles around it (`_Search.batch_departures`, vectorised over the circles, a
+      filter by the reach of each departure angle, blocking through the cells); the same
+      departures.
     - `spatial_index`: the reduction and each circle's overlapping neighbours are found from
       disks near it (a window in x, cells) instead of from every disk; same results.
     """
@@ -100,6 +121,7 @@ class OptimalPlanner:
     local_reach: float | None = None
     visibility: bool = True
     spatial_index: bool = True
+    batch: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -242,7 +264,8 @@ class _Cells:
         self.ix, self.iy = ij[:, 0], ij[:, 1]
         flat = ij[:, 0] * self.ny + ij[:, 1]
         self.order = np.argsort(flat, kind="stable")
-        self.starts = np.searchsorted(flat[self.order], np.arange(self.nx * self.ny + 1)).tolist()
+        self.starts_array = np.searchsorted(flat[self.order], np.arange(self.nx * self.ny + 1))
+        self.starts = self.starts_array.tolist()
 
     def cell(self, x: float, y: float) -> tuple[int, int]:
         return math.floor((x - self.x0) / self.h), math.floor((y - self.y0) / self.h)
@@ -280,6 +303,65 @@ class _Cells:
             return found
         cheb = np.maximum(np.abs(self.ix[found] - ix), np.abs(self.iy[found] - iy))
         return found[cheb >= m0]
+
+    def blocks(self, ix: np.ndarray, iy: np.ndarray, m0, m1) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs ``(k, j)``, grouped by k in increasing order: disk j's centre cell is `m0` to
+        `m1` cells (Chebyshev; ints or ``(K,)`` arrays) from cell ``(ix[k], iy[k])``."""
+        k = len(ix)
+        m0 = np.broadcast_to(np.asarray(m0, dtype=np.int64), (k,))
+        m1 = np.broadcast_to(np.asarray(m1, dtype=np.int64), (k,))
+        width = 2 * m1 + 1
+        slot = np.repeat(np.arange(k), width)
+        dx = np.arange(len(slot)) - np.repeat(np.cumsum(width) - width, width) - m1[slot]
+        x, y, lo, hi = ix[slot] + dx, iy[slot], m0[slot], m1[slot]
+        hole = np.abs(dx) < lo  # a column through the inner square: the cells below and above it
+        slot = np.concatenate([slot, slot[hole]])
+        x = np.concatenate([x, x[hole]])
+        y_lo = np.concatenate([y - hi, (y + lo)[hole]])
+        y_hi = np.concatenate([np.where(hole, y - lo, y + hi), (y + hi)[hole]])
+        y_lo, y_hi = np.maximum(y_lo, 0), np.minimum(y_hi, self.ny - 1)
+        use = (x >= 0) & (x < self.nx) & (y_lo <= y_hi)
+        order = np.argsort(slot[use], kind="stable")
+        slot, x, y_lo, y_hi = slot[use][order], x[use][order], y_lo[use][order], y_hi[use][order]
+        first = self.starts_array[x * self.ny + y_lo]
+        many = self.starts_array[x * self.ny + y_hi + 1] - first
+        pair = np.repeat(slot, many)
+        offset = np.arange(len(pair)) - np.repeat(np.cumsum(many) - many, many)
+        return pair, self.order[np.repeat(first, many) + offset]
+
+    def corridors(self, a: np.ndarray, b: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs ``(k, j)`` (possibly repeated): disk j's centre cell meets the box of a piece of
+        segment ``a[k] -> b[k]`` (``(K, 2)`` each; pieces of at most ``h`` metres) grown by
+        `reach` (m) on every side. Every disk whose centre is within `reach` of a segment is
+        paired with it."""
+        length = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+        count = np.ceil(length / self.h).astype(np.int64)
+        count = np.maximum(count, 1)  # pieces per segment
+        row = np.repeat(np.arange(len(a)), count)
+        step = np.arange(len(row)) - np.repeat(np.cumsum(count) - count, count)
+        total = np.repeat(count, count)
+        t0, t1 = step / total, (step + 1) / total
+        dx, dy = b[row, 0] - a[row, 0], b[row, 1] - a[row, 1]
+        xa, xb = a[row, 0] + t0 * dx, a[row, 0] + t1 * dx
+        ya, yb = a[row, 1] + t0 * dy, a[row, 1] + t1 * dy
+        h, x0, y0 = self.h, self.x0, self.y0
+        ix0 = np.maximum(np.floor((np.minimum(xa, xb) - reach - x0) / h).astype(np.int64), 0)
+        ix1 = np.minimum(np.floor((np.maximum(xa, xb) + reach - x0) / h).astype(np.int64), self.nx - 1)
+        iy0 = np.maximum(np.floor((np.minimum(ya, yb) - reach - y0) / h).astype(np.int64), 0)
+        iy1 = np.minimum(np.floor((np.maximum(ya, yb) + reach - y0) / h).astype(np.int64), self.ny - 1)
+        # a piece's box is at most 2 h wide (h >= the piece, 2 reach <= h): 3 cells per axis,
+        # 4 if rounding stretches it
+        ox = np.repeat(np.arange(4), 4)[None, :]
+        oy = np.tile(np.arange(4), 4)[None, :]
+        cx, cy = ix0[:, None] + ox, iy0[:, None] + oy
+        use = (cx <= ix1[:, None]) & (cy <= iy1[:, None])
+        flat = (cx * self.ny + cy)[use]
+        row = np.broadcast_to(row[:, None], use.shape)[use]
+        lo = self.starts_array[flat]
+        many = self.starts_array[flat + 1] - lo
+        pair_row = np.repeat(row, many)
+        offset = np.arange(len(pair_row)) - np.repeat(np.cumsum(many) - many, many)
+        return pair_row, self.order[np.repeat(lo, many) + offset]
 
     def ring(self, ix: int, iy: int, m: int) -> np.ndarray:
         """Indices of the disks whose centre cell is exactly `m` cells from ``(ix, iy)``."""
@@ -404,8 +486,13 @@ class _Search:
             return
         base = self.prepared.departures.get(i)
         if base is None:
-            base = self.visible_departures(i)
-            self.prepared.departures[i] = base
+            if self.planner.batch:
+                cells = self.prepared.cells()
+                around = cells.square(int(cells.ix[i]), int(cells.iy[i]), BATCH_RING).tolist()
+                self.batch_departures([i] + [j for j in around if j != i and j not in self.prepared.departures])
+            else:
+                self.prepared.departures[i] = self.visible_departures(i)
+            base = self.prepared.departures[i]
         columns, checked = base
         self.stats["edges_checked"] += checked
         goal = self._goal_departures(i)
@@ -549,6 +636,118 @@ class _Search:
             )
         return columns, len(rows) + int(blocked.sum())
 
+    def batch_departures(self, ids: list) -> None:
+        """`visible_departures` of the circles `ids` at once, kept for the world: vectorised
+        over the circles, every level of `_cover_levels` for all of them together. A circle
+        whose levels do not cover every angle (or not with `JOIN_MARGIN` to spare) gets
+        `visible_departures` of its own. The departures of a covered circle are every tangent
+        segment that leaves it outside the disks it enters and enters no disk, in
+        `visible_departures`' order: the same."""
+        prepared, cells = self.prepared, self.prepared.cells()
+        c, r = self.c, self.r
+        ids_a = np.asarray(ids, dtype=np.int64)
+        k = len(ids_a)
+        ci, ri = c[ids_a], r[ids_a]
+        ix, iy = cells.ix[ids_a], cells.iy[ids_a]
+        top = np.maximum.reduce([ix, cells.nx - 1 - ix, iy, cells.ny - 1 - iy, np.zeros(k, dtype=np.int64)])
+        reach = np.zeros(k)
+        merged = (np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64))
+        levels: list = []  # (slots active, reach per group, starts, ends, group)
+        active = np.arange(k)
+        covered = np.zeros(k, dtype=bool)
+        m = 0
+        while len(active):
+            last = m if m < 6 else int(COVER_GROWTH * m)
+            slot, disk = cells.blocks(ix[active], iy[active], m, last)
+            slot = active[slot]
+            keep = disk != ids_a[slot]
+            slot, disk = slot[keep], disk[keep]
+            m = last + 1
+            pieces, distance = _blocked_rows(ci[slot], ri[slot], c[disk], r[disk])
+            if len(slot):
+                np.maximum.at(reach, slot, distance)
+            exits = _exit_rows(ci[active], ri[active], reach[active], cells.box)
+            starts, ends, group = [merged[0]], [merged[1]], [merged[2]]
+            for s, odd in ((1, 0), (-1, 1)):
+                a, b, who = pieces[s]
+                g = 2 * slot[who] + odd
+                starts.append(a + GROUP * g)
+                ends.append(b + GROUP * g)
+                group.append(g)
+                a, b, who = exits[s]
+                g = 2 * active[who] + odd
+                starts.append(a + GROUP * g)
+                ends.append(b + GROUP * g)
+                group.append(g)
+            merged = _merge_groups(np.concatenate(starts), np.concatenate(ends), np.concatenate(group))
+            levels.append((np.repeat(reach + COVER_MARGIN, 2), *merged))
+            full = _full_groups(merged[0], merged[1], merged[2], 2 * k).reshape(k, 2).all(axis=1)
+            covered |= full
+            done = covered[active] | (top[active] < m)
+            if done.any():
+                live = ~np.isin(merged[2] // 2, active[done])
+                merged = (merged[0][live], merged[1][live], merged[2][live])
+            active = active[~done]
+        for slot in np.flatnonzero(~covered).tolist():
+            prepared.departures[ids[slot]] = self.visible_departures(ids[slot])
+        done_slots = np.flatnonzero(covered)
+        if len(done_slots) == 0:
+            return
+        points, value = _reach_steps(levels, 2 * k)
+        # candidates: the disks within the last reach of each covered circle, by index
+        span = np.floor((reach[done_slots] + COVER_MARGIN + self.rmax) / cells.h).astype(np.int64) + 1
+        slot, disk = cells.blocks(ix[done_slots], iy[done_slots], 0, span)
+        slot = done_slots[slot]
+        order = np.argsort(slot * self.n + disk, kind="stable")
+        slot, disk = slot[order], disk[order]
+        keep = disk != ids_a[slot]
+        slot, disk = slot[keep], disk[keep]
+        near = _within_reach_rows(
+            ci[slot], ri[slot], c[disk], r[disk], GROUP * (2 * slot), GROUP * (2 * slot + 1), points, value
+        )
+        block, pair = np.nonzero(near)
+        # rows in visible_departures' order: circle, then block (s1, s2), then target index
+        order = np.lexsort((pair, block, slot[pair]))
+        block, pair = block[order], pair[order]
+        rslot, target = slot[pair], disk[pair]
+        s1 = np.where(block < 2, 1, -1)
+        s2 = np.where(block % 2 == 0, 1, -1)
+        valid, phi1, phi2, p1, p2 = directed_tangents(ci[rslot], ri[rslot], s1, c[target], r[target], s2)
+        # departures inside a disk that their circle enters are dropped
+        nbs = [self.neighbours(int(ids_a[j]))[0] for j in range(k)]
+        count = np.array([len(nb) for nb in nbs])
+        if count.sum():
+            flat = np.concatenate(nbs)
+            first = np.cumsum(count) - count
+            many = count[rslot]
+            row = np.repeat(np.arange(len(rslot)), many)
+            which = flat[np.repeat(first[rslot], many) + np.arange(len(row)) - np.repeat(np.cumsum(many) - many, many)]
+            dx = p1[row, 0] - c[which, 0]
+            dy = p1[row, 1] - c[which, 1]
+            limit = r[which] - TOL
+            valid[row[dx * dx + dy * dy < limit * limit]] = False
+        rows = np.flatnonzero(valid)
+        free = _segments_free_cells(cells, p1[rows], p2[rows], c, r)
+        tested = np.bincount(rslot[rows], minlength=k)
+        rows = rows[free]
+        rslot, s1r = rslot[rows], s1[rows]
+        angles = np.mod(phi1[rows], TWO_PI)
+        arrive = np.mod(phi2[rows], TWO_PI)
+        q1, q2 = p1[rows], p2[rows]
+        seglen = np.hypot(q2[:, 0] - q1[:, 0], q2[:, 1] - q1[:, 1])
+        # per circle and orientation, by angle (stable: ties keep the row order)
+        order = np.lexsort((angles, -s1r, rslot))
+        key = 2 * rslot[order] + (s1r[order] < 0)
+        bounds = np.searchsorted(key, np.arange(2 * k + 1))
+        cols = (angles, target[rows], s2[rows], q1[:, 0], q1[:, 1], q2[:, 0], q2[:, 1], arrive, seglen)
+        cols = tuple(col[order] for col in cols)
+        for j in done_slots.tolist():
+            columns = {}
+            for orientation, odd in ((1, 0), (-1, 1)):
+                a, b = bounds[2 * j + odd], bounds[2 * j + odd + 1]
+                columns[orientation] = tuple(col[a:b] for col in cols) + (np.ones(b - a, dtype=bool),)
+            prepared.departures[ids[j]] = (columns, int(tested[j]))
+
     def _cover_levels(self, centre: np.ndarray, radius: float, ix: int, iy: int, exclude: int):
         """Levels ``(reach, {s: intervals})`` of blocked tangent-ray departure angles of the
         circle ``(centre, radius)`` (a point for radius 0) in cell ``(ix, iy)``, from rings of
@@ -565,7 +764,7 @@ class _Search:
         m = 0
         while m <= top and not covered:
             # the rings m .. last in one batch, then one level
-            last = min(top, m if m < 6 else int(1.25 * m))
+            last = min(top, m if m < 6 else int(COVER_GROWTH * m))
             ring = cells.rings(ix, iy, m, last)
             m = last + 1
             if exclude >= 0:
@@ -1009,6 +1208,180 @@ def _segments_free(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np
     if len(a) == 0 or len(centres) == 0:
         return np.ones(len(a), dtype=bool)
     return np.logical_not(segments_enter_disks(a, b, centres, limits).any(axis=1))
+
+
+def _blocked_rows(ci: np.ndarray, ri, c: np.ndarray, r: np.ndarray):
+    """`_blocked_intervals` per pair: circle ``ci[k], ri[k]`` (or one circle) and disk
+    ``c[k], r[k]``. Returns ``({s: (starts, ends, pair)}, distance)``: the open intervals of
+    departure angles (wrapped as there) with the pair each comes from, and per pair the
+    largest distance (m) from the circle's centre of its blocking point (0 if it blocks
+    none)."""
+    rel = c - ci
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    beta = np.arctan2(rel[:, 1], rel[:, 0])
+    rho = r - TOL - (1e-6 + 1e-8 * d)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lo_c = (ri + rho) / d
+        hi_c = (ri - rho) / d
+        inside_c = (ri * ri + d * d - rho * rho) / (2.0 * ri * d)
+    ok = (rho > 0.0) & (d > 0.0)
+    foot = ok & (hi_c < 1.0) & (lo_c > -1.0)
+    lo = np.arccos(np.clip(np.where(foot, lo_c, 1.0), -1.0, 1.0)) + COVER_ANGLE
+    hi = np.arccos(np.clip(np.where(foot, hi_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
+    foot &= hi > lo
+    start = ok & (ri > 0.0) & (inside_c < 1.0)
+    half = np.arccos(np.clip(np.where(start, inside_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
+    start &= half > 0.0
+    distance = np.where(foot, d + rho, np.where(start, ri, 0.0))
+    out = {}
+    pair = np.concatenate([np.flatnonzero(foot), np.flatnonzero(start)])
+    for s in (1, -1):
+        a = np.concatenate([(beta - hi if s > 0 else beta + lo)[foot], (beta - half)[start]])
+        b = np.concatenate([(beta - lo if s > 0 else beta + hi)[foot], (beta + half)[start]])
+        shift = np.floor(a / TWO_PI) * TWO_PI
+        a, b = a - shift, b - shift
+        wrap = b > TWO_PI
+        out[s] = (
+            np.concatenate([a, np.full(int(wrap.sum()), -1.0)]),
+            np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]),
+            np.concatenate([pair, pair[wrap]]),
+        )
+    return out, distance
+
+
+def _exit_rows(ci: np.ndarray, ri: np.ndarray, reach: np.ndarray, box: tuple):
+    """`_exit_intervals` for circles ``ci (K, 2), ri (K,)`` at reaches ``reach (K,)``: per
+    orientation ``(starts, ends, circle)``."""
+    lo_x, lo_y, hi_x, hi_y = box
+    far = reach > ri
+    safe = np.where(far, reach, 1.0)
+    alpha = np.arccos(np.where(far, ri / safe, 1.0))
+    sides = []
+    for centre, ratio in (
+        (0.0, (hi_x - ci[:, 0]) / safe),
+        (math.pi, (ci[:, 0] - lo_x) / safe),
+        (0.5 * math.pi, (hi_y - ci[:, 1]) / safe),
+        (-0.5 * math.pi, (ci[:, 1] - lo_y) / safe),
+    ):
+        half = np.arccos(np.clip(ratio, -1.0, 1.0)) - COVER_ANGLE
+        use = far & (ratio < 1.0) & (half > 0.0)
+        sides.append((np.flatnonzero(use), centre - half[use], centre + half[use]))
+    who = np.concatenate([w for w, _, _ in sides])
+    lo = np.concatenate([a for _, a, _ in sides])
+    hi = np.concatenate([b for _, _, b in sides])
+    out = {}
+    for s in (1, -1):
+        a = lo - s * alpha[who]
+        b = hi - s * alpha[who]
+        shift = np.floor(a / TWO_PI) * TWO_PI
+        a, b = a - shift, b - shift
+        wrap = b > TWO_PI
+        out[s] = (
+            np.concatenate([a, np.full(int(wrap.sum()), -1.0)]),
+            np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]),
+            np.concatenate([who, who[wrap]]),
+        )
+    return out
+
+
+def _merge_groups(starts: np.ndarray, ends: np.ndarray, group: np.ndarray):
+    """`_merge` of intervals in groups, each group's at its base ``GROUP * group`` (the
+    intervals of group g lie in ``GROUP * g + [-1, 2 pi + 1]``): sorted ``(starts, ends,
+    group)`` of every group at once. Intervals join only when they overlap by more than
+    `JOIN_MARGIN` (so a union may be listed as pieces that overlap by less)."""
+    if len(starts) == 0:
+        return starts, ends, group
+    order = np.argsort(starts, kind="stable")
+    s, e, g = starts[order], ends[order], group[order]
+    run = np.maximum.accumulate(e)
+    new = np.ones(len(s), dtype=bool)
+    new[1:] = s[1:] >= run[:-1] - JOIN_MARGIN
+    first = np.flatnonzero(new)
+    return s[first], np.maximum.reduceat(e, first), g[first]
+
+
+def _full_groups(starts: np.ndarray, ends: np.ndarray, group: np.ndarray, count: int) -> np.ndarray:
+    """``(count,)`` booleans: the group's merged intervals (`_merge_groups`) cover every angle
+    of ``[0, 2 pi]`` from its base with room to spare (one interval from below to above)."""
+    full = np.zeros(count, dtype=bool)
+    base = GROUP * group
+    one = (starts < base - 0.5) & (ends > base + TWO_PI + JOIN_MARGIN)
+    full[group[one]] = True
+    return full
+
+
+def _within_reach_rows(ci, ri, c, r, base1, base2, points, value):
+    """Which of the four tangents (blocks ``(s1, s2) = (+,+), (+,-), (-,+), (-,-)``) from
+    circle ``ci[k], ri[k]`` to disk ``c[k], r[k]`` the levels of its batch do not block: the
+    arrival (closed form ``|p2 - ci|^2 = d^2 + R^2 + 2 s2 R d cos``) no farther than the reach
+    of the departure angle, found at ``angle + base`` (`base1`, `base2` per pair for s1 = +1,
+    -1) in the step function ``points, value`` (`_reach_steps`). A tangent within
+    `REACH_ANGLE` of a step, or that may not exist, is kept. Returns ``(4, K)`` booleans."""
+    rel = c - ci
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    beta = np.arctan2(rel[:, 1], rel[:, 0])
+    keep = np.empty((4, len(d)), dtype=bool)
+    for block, (s1, s2) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+        k2 = s2 * r
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cos = (s1 * ri - k2) / d
+        exists = (d > 0.0) & (np.abs(cos) <= 1.0 + 1e-9)
+        cos = np.clip(np.where(exists, cos, 0.0), -1.0, 1.0)
+        theta = np.mod(beta - np.arccos(cos) + (0.0 if s1 > 0 else math.pi), TWO_PI) + (base1 if s1 > 0 else base2)
+        far = np.sqrt(np.maximum(d * d + r * r + 2.0 * k2 * d * cos, 0.0))
+        lo = np.searchsorted(points, theta - REACH_ANGLE, side="left")
+        hi = np.searchsorted(points, theta + REACH_ANGLE, side="right")
+        piece = np.clip(lo - 1, 0, len(value) - 1)
+        keep[block] = ~exists | (hi > lo) | (far - REACH_MARGIN <= value[piece])
+    return keep
+
+
+def _reach_steps(levels: list, groups: int) -> tuple[np.ndarray, np.ndarray]:
+    """The levels of a batch (each ``(reach per group, starts, ends)`` in group coordinates,
+    `_merge_groups`) as one step function: sorted breakpoints (every group's ``[0, 2 pi]``
+    at its base among them) and on each open piece the smallest reach (m) of a level whose
+    intervals hold it (inf if none)."""
+    bases = GROUP * np.arange(groups)
+    ends = [bases, bases + TWO_PI]
+    for _, starts, stops, group in levels:
+        g = GROUP * group
+        ends.append(np.clip(starts, g, g + TWO_PI))
+        ends.append(np.clip(stops, g, g + TWO_PI))
+    points = np.unique(np.concatenate(ends))
+    mids = 0.5 * (points[:-1] + points[1:])
+    owner = np.clip(np.floor((mids + 2.0) / GROUP).astype(np.int64), 0, groups - 1)
+    value = np.full(len(mids), math.inf)
+    for reach, starts, stops, _ in levels:
+        inside = _inside(starts, stops, mids)
+        value[inside] = np.minimum(value[inside], reach[owner[inside]])
+    return points, value
+
+
+def _segments_free_cells(cells: _Cells, a: np.ndarray, b: np.ndarray, centres: np.ndarray, radii: np.ndarray):
+    """`_segments_free` of the segments ``a[k] -> b[k]`` against the disks ``centres, radii``
+    binned in `cells` (every disk, indices into them), each segment against the disks of the
+    cells near it only (`_Cells.corridors`; a disk it enters has its centre within the largest
+    radius of it): the same booleans, by the same arithmetic."""
+    free = np.ones(len(a), dtype=bool)
+    if len(a) == 0:
+        return free
+    row, disk = cells.corridors(a, b, float(radii.max()))
+    if len(row) == 0:
+        return free
+    p, q = a[row], b[row]
+    dx = q[:, 0] - p[:, 0]
+    dy = q[:, 1] - p[:, 1]
+    px = centres[disk, 0] - p[:, 0]
+    py = centres[disk, 1] - p[:, 1]
+    dd = dx * dx + dy * dy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(dd > 0.0, (px * dx + py * dy) / dd, 0.0)
+    np.clip(t, 0.0, 1.0, out=t)
+    ex = px - t * dx
+    ey = py - t * dy
+    lim = np.maximum(radii[disk] - TOL, 0.0)
+    free[row[ex * ex + ey * ey < lim * lim]] = False
+    return free
 
 
 def _tangent_polygon(centre, radius: float, psi: list) -> list:

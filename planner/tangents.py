@@ -31,7 +31,8 @@ still get their zero-length tangent through the touching point despite rounding.
 def directed_tangents(c1, r1: float, s1, centres, radii, s2):
     """Tangent segments from circle ``(c1, r1)`` leaving with orientation `s1` to each circle
     ``centres[k], radii[k]`` (``(K, 2)``, ``(K,)``) arriving with orientation `s2`. The
-    orientations are ``+1``/``-1`` or ``(K,)`` arrays of them (one per target).
+    orientations are ``+1``/``-1`` or ``(K,)`` arrays of them (one per target); the circle
+    may be one per target too (``(K, 2)``, ``(K,)``).
 
     Returns ``(valid, phi1, phi2, p1, p2)``: ``(K,)`` booleans (the tangent exists), the angle
     of the touching point on circle 1 and on circle k (radians, in ``(-pi, 3 pi)``; only
@@ -58,8 +59,8 @@ def directed_tangents(c1, r1: float, s1, centres, radii, s2):
     k1 = s1 * r1
     k2 = s2 * radii
     p1 = np.empty((len(d), 2))
-    p1[:, 0] = c1[0] + k1 * nx
-    p1[:, 1] = c1[1] + k1 * ny
+    p1[:, 0] = c1[..., 0] + k1 * nx
+    p1[:, 1] = c1[..., 1] + k1 * ny
     p2 = np.empty((len(d), 2))
     p2[:, 0] = centres[:, 0] + k2 * nx
     p2[:, 1] = centres[:, 1] + k2 * ny
