@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import statistics
 import subprocess
@@ -136,17 +137,26 @@ def main(argv=None) -> int:
         n, kind = args.one.split(",")
         print(json.dumps(run_size(int(n), kind, args.maps, args.queries, planners)))
         return 0
-    sizes = [int(s) for s in args.sizes.split(",")]
-    kinds = args.kinds.split(",")
+    report([int(v) for v in args.sizes.split(",")], args.kinds.split(","), planners, args.maps, args.queries, args.wall)
+    return 0
+
+
+def report(sizes: list, kinds: list, planners: list, maps: int, queries: int, wall: bool = False) -> None:
+    """Run every (kind, size) in a subprocess of its own and print the tables: times per
+    planner with the fitted exponents, peak memory, and bintree-plus's quality against optimal
+    when both ran. The load average is printed before and after (the machine is shared)."""
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     results: dict = {}
     for kind in kinds:
         for n in sizes:
-            cmd = [sys.executable, __file__, "--one", f"{n},{kind}", "--maps", str(args.maps)]
-            cmd += ["--queries", str(args.queries), "--planners", args.planners] + (["--wall"] if args.wall else [])
+            cmd = [sys.executable, __file__, "--one", f"{n},{kind}", "--maps", str(maps)]
+            cmd += ["--queries", str(queries), "--planners", ",".join(planners)] + (["--wall"] if wall else [])
             out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
             results[(kind, n)] = json.loads(out.splitlines()[-1])
             print(f"# done {kind} {n}", file=sys.stderr, flush=True)
-    print(f"times: medians in ms of {'wall-clock' if args.wall else 'CPU'} time")
+    print(f"times: medians in ms of {'wall-clock' if wall else 'CPU'} time")
+    print("prepare: per world (built once, shared by its queries); first: per query on that world, filling its")
+    print("caches; again: the same query repeated (every cache filled)")
     head = (
         f"{'planner':<13} {'kind':<9} {'disks':>6} {'queries':>7} {'prepare ms':>10} {'first ms':>9} "
         f"{'again ms':>9} {'max first':>9} {'peak MB':>8}"
@@ -163,6 +173,8 @@ def main(argv=None) -> int:
                     f"{1000 * statistics.median(row['first']):>9.1f} {1000 * statistics.median(row['again']):>9.1f} "
                     f"{1000 * max(row['first']):>9.1f} {results[(kind, n)]['peak_mb']:>8.0f}"
                 )
+            peak = max(results[(kind, n)]["peak_mb"] for n in sizes)
+            print(f"  {name} {kind}: peak memory {peak:.0f} MB (largest size {sizes[-1]}; one process per size)")
             if len(sizes) > 1:
                 lo, hi = sizes[0], sizes[-1]
                 for what in ("first", "again"):
@@ -201,7 +213,7 @@ def main(argv=None) -> int:
                     f"{quantile(ratios, 0.5):>8.5f} {quantile(ratios, 0.95):>8.5f} "
                     f"{quantile(ratios_nf, 0.5):>9.5f} {quantile(ratios_nf, 0.95):>8.5f}"
                 )
-    return 0
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

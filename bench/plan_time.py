@@ -2,6 +2,15 @@
 
     python bench/plan_time.py [--repeats 5] [--cases 8] [--sizes 10,30,60,120,250,1000]
                               [--planners optimal,bintree] [--seed 0] [--budget 15] [--warm]
+                              [--maps 3] [--queries 3] [--kinds uniform,clusters]
+
+Sizes from `SCALE_FROM` disks up are building scale (``--sizes 1000,5000,10000``): they are
+timed by `bench/plan_scale.py` for `optimal` and `bintree-plus` (those of `--planners`), with
+the world and the query apart (per-world preparation, first query, repeated query, in CPU
+time), on `--maps` generated fields per kind (uniform, ``--clusters 5``) and `--queries`
+queries each, with fitted exponents, peak memory and bintree-plus's quality; the options
+`--maps`, `--queries`, `--kinds` are theirs. The smaller sizes and the seed maps make the
+table below (left out when every size is building scale).
 
 For each planner and map set it prints the number of cases, how many were solved, the median
 planning time (milliseconds; per case the median of `--repeats` calls timed with
@@ -28,6 +37,9 @@ from planner.check import polyline_clearance
 from planner.problem import Problem, World
 
 REPO = Path(__file__).resolve().parents[1]
+SCALE_FROM = 1000
+"""Disks from which a size is timed at building scale (`bench/plan_scale.py`)."""
+SCALE_PLANNERS = ("optimal", "bintree-plus")
 SEED_DIR = REPO / "scenarios" / "seed"
 
 
@@ -84,8 +96,39 @@ def main(argv=None) -> int:
         action="store_true",
         help="repeated calls share one world (per-query time once the world's structures exist)",
     )
+    parser.add_argument("--maps", type=int, default=3, help="building scale: generated fields per size and kind")
+    parser.add_argument("--queries", type=int, default=3, help="building scale: queries per field")
+    parser.add_argument("--kinds", default="uniform,clusters", help="building scale: uniform and/or clusters")
     args = parser.parse_args(argv)
-    sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
+    try:
+        sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
+    except ValueError:
+        print(f"error: --sizes: expected comma-separated disk counts, got {args.sizes!r}", file=sys.stderr)
+        return 2
+    large = [n for n in sizes if n >= SCALE_FROM]
+    sizes = [n for n in sizes if n < SCALE_FROM]
+    if sizes or not large:
+        status = small_table(args, sizes)
+        if status:
+            return status
+    if large:
+        wanted = args.planners.split(",") if args.planners else list(SCALE_PLANNERS)
+        scale = [name for name in SCALE_PLANNERS if name in wanted]
+        if not scale:
+            print(f"error: --planners: building scale times {' and '.join(SCALE_PLANNERS)} only", file=sys.stderr)
+            return 2
+        if sizes:
+            print()
+        print(f"building scale: {', '.join(map(str, large))} disks (bench/plan_scale.py)")
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import plan_scale
+
+        plan_scale.report(large, args.kinds.split(","), scale, args.maps, args.queries)
+    return 0
+
+
+def small_table(args, sizes: list[int]) -> int:
+    """The table of every planner on the seed maps and the random maps of `sizes`."""
     names = args.planners.split(",") if args.planners else registry.available()
     for name in registry.names():
         if name not in registry.available() and (args.planners is None or name in names):

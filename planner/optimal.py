@@ -111,6 +111,8 @@ class OptimalPlanner:
       of the circles around it (`_Search.batch_departures`, vectorised over the circles, a
       filter by the reach of each departure angle, blocking through the cells); the same
       departures.
+    - `reach_windows`: in a batch, the disks to make tangents to are first narrowed by the
+      largest reach over the departure angles whose rays can meet them (`_window_reach`).
     - `spatial_index`: the reduction and each circle's overlapping neighbours are found from
       disks near it (a window in x, cells) instead of from every disk; same results.
     """
@@ -122,6 +124,7 @@ class OptimalPlanner:
     visibility: bool = True
     spatial_index: bool = True
     batch: bool = True
+    reach_windows: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -702,9 +705,16 @@ class _Search:
         slot, disk = slot[order], disk[order]
         keep = disk != ids_a[slot]
         slot, disk = slot[keep], disk[keep]
+        if self.planner.reach_windows:
+            bins = _reach_bins(points, value, 2 * k)
+            ahead = _window_reach(ci[slot], ri[slot], c[disk], r[disk], 2 * slot, bins)
+            pick = np.flatnonzero(ahead.any(axis=0))
+            slot, disk, ahead = slot[pick], disk[pick], ahead[:, pick]
         near = _within_reach_rows(
             ci[slot], ri[slot], c[disk], r[disk], GROUP * (2 * slot), GROUP * (2 * slot + 1), points, value
         )
+        if self.planner.reach_windows:
+            near &= np.repeat(ahead, 2, axis=0)  # blocks (+,+), (+,-) leave with s1 = +1
         block, pair = np.nonzero(near)
         # rows in visible_departures' order: circle, then block (s1, s2), then target index
         order = np.lexsort((pair, block, slot[pair]))
@@ -1355,6 +1365,70 @@ def _reach_steps(levels: list, groups: int) -> tuple[np.ndarray, np.ndarray]:
         inside = _inside(starts, stops, mids)
         value[inside] = np.minimum(value[inside], reach[owner[inside]])
     return points, value
+
+
+WINDOW_BINS = 256
+"""Bins of departure angle per (circle, orientation) in `_reach_bins`."""
+
+
+def _reach_bins(points: np.ndarray, value: np.ndarray, groups: int) -> np.ndarray:
+    """The step function of `_reach_steps` as the largest reach (m) in each of `WINDOW_BINS`
+    bins of departure angle per group, twice over (``(groups, 2 * WINDOW_BINS)``, flattened),
+    for maxima over windows that wrap past 2 pi."""
+    width = TWO_PI / WINDOW_BINS
+    owner = np.floor((0.5 * (points[:-1] + points[1:]) + 2.0) / GROUP).astype(np.int64)
+    base = GROUP * owner
+    lo = np.clip(np.floor((points[:-1] - base) / width).astype(np.int64), 0, WINDOW_BINS - 1)
+    hi = np.clip(np.floor((points[1:] - base) / width).astype(np.int64), 0, WINDOW_BINS - 1)
+    use = (owner >= 0) & (owner < groups) & (points[1:] > base) & (points[:-1] < base + TWO_PI)
+    lo, hi, owner, val = lo[use], hi[use], owner[use], value[use]
+    many = hi - lo + 1
+    at = (
+        np.repeat(owner * WINDOW_BINS + lo, many) + np.arange(int(many.sum())) - np.repeat(np.cumsum(many) - many, many)
+    )
+    bins = np.zeros(groups * WINDOW_BINS)
+    np.maximum.at(bins, at, np.repeat(val, many))
+    bins = bins.reshape(groups, WINDOW_BINS)
+    return np.concatenate([bins, bins], axis=1).ravel()
+
+
+def _window_reach(ci, ri, c, r, group1, bins: np.ndarray) -> np.ndarray:
+    """``(2, K)`` booleans, for s1 = +1 and -1: a tangent ray of circle ``ci[k], ri[k]``
+    (groups ``group1`` and ``group1 + 1`` of `_reach_bins`) can arrive on disk ``c[k], r[k]``
+    within the reach of its departure angle. A ray leaving at theta is at bearing
+    ``theta + s arccos(ri / rho)`` from the centre at distance rho, and a point of the disk
+    is at a bearing within ``arcsin(R / d)`` of its centre's and at a distance in
+    ``[d - R, d + R]``: the departure angles of rays meeting the disk form a window, and the
+    largest reach over its bins must reach ``d - R``. Windows are widened by `REACH_ANGLE`."""
+    rel = c - ci
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    beta = np.mod(np.arctan2(rel[:, 1], rel[:, 0]), TWO_PI)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = np.arcsin(np.clip(r / d, 0.0, 1.0))
+        near_end = np.arccos(np.clip(ri / np.maximum(d - r, ri), -1.0, 1.0))
+        far_end = np.arccos(np.clip(ri / np.maximum(d + r, ri), -1.0, 1.0))
+    hold = ~(d > r)  # the disk holds the centre: every direction
+    width = TWO_PI / WINDOW_BINS
+    out = np.empty((2, len(d)), dtype=bool)
+    for row, s in enumerate((1, -1)):
+        if s > 0:
+            lo, hi = beta - alpha - far_end, beta + alpha - near_end
+        else:
+            lo, hi = beta - alpha + near_end, beta + alpha + far_end
+        lo, hi = lo - REACH_ANGLE, hi + REACH_ANGLE
+        span = hi - lo
+        start = np.mod(lo, TWO_PI)
+        b0 = np.clip(np.floor(start / width).astype(np.int64), 0, WINDOW_BINS - 1)
+        b1 = np.clip(np.floor((start + span) / width).astype(np.int64), b0, 2 * WINDOW_BINS - 1)
+        at = (group1 + row) * (2 * WINDOW_BINS)
+        edges = np.empty(2 * len(d), dtype=np.int64)
+        edges[0::2], edges[1::2] = at + b0, at + b1 + 1
+        top = np.maximum.reduceat(bins, np.minimum(edges, len(bins) - 1))[0::2] if len(d) else np.zeros(0)
+        last = edges[1::2] >= len(bins)  # a window ending at the array's end: reduceat stops short
+        if last.any():
+            top[last] = np.maximum(top[last], bins[-1])
+        out[row] = hold | ~(span < TWO_PI) | (top >= d - r - REACH_MARGIN)
+    return out
 
 
 def _segments_free_cells(cells: _Cells, a: np.ndarray, b: np.ndarray, centres: np.ndarray, radii: np.ndarray):
