@@ -147,3 +147,25 @@ def test_merge_and_inside_open_intervals():
     assert inside.tolist() == [False, True, False, True, False, True, False]
     assert not optimal_module._full(starts, ends)
     assert optimal_module._full(*optimal_module._merge([np.array([-1.0, 3.0])], [np.array([3.5, 2 * math.pi + 1])]))
+
+
+@pytest.mark.parametrize("clusters", [0, 5])
+def test_batched_departures_are_the_single_circle_ones(clusters):
+    """`batch_departures` (every circle of a map, in the batches `make_circle` forms) gives
+    each circle exactly the departures `visible_departures` gives it alone, array by array."""
+    problem = generate_scenarios(1, 300, clusters=clusters, seed=21)[0].problem()
+    single = optimal_module._Search(
+        OptimalPlanner(batch=False), Problem(world=World(problem.centres, problem.radii), query=problem.query)
+    )
+    batched = optimal_module._Search(FAST, Problem(world=World(problem.centres, problem.radii), query=problem.query))
+    cells = batched.prepared.cells()
+    for i in range(batched.n):
+        if i not in batched.prepared.departures:
+            around = cells.square(int(cells.ix[i]), int(cells.iy[i]), optimal_module.BATCH_RING).tolist()
+            batched.batch_departures([i] + [j for j in around if j != i and j not in batched.prepared.departures])
+    for i in range(single.n):
+        alone, _ = single.visible_departures(i)
+        together, _ = batched.prepared.departures[i]
+        for orientation in (1, -1):
+            for a, b in zip(alone[orientation], together[orientation]):
+                assert a.dtype == b.dtype and np.array_equal(a, b), (i, orientation)
