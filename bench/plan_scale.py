@@ -76,19 +76,43 @@ def queries_of(problem, count: int) -> list:
 
 
 def run_size(n: int, kind: str, maps: int, queries: int, planners: list) -> dict:
+    """Time `planners` on `maps` generated fields of `n` disks (`kind` uniform or clusters)."""
     from archie_sim.scenario.generate import generate_scenarios
+
+    scenarios = generate_scenarios(maps, n, clusters=5 if kind == "clusters" else 0, seed=7)
+    worlds = []
+    for scenario in scenarios:
+        problem = scenario.problem()
+        worlds.append((problem.centres, problem.radii, queries_of(problem, queries)))
+    return time_worlds(worlds, planners)
+
+
+def run_map(folder: str, queries: int, planners: list) -> dict:
+    """Time `planners` on the circle model of an imported map (a folder of `archie-sim import
+    ros-map` scenarios, which share it): one world, the first `queries` scenarios' queries."""
+    from archie_sim.scenario import load_scenarios
+
+    problems = [scenario.problem() for scenario in load_scenarios([folder])][:queries]
+    if not problems:
+        raise SystemExit(f"error: {folder}: no scenarios")
+    pairs = [(np.array(p.start), np.array(p.goal)) for p in problems]
+    rows = time_worlds([(problems[0].centres, problems[0].radii, pairs)], planners)
+    rows["circles"] = len(problems[0].radii)
+    return rows
+
+
+def time_worlds(worlds: list, planners: list) -> dict:
+    """For each world ``(centres, radii, [(start, goal), ...])`` and planner: a fresh `World`
+    prepared, then each query planned twice (first, again); times, plans and peak memory."""
     from planner import registry
     from planner.check import polyline_clearance
     from planner.problem import Problem, Query, World
 
     made = {name: registry.make(name) for name in planners}
-    scenarios = generate_scenarios(maps, n, clusters=5 if kind == "clusters" else 0, seed=7)
     rows: dict = {name: {"prepare": [], "first": [], "again": [], "plans": []} for name in planners}
-    for scenario in scenarios:
-        problem = scenario.problem()
-        pairs = queries_of(problem, queries)
+    for centres, radii, pairs in worlds:
         for name in planners:
-            world = World(problem.centres, problem.radii)
+            world = World(centres, radii)
             t0 = CLOCK()
             prepare(name, world)
             rows[name]["prepare"].append(CLOCK() - t0)
@@ -100,9 +124,7 @@ def run_size(n: int, kind: str, maps: int, queries: int, planners: list) -> dict
                 t0 = CLOCK()
                 made[name].plan(query)
                 rows[name]["again"].append(CLOCK() - t0)
-                collides = bool(
-                    plan.solved and polyline_clearance(plan.waypoints, problem.centres, problem.radii).collides
-                )
+                collides = bool(plan.solved and polyline_clearance(plan.waypoints, centres, radii).collides)
                 rows[name]["plans"].append(
                     {
                         "status": str(plan.status),
@@ -127,6 +149,9 @@ def main(argv=None) -> int:
     parser.add_argument("--kinds", default="uniform,clusters")
     parser.add_argument("--planners", default="optimal,bintree-plus")
     parser.add_argument("--wall", action="store_true", help="time with the wall clock instead of CPU time")
+    parser.add_argument(
+        "--ros-maps", default="", help="comma-separated folders of imported map scenarios (one world each)"
+    )
     parser.add_argument("--one", default=None, help=argparse.SUPPRESS)  # internal: "n,kind" in this process
     args = parser.parse_args(argv)
     planners = args.planners.split(",")
@@ -134,26 +159,37 @@ def main(argv=None) -> int:
         global CLOCK
         CLOCK = time.perf_counter
     if args.one:
-        n, kind = args.one.split(",")
-        print(json.dumps(run_size(int(n), kind, args.maps, args.queries, planners)))
+        what, _, arg = args.one.partition(",")
+        if what == "map":
+            print(json.dumps(run_map(arg, args.queries, planners)))
+        else:
+            print(json.dumps(run_size(int(what), arg, args.maps, args.queries, planners)))
         return 0
-    report([int(v) for v in args.sizes.split(",")], args.kinds.split(","), planners, args.maps, args.queries, args.wall)
+    sizes = [int(v) for v in args.sizes.split(",") if v.strip()]
+    ros_maps = [v for v in args.ros_maps.split(",") if v.strip()]
+    report(sizes, args.kinds.split(","), planners, args.maps, args.queries, args.wall, ros_maps)
     return 0
 
 
-def report(sizes: list, kinds: list, planners: list, maps: int, queries: int, wall: bool = False) -> None:
+def report(
+    sizes: list, kinds: list, planners: list, maps: int, queries: int, wall: bool = False, ros_maps: tuple = ()
+) -> None:
     """Run every (kind, size) in a subprocess of its own and print the tables: times per
     planner with the fitted exponents, peak memory, and bintree-plus's quality against optimal
-    when both ran. The load average is printed before and after (the machine is shared)."""
+    when both ran; then the table of each imported map of `ros_maps` (its circle count, one
+    world, its scenarios' queries). The load average is printed before and after (the machine
+    is shared)."""
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     results: dict = {}
-    for kind in kinds:
-        for n in sizes:
-            cmd = [sys.executable, __file__, "--one", f"{n},{kind}", "--maps", str(maps)]
-            cmd += ["--queries", str(queries), "--planners", ",".join(planners)] + (["--wall"] if wall else [])
-            out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-            results[(kind, n)] = json.loads(out.splitlines()[-1])
-            print(f"# done {kind} {n}", file=sys.stderr, flush=True)
+    kinds = kinds if sizes else []
+    jobs = [(kind, n, f"{n},{kind}") for kind in kinds for n in sizes]
+    jobs += [("map", folder, f"map,{folder}") for folder in ros_maps]
+    for kind, n, one in jobs:
+        cmd = [sys.executable, __file__, "--one", one, "--maps", str(maps)]
+        cmd += ["--queries", str(queries), "--planners", ",".join(planners)] + (["--wall"] if wall else [])
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        results[(kind, n)] = json.loads(out.splitlines()[-1])
+        print(f"# done {kind} {n}", file=sys.stderr, flush=True)
     print(f"times: medians in ms of {'wall-clock' if wall else 'CPU'} time")
     print("prepare: per world (built once, shared by its queries); first: per query on that world, filling its")
     print("caches; again: the same query repeated (every cache filled)")
@@ -196,22 +232,42 @@ def report(sizes: list, kinds: list, planners: list, maps: int, queries: int, wa
         print("bintree-plus / optimal length ratio (nf: without the queries that fell back)")
         print(head)
         print("-" * len(head))
-        for kind in kinds:
-            for n in sizes:
-                opt = results[(kind, n)]["optimal"]["plans"]
-                bp = results[(kind, n)]["bintree-plus"]["plans"]
-                ratios, ratios_nf = [], []
-                for a, b in zip(opt, bp):
-                    if a["status"] == "solved" and b["status"] == "solved" and a["length"] > 0:
-                        ratios.append(b["length"] / a["length"])
-                        if not b["fallback"]:
-                            ratios_nf.append(b["length"] / a["length"])
+        for kind, n in [(kind, n) for kind in kinds for n in sizes] + [("map", folder) for folder in ros_maps]:
+            opt = results[(kind, n)]["optimal"]["plans"]
+            bp = results[(kind, n)]["bintree-plus"]["plans"]
+            ratios, ratios_nf = [], []
+            for a, b in zip(opt, bp):
+                if a["status"] == "solved" and b["status"] == "solved" and a["length"] > 0:
+                    ratios.append(b["length"] / a["length"])
+                    if not b["fallback"]:
+                        ratios_nf.append(b["length"] / a["length"])
+            label = os.path.basename(os.path.normpath(n)) if kind == "map" else n
+            print(
+                f"{kind:<9} {label:>6} {len(opt):>7} {sum(p['status'] == 'solved' for p in opt):>10} "
+                f"{sum(p['status'] == 'solved' and not p['fallback'] for p in bp):>9} "
+                f"{sum(p['collides'] for p in bp):>8} {sum(p['fallback'] for p in bp):>8} "
+                f"{quantile(ratios, 0.5):>8.5f} {quantile(ratios, 0.95):>8.5f} "
+                f"{quantile(ratios_nf, 0.5):>9.5f} {quantile(ratios_nf, 0.95):>8.5f}"
+            )
+    if ros_maps:
+        print()
+        print("imported maps: one world each (the circle model), its scenarios' queries")
+        head = (
+            f"{'planner':<13} {'map':<24} {'circles':>7} {'queries':>7} {'prepare ms':>10} {'first ms':>9} "
+            f"{'again ms':>9} {'max first':>9} {'solved':>6} {'peak MB':>8}"
+        )
+        print(head)
+        print("-" * len(head))
+        for name in planners:
+            for folder in ros_maps:
+                result = results[("map", folder)]
+                row = result[name]
                 print(
-                    f"{kind:<9} {n:>6} {len(opt):>7} {sum(p['status'] == 'solved' for p in opt):>10} "
-                    f"{sum(p['status'] == 'solved' and not p['fallback'] for p in bp):>9} "
-                    f"{sum(p['collides'] for p in bp):>8} {sum(p['fallback'] for p in bp):>8} "
-                    f"{quantile(ratios, 0.5):>8.5f} {quantile(ratios, 0.95):>8.5f} "
-                    f"{quantile(ratios_nf, 0.5):>9.5f} {quantile(ratios_nf, 0.95):>8.5f}"
+                    f"{name:<13} {os.path.basename(os.path.normpath(folder)):<24} {result['circles']:>7} "
+                    f"{len(row['first']):>7} {1000 * statistics.median(row['prepare']):>10.1f} "
+                    f"{1000 * statistics.median(row['first']):>9.1f} {1000 * statistics.median(row['again']):>9.1f} "
+                    f"{1000 * max(row['first']):>9.1f} {sum(p['status'] == 'solved' for p in row['plans']):>6} "
+                    f"{result['peak_mb']:>8.0f}"
                 )
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 

@@ -84,7 +84,11 @@ COVER_GROWTH = 1.25
 """A level of `_Search._cover_levels` beyond the sixth takes the rings from m to this times m."""
 BATCH_RING = 1
 """`OptimalPlanner.batch`: a circle's departures are made together with those of the circles
-whose centre cell is within this many cells of its own (the search usually reaches them too)."""
+whose centre cell is within this many cells of its own (the search usually reaches them too),
+at most `BATCH_MAX` (the nearest)."""
+BATCH_MAX = 16
+CORRIDOR_PAIRS = 64
+"""Largest mean number of (segment, disk) pairs per segment `_Cover.corridors` makes."""
 JOIN_MARGIN = 1e-9
 """Radians: in a batch two blocked intervals count as one only if they overlap by more, so
 that a batch finds a circle covered only where the single-circle levels do too."""
@@ -228,6 +232,7 @@ class _Prepared:
         self.departures: dict[int, tuple] = {}
         self._grid: DiskGrid | None = None
         self._cells: _Cells | None = None
+        self._cover: _Cover | None = None
 
     @classmethod
     def of(cls, world: World, spatial_index: bool = True) -> _Prepared:
@@ -240,6 +245,12 @@ class _Prepared:
         if self._grid is None:
             self._grid = DiskGrid.build(self.c, self.r)
         return self._grid
+
+    def cover(self) -> _Cover:
+        """The reduced disks registered in every cell they meet (built on first use)."""
+        if self._cover is None:
+            self._cover = _Cover(self.c, self.r)
+        return self._cover
 
     def cells(self) -> _Cells:
         """The reduced disks binned by the cell of their centre (built on first use)."""
@@ -332,40 +343,6 @@ class _Cells:
         offset = np.arange(len(pair)) - np.repeat(np.cumsum(many) - many, many)
         return pair, self.order[np.repeat(first, many) + offset]
 
-    def corridors(self, a: np.ndarray, b: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
-        """Pairs ``(k, j)`` (possibly repeated): disk j's centre cell meets the box of a piece of
-        segment ``a[k] -> b[k]`` (``(K, 2)`` each; pieces of at most ``h`` metres) grown by
-        `reach` (m) on every side. Every disk whose centre is within `reach` of a segment is
-        paired with it."""
-        length = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
-        count = np.ceil(length / self.h).astype(np.int64)
-        count = np.maximum(count, 1)  # pieces per segment
-        row = np.repeat(np.arange(len(a)), count)
-        step = np.arange(len(row)) - np.repeat(np.cumsum(count) - count, count)
-        total = np.repeat(count, count)
-        t0, t1 = step / total, (step + 1) / total
-        dx, dy = b[row, 0] - a[row, 0], b[row, 1] - a[row, 1]
-        xa, xb = a[row, 0] + t0 * dx, a[row, 0] + t1 * dx
-        ya, yb = a[row, 1] + t0 * dy, a[row, 1] + t1 * dy
-        h, x0, y0 = self.h, self.x0, self.y0
-        ix0 = np.maximum(np.floor((np.minimum(xa, xb) - reach - x0) / h).astype(np.int64), 0)
-        ix1 = np.minimum(np.floor((np.maximum(xa, xb) + reach - x0) / h).astype(np.int64), self.nx - 1)
-        iy0 = np.maximum(np.floor((np.minimum(ya, yb) - reach - y0) / h).astype(np.int64), 0)
-        iy1 = np.minimum(np.floor((np.maximum(ya, yb) + reach - y0) / h).astype(np.int64), self.ny - 1)
-        # a piece's box is at most 2 h wide (h >= the piece, 2 reach <= h): 3 cells per axis,
-        # 4 if rounding stretches it
-        ox = np.repeat(np.arange(4), 4)[None, :]
-        oy = np.tile(np.arange(4), 4)[None, :]
-        cx, cy = ix0[:, None] + ox, iy0[:, None] + oy
-        use = (cx <= ix1[:, None]) & (cy <= iy1[:, None])
-        flat = (cx * self.ny + cy)[use]
-        row = np.broadcast_to(row[:, None], use.shape)[use]
-        lo = self.starts_array[flat]
-        many = self.starts_array[flat + 1] - lo
-        pair_row = np.repeat(row, many)
-        offset = np.arange(len(pair_row)) - np.repeat(np.cumsum(many) - many, many)
-        return pair_row, self.order[np.repeat(lo, many) + offset]
-
     def ring(self, ix: int, iy: int, m: int) -> np.ndarray:
         """Indices of the disks whose centre cell is exactly `m` cells from ``(ix, iy)``."""
         if m == 0:
@@ -375,6 +352,66 @@ class _Cells:
             parts += self._columns(ix - m + 1, ix + m - 1, iy - m, iy - m)
             parts += self._columns(ix - m + 1, ix + m - 1, iy + m, iy + m)
         return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+
+class _Cover:
+    """Disks registered in every square cell (side `h`, metres: the mean spacing of the
+    centres) that their bounding box meets, as compressed rows (`starts`, `members`): a disk
+    that a segment enters is registered in a cell the segment crosses."""
+
+    def __init__(self, centres: np.ndarray, radii: np.ndarray) -> None:
+        n = len(radii)
+        span = np.ptp(centres, axis=0) + 2.0 * float(radii.max())
+        self.h = max(math.sqrt(max(float(span[0] * span[1]), 1e-12) / n), 1e-6)
+        self.x0 = float((centres[:, 0] - radii).min()) - 1e-6
+        self.y0 = float((centres[:, 1] - radii).min()) - 1e-6
+        lo = np.floor((centres - radii[:, None] - [self.x0, self.y0]) / self.h).astype(np.int64)
+        hi = np.floor((centres + radii[:, None] - [self.x0, self.y0]) / self.h).astype(np.int64)
+        self.nx, self.ny = int(hi[:, 0].max()) + 1, int(hi[:, 1].max()) + 1
+        wx, wy = hi[:, 0] - lo[:, 0] + 1, hi[:, 1] - lo[:, 1] + 1
+        many = wx * wy
+        disk = np.repeat(np.arange(n), many)
+        k = np.arange(len(disk)) - np.repeat(np.cumsum(many) - many, many)
+        cx = lo[disk, 0] + k // wy[disk]
+        cy = lo[disk, 1] + k % wy[disk]
+        flat = cx * self.ny + cy
+        order = np.argsort(flat, kind="stable")
+        self.members = disk[order]
+        self.starts = np.searchsorted(flat[order], np.arange(self.nx * self.ny + 1))
+
+    def corridors(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Pairs ``(k, j)`` (possibly repeated): disk j is registered in a cell that the box of
+        a piece (at most ``h`` long) of segment ``a[k] -> b[k]`` meets, so in every cell the
+        segment crosses. None if that is more than `CORRIDOR_PAIRS` per segment (large disks
+        registered in many cells: other tests are cheaper)."""
+        length = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+        count = np.maximum(np.ceil(length / self.h).astype(np.int64), 1)  # pieces per segment
+        row = np.repeat(np.arange(len(a)), count)
+        step = np.arange(len(row)) - np.repeat(np.cumsum(count) - count, count)
+        total = np.repeat(count, count)
+        t0, t1 = step / total, (step + 1) / total
+        dx, dy = b[row, 0] - a[row, 0], b[row, 1] - a[row, 1]
+        xa, xb = a[row, 0] + t0 * dx, a[row, 0] + t1 * dx
+        ya, yb = a[row, 1] + t0 * dy, a[row, 1] + t1 * dy
+        h, x0, y0 = self.h, self.x0, self.y0
+        ix0 = np.maximum(np.floor((np.minimum(xa, xb) - x0) / h).astype(np.int64), 0)
+        ix1 = np.minimum(np.floor((np.maximum(xa, xb) - x0) / h).astype(np.int64), self.nx - 1)
+        iy0 = np.maximum(np.floor((np.minimum(ya, yb) - y0) / h).astype(np.int64), 0)
+        iy1 = np.minimum(np.floor((np.maximum(ya, yb) - y0) / h).astype(np.int64), self.ny - 1)
+        # a piece's box is at most h wide: 2 cells per axis, 3 if rounding stretches it
+        ox = np.repeat(np.arange(3), 3)[None, :]
+        oy = np.tile(np.arange(3), 3)[None, :]
+        cx, cy = ix0[:, None] + ox, iy0[:, None] + oy
+        use = (cx <= ix1[:, None]) & (cy <= iy1[:, None])
+        flat = (cx * self.ny + cy)[use]
+        row = np.broadcast_to(row[:, None], use.shape)[use]
+        lo = self.starts[flat]
+        many = self.starts[flat + 1] - lo
+        if int(many.sum()) > CORRIDOR_PAIRS * len(a):
+            return None
+        pair_row = np.repeat(row, many)
+        offset = np.arange(len(pair_row)) - np.repeat(np.cumsum(many) - many, many)
+        return pair_row, self.members[np.repeat(lo, many) + offset]
 
 
 class _Search:
@@ -491,8 +528,12 @@ class _Search:
         if base is None:
             if self.planner.batch:
                 cells = self.prepared.cells()
-                around = cells.square(int(cells.ix[i]), int(cells.iy[i]), BATCH_RING).tolist()
-                self.batch_departures([i] + [j for j in around if j != i and j not in self.prepared.departures])
+                around = cells.square(int(cells.ix[i]), int(cells.iy[i]), BATCH_RING)
+                around = around[(around != i) & ~np.isin(around, list(self.prepared.departures))]
+                if len(around) >= BATCH_MAX:  # the nearest ones
+                    gap = np.hypot(self.c[around, 0] - self.cx[i], self.c[around, 1] - self.cy[i])
+                    around = around[np.sort(np.argsort(gap, kind="stable")[: BATCH_MAX - 1])]
+                self.batch_departures([i] + around.tolist())
             else:
                 self.prepared.departures[i] = self.visible_departures(i)
             base = self.prepared.departures[i]
@@ -596,20 +637,7 @@ class _Search:
         if covered:
             # exactly, against every disk of the neighbourhood whose bounding box meets the
             # bounding box of the segments of one sector of directions from the centre
-            free = np.ones(len(rows), dtype=bool)
-            nc, nr = c[near], r[near]
-            sector = np.floor(np.mod(np.arctan2(p2[:, 1] - ci[1], p2[:, 0] - ci[0]), TWO_PI) * (SECTORS / TWO_PI))
-            for k in np.unique(sector).tolist():
-                group = np.flatnonzero(sector == k)
-                ends = np.concatenate([p1[group], p2[group]])
-                lo, hi = ends.min(axis=0), ends.max(axis=0)
-                local = np.flatnonzero(
-                    (nc[:, 0] + nr >= lo[0])
-                    & (nc[:, 0] - nr <= hi[0])
-                    & (nc[:, 1] + nr >= lo[1])
-                    & (nc[:, 1] - nr <= hi[1])
-                )
-                free[group] = _segments_free(p1[group], p2[group], nc[local], nr[local] - TOL)
+            free = _segments_free_sectors(ci, p1, p2, c[near], r[near])
             verified = np.ones(len(rows), dtype=bool)
         else:
             rel = c - ci
@@ -705,6 +733,7 @@ class _Search:
         slot, disk = slot[order], disk[order]
         keep = disk != ids_a[slot]
         slot, disk = slot[keep], disk[keep]
+        near_slots, near_disks = slot, disk
         if self.planner.reach_windows:
             bins = _reach_bins(points, value, 2 * k)
             ahead = _window_reach(ci[slot], ri[slot], c[disk], r[disk], 2 * slot, bins)
@@ -737,7 +766,13 @@ class _Search:
             limit = r[which] - TOL
             valid[row[dx * dx + dy * dy < limit * limit]] = False
         rows = np.flatnonzero(valid)
-        free = _segments_free_cells(cells, p1[rows], p2[rows], c, r)
+        free = _segments_free_cells(prepared.cover(), p1[rows], p2[rows], c, r)
+        if free is None:  # per circle, against its neighbourhood
+            free = np.ones(len(rows), dtype=bool)
+            for j in np.unique(rslot[rows]).tolist():
+                mine = np.flatnonzero(rslot[rows] == j)
+                local = near_disks[near_slots == j]
+                free[mine] = _segments_free_sectors(ci[j], p1[rows[mine]], p2[rows[mine]], c[local], r[local])
         tested = np.bincount(rslot[rows], minlength=k)
         rows = rows[free]
         rslot, s1r = rslot[rows], s1[rows]
@@ -1431,15 +1466,37 @@ def _window_reach(ci, ri, c, r, group1, bins: np.ndarray) -> np.ndarray:
     return out
 
 
-def _segments_free_cells(cells: _Cells, a: np.ndarray, b: np.ndarray, centres: np.ndarray, radii: np.ndarray):
+def _segments_free_sectors(ci: np.ndarray, a: np.ndarray, b: np.ndarray, nc: np.ndarray, nr: np.ndarray):
+    """`_segments_free` of segments ``a[k] -> b[k]`` leaving circle centre `ci`, grouped by the
+    sector of directions (`SECTORS`) from `ci` to ``b``, each group against the disks
+    ``nc, nr`` (holding every disk that can block them) whose bounding box meets the group's."""
+    free = np.ones(len(a), dtype=bool)
+    sector = np.floor(np.mod(np.arctan2(b[:, 1] - ci[1], b[:, 0] - ci[0]), TWO_PI) * (SECTORS / TWO_PI))
+    for k in np.unique(sector).tolist():
+        group = np.flatnonzero(sector == k)
+        ends = np.concatenate([a[group], b[group]])
+        lo, hi = ends.min(axis=0), ends.max(axis=0)
+        local = np.flatnonzero(
+            (nc[:, 0] + nr >= lo[0]) & (nc[:, 0] - nr <= hi[0]) & (nc[:, 1] + nr >= lo[1]) & (nc[:, 1] - nr <= hi[1])
+        )
+        free[group] = _segments_free(a[group], b[group], nc[local], nr[local] - TOL)
+    return free
+
+
+def _segments_free_cells(
+    cover: _Cover, a: np.ndarray, b: np.ndarray, centres: np.ndarray, radii: np.ndarray
+) -> np.ndarray | None:
     """`_segments_free` of the segments ``a[k] -> b[k]`` against the disks ``centres, radii``
-    binned in `cells` (every disk, indices into them), each segment against the disks of the
-    cells near it only (`_Cells.corridors`; a disk it enters has its centre within the largest
-    radius of it): the same booleans, by the same arithmetic."""
+    registered in `cover` (every disk, indices into them), each segment against the disks of
+    the cells it crosses only (`_Cover.corridors`): the same booleans, by the same arithmetic.
+    None where `_Cover.corridors` gives up."""
     free = np.ones(len(a), dtype=bool)
     if len(a) == 0:
         return free
-    row, disk = cells.corridors(a, b, float(radii.max()))
+    pairs = cover.corridors(a, b)
+    if pairs is None:
+        return None
+    row, disk = pairs
     if len(row) == 0:
         return free
     p, q = a[row], b[row]
