@@ -9,8 +9,10 @@ timed by `bench/plan_scale.py` for `optimal` and `bintree-plus` (those of `--pla
 the world and the query apart (per-world preparation, first query, repeated query, in CPU
 time), on `--maps` generated fields per kind (uniform, ``--clusters 5``) and `--queries`
 queries each, with fitted exponents, peak memory and bintree-plus's quality; the options
-`--maps`, `--queries`, `--kinds` are theirs. The smaller sizes and the seed maps make the
-table below (left out when every size is building scale).
+`--maps`, `--queries`, `--kinds` and `--ros-maps` (folders of `archie-sim import ros-map`
+scenarios: each map's circle model one world, its scenarios' queries) are theirs. The
+smaller sizes and the seed maps make the table below (left out when every size is building
+scale).
 
 For each planner and map set it prints the number of cases, how many were solved, the median
 planning time (milliseconds; per case the median of `--repeats` calls timed with
@@ -99,6 +101,9 @@ def main(argv=None) -> int:
     parser.add_argument("--maps", type=int, default=3, help="building scale: generated fields per size and kind")
     parser.add_argument("--queries", type=int, default=3, help="building scale: queries per field")
     parser.add_argument("--kinds", default="uniform,clusters", help="building scale: uniform and/or clusters")
+    parser.add_argument(
+        "--ros-maps", default="", help="building scale: comma-separated folders of imported map scenarios"
+    )
     args = parser.parse_args(argv)
     try:
         sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
@@ -107,11 +112,12 @@ def main(argv=None) -> int:
         return 2
     large = [n for n in sizes if n >= SCALE_FROM]
     sizes = [n for n in sizes if n < SCALE_FROM]
-    if sizes or not large:
+    ros_maps = [v for v in args.ros_maps.split(",") if v.strip()]
+    if sizes or not (large or ros_maps):
         status = small_table(args, sizes)
         if status:
             return status
-    if large:
+    if large or ros_maps:
         wanted = args.planners.split(",") if args.planners else list(SCALE_PLANNERS)
         scale = [name for name in SCALE_PLANNERS if name in wanted]
         if not scale:
@@ -119,11 +125,11 @@ def main(argv=None) -> int:
             return 2
         if sizes:
             print()
-        print(f"building scale: {', '.join(map(str, large))} disks (bench/plan_scale.py)")
+        print(f"building scale: {', '.join(map(str, large)) or 'no'} generated sizes (bench/plan_scale.py)")
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import plan_scale
 
-        plan_scale.report(large, args.kinds.split(","), scale, args.maps, args.queries)
+        plan_scale.report(large, args.kinds.split(","), scale, args.maps, args.queries, ros_maps=ros_maps)
     return 0
 
 
