@@ -8,6 +8,7 @@ fresh world for the plain one.
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from planner.geometry import segments_enter_disks
 from planner.optimal import OptimalPlanner, reduce_disks
 from planner.problem import TOL, Problem, Query, World
 
+REPO = Path(__file__).resolve().parents[1]
 FAST = OptimalPlanner()
 PLAIN = OptimalPlanner(visibility=False, spatial_index=False)
 
@@ -149,11 +151,22 @@ def test_merge_and_inside_open_intervals():
     assert optimal_module._full(*optimal_module._merge([np.array([-1.0, 3.0])], [np.array([3.5, 2 * math.pi + 1])]))
 
 
-@pytest.mark.parametrize("clusters", [0, 5])
-def test_batched_departures_are_the_single_circle_ones(clusters):
+def depot_problem():
+    from archie_sim.scenario import load_scenarios
+
+    return load_scenarios([REPO / "scenarios" / "maps" / "depot" / "depot-q000.yaml"])[0].problem()
+
+
+@pytest.mark.parametrize("field", ["uniform", "clusters", "depot"])
+def test_batched_departures_are_the_single_circle_ones(field):
     """`batch_departures` (every circle of a map, in the batches `make_circle` forms) gives
-    each circle exactly the departures `visible_departures` gives it alone, array by array."""
-    problem = generate_scenarios(1, 300, clusters=clusters, seed=21)[0].problem()
+    each circle exactly the departures `visible_departures` gives it alone, array by array:
+    on generated fields, and on the depot's circle model (large wall disks: segments are
+    tested by sectors there, `CORRIDOR_PAIRS`)."""
+    if field == "depot":
+        problem = depot_problem()
+    else:
+        problem = generate_scenarios(1, 300, clusters=5 if field == "clusters" else 0, seed=21)[0].problem()
     single = optimal_module._Search(
         OptimalPlanner(batch=False), Problem(world=World(problem.centres, problem.radii), query=problem.query)
     )
@@ -162,7 +175,8 @@ def test_batched_departures_are_the_single_circle_ones(clusters):
     for i in range(batched.n):
         if i not in batched.prepared.departures:
             around = cells.square(int(cells.ix[i]), int(cells.iy[i]), optimal_module.BATCH_RING).tolist()
-            batched.batch_departures([i] + [j for j in around if j != i and j not in batched.prepared.departures])
+            todo = [j for j in around if j != i and j not in batched.prepared.departures]
+            batched.batch_departures([i] + todo[: optimal_module.BATCH_MAX - 1])
     for i in range(single.n):
         alone, _ = single.visible_departures(i)
         together, _ = batched.prepared.departures[i]
