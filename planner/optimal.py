@@ -111,7 +111,9 @@ class OptimalPlanner:
     - `visibility`: above `eager_disks`, a circle's departures go only towards circles that
       can be visible from it (see the module docstring), found from cells around it and
       kept for the world; off, towards every circle.
-    - `batch`: with `visibility`, a circle's visible departures are made together with those
+    - `batch`: with `visibility` and above `batch_disks` disks (below, a batch costs more than
+      it saves: measured with bench/plan_scale.py), a circle's visible departures are made
+      together with those
       of the circles around it (`_Search.batch_departures`, vectorised over the circles, a
       filter by the reach of each departure angle, blocking through the cells); the same
       departures.
@@ -128,6 +130,7 @@ class OptimalPlanner:
     visibility: bool = True
     spatial_index: bool = True
     batch: bool = True
+    batch_disks: int = 1500
     reach_windows: bool = True
 
     def __post_init__(self) -> None:
@@ -135,6 +138,8 @@ class OptimalPlanner:
             raise ValueError(f"max_arc_step must be in (0, pi/2] radians, got {self.max_arc_step}")
         if self.eager_disks < 0:
             raise ValueError(f"eager_disks must not be negative, got {self.eager_disks}")
+        if self.batch_disks < 0:
+            raise ValueError(f"batch_disks must not be negative, got {self.batch_disks}")
         if self.local_reach is not None and not self.local_reach >= 0:
             raise ValueError(f"local_reach must be a non-negative number of metres, got {self.local_reach}")
 
@@ -526,7 +531,7 @@ class _Search:
             return
         base = self.prepared.departures.get(i)
         if base is None:
-            if self.planner.batch:
+            if self.planner.batch and self.n > self.planner.batch_disks:
                 cells = self.prepared.cells()
                 around = cells.square(int(cells.ix[i]), int(cells.iy[i]), BATCH_RING)
                 around = around[(around != i) & ~np.isin(around, list(self.prepared.departures))]
