@@ -199,17 +199,45 @@ def test_reference_sets_the_default_time_limit():
     assert loop.sim.status == "reached"
 
 
-def test_a_failed_call_stops_the_robot_on_its_old_path():
+def test_a_failed_call_walks_the_robot_to_the_end_of_the_free_part_of_its_path():
     """The goal turns out to lie against a hidden pillar: once the pillar is mapped the planner
-    reports an invalid goal, and the robot stops instead of walking on into the pillar."""
+    reports an invalid goal; the robot walks on along its old path up to the pillar's planning
+    disk and stops there, retrying, instead of walking on into the pillar."""
     scenario = Scenario(name="blocked-goal", start=(0.0, 0.0), goal=(5.0, 0.0), obstacles=((5.35, 0.0, 0.3),))
-    outcome = run_one(scenario, "bintree-plus", simulate=True, sensing=EXACT, sim_options={"timeout_s": 15.0})
+    outcome = run_one(scenario, "bintree-plus", simulate=True, sensing=EXACT, sim_options={"timeout_s": 40.0})
     replans = outcome.closed_loop.replans
     assert replans[0].status is PlanStatus.SOLVED and replans[-1].status is PlanStatus.INVALID_GOAL
+    assert {r.reason for r in replans[1:]} == {"blocked", "retry"}
     row = outcome.result
     assert row.sim_status == "timeout" and row.sim_contacts == 0
+    assert "the last call gave invalid_goal" in outcome.sim.message
     x_end = outcome.sim.trajectory[-1, 1]
-    assert 1.0 < x_end < 1.5  # the pillar's near side (x = 5.05) came into range at x = 1.05
+    inflation = scenario.inflation
+    # the planning disk's near side is at x = 5.35 - 0.3 - inflation = 4.85; the follower stops within its tolerance
+    assert 5.05 - inflation - 0.02 < x_end <= 5.05 - inflation + 1e-6
+    assert outcome.sim.trajectory[-1, 0] == pytest.approx(40.0, abs=0.02)
+
+
+def test_a_goal_the_map_covers_from_afar_is_reached_once_seen_from_closer():
+    """The goal is 0.26 m from a pillar's side, free by 0.06 m beyond the inflation. At the
+    edge of the sensor's range the pillar shows a short arc, mapped as a chain circle that
+    covers the goal: the call fails (invalid goal). The robot walks on along the free part of
+    its path, sees the pillar from closer, fits it and gets there (gen-s0-n60-0117 and
+    gen-s0-n100-0116 of the closed-loop sweep stopped for good at the first failure)."""
+    scenario = Scenario(name="edge-goal", start=(0.0, 0.0), goal=(5.0, 0.0), obstacles=((5.76, 0.0, 0.5),))
+    outcome = run_one(scenario, "bintree-plus", simulate=True, sensing=EXACT, sim_options={"timeout_s": 30.0})
+    replans = outcome.closed_loop.replans
+    assert PlanStatus.INVALID_GOAL in [r.status for r in replans]
+    assert replans[-1].status is PlanStatus.SOLVED
+    row = outcome.result
+    assert row.sim_status == "reached" and row.sim_contacts == 0, outcome.sim.message
+    assert row.sim_min_clearance_m > 0.0
+
+
+def test_the_closed_loop_runs_with_the_pure_pursuit_follower():
+    loop = simulate_closed_loop(_hidden_pillar(), parse_config("bintree-plus").make(), EXACT, follower="pure-pursuit")
+    assert [r.reason for r in loop.replans][:2] == ["start", "blocked"]
+    assert loop.sim.status == "reached" and loop.sim.contact_ticks == 0, loop.sim.message
 
 
 def test_closed_loop_picture_and_animation_are_written(tmp_path):

@@ -13,13 +13,20 @@ mapped circles, each inflated by the robot's ``hip_length / 2 + margin``. The ro
   exact segment-enters-disk kernel (`planner.geometry.segments_enter_disks`) from the robot's
   position along the remaining waypoints, against those circles' planning disks less
   `BLOCK_SLACK_M` (so that a refit by a millimetre of a pillar the path skirts does not count),
-- after every scan while it has no path (the last call failed).
+- after every scan while it has no path to the goal (the last call failed).
 
 A disk that contains the robot's position is shrunk to pass through it for the call (the
 robot is where it is; the planner must not report an invalid start for a map that grew
 around it). The follower switches to a new path at once (a fresh follower from the robot's
-pose); a failed call leaves the robot stopped. The run ends at the goal, at the time limit,
-or when the robot, following a path, has not moved for `stall_s`. Contacts and clearance are
+pose). A failed call does not stop the robot at once: it walks on along the *free part* of
+the rest of its route (the path it was following, `free_prefix`: up to where the route first
+comes closer than ``R - BLOCK_SLACK_M`` to a planning disk of the call, cut on the disk's
+boundary R) and stops there, retrying at every scan. Coming closer is how the map gets
+better: a pillar seen at the edge of the range is a short arc, mapped as chain circles that
+stick out of it and may cover a free goal or passage; from nearer it is fitted. Without a
+route (the first call failed) or with nothing free ahead, the robot stays where it is. The
+run ends at the goal, at the time limit, or when the robot, following a path, has not moved
+for `stall_s`. Contacts and clearance are
 checked against the true obstacles by `archie_sim.sim.checker.PhysicsChecker`, as in the
 open-loop run. The same scenario, sensor seed and planner give the same trajectory, replans
 and map (only the wall times differ).
@@ -72,6 +79,8 @@ from planner.problem import TOL, Plan, PlanStatus, Problem, polyline_length
 BLOCK_SLACK_M = 0.01
 """A remaining path counts as blocked when it comes closer than ``R - BLOCK_SLACK_M`` to a
 changed circle's planning disk of radius R (m)."""
+MIN_WALK_M = 0.01
+"""A free part of a route shorter than this (m) is not walked: the robot waits."""
 TIMEOUT_FACTOR = 2.0
 """The default time limit is this many times `default_timeout` of the full-knowledge optimum
 (or of the straight line when there is none)."""
@@ -238,6 +247,8 @@ class _Loop:
         self.stall_s = stall_s
         self.checker = PhysicsChecker(scene)
         self.follower = None
+        self.to_goal = False  # the follower's path is a plan to the goal, not a route's free part
+        self.beyond = np.zeros((0, 2))  # the route's waypoints past the end of the follower's path
         self.plans: list[tuple[float, np.ndarray]] = []
         self.plan_ticks: list[int] = []  # tick at which each plan started
         self.replans: list[Replan] = []
@@ -274,10 +285,16 @@ class _Loop:
                     ranges[np.flatnonzero(hit)[on_known]] = np.inf
         return self.mapper.update((x, y), scan.angles, ranges)
 
+    def _rest(self, x: float, y: float) -> np.ndarray:
+        """The rest of the route from the robot's position ``(K, 2)``: the follower's waypoints
+        not reached yet, then those beyond the end of its path."""
+        ahead = self.follower.ahead() if self.follower is not None else np.zeros((0, 2))
+        return np.vstack([[x, y], ahead, self.beyond])
+
     def _blocked(self, x: float, y: float, changed: np.ndarray) -> bool:
         if self.follower is None or len(changed) == 0:
             return False
-        rest = np.vstack([[x, y], self.follower.points[self.follower.target :]])
+        rest = self._rest(x, y)
         if len(rest) < 2:
             return False
         limits = changed[:, 2] + self.inflation - BLOCK_SLACK_M
@@ -290,6 +307,7 @@ class _Loop:
         d = np.hypot(disks[:, 0] - x, disks[:, 1] - y)
         inside = d < disks[:, 2] - TOL
         disks[inside, 2] = d[inside]
+        rest = self._rest(x, y)
         problem = Problem((x, y), self.goal, disks[:, :2], disks[:, 2])
         began = time.perf_counter()
         try:
@@ -301,13 +319,28 @@ class _Loop:
             Replan(t, wall_ms, plan.status, plan.length if plan.solved else None, len(self.mapper), reason)
         )
         if plan.solved and len(plan.waypoints) >= 1:
-            points = np.asarray(plan.waypoints, dtype=float).reshape(-1, 2)
-            self.follower = make_follower(self.mode, points, self.params)
-            self.plans.append((t, points))
-            self.plan_ticks.append(tick)
+            self._follow(t, tick, np.asarray(plan.waypoints, dtype=float).reshape(-1, 2), np.zeros((0, 2)))
+            self.to_goal = True
+            return
+        self.last_failure = plan.message or str(plan.status)
+        self.to_goal = False
+        free, beyond = free_prefix(rest, disks[:, :2], disks[:, 2] - BLOCK_SLACK_M, disks[:, 2])
+        if polyline_length(free) < MIN_WALK_M:
+            self.follower, self.beyond = None, rest[1:]
         else:
-            self.follower = None
-            self.last_failure = plan.message or str(plan.status)
+            self._follow(t, tick, free, beyond)
+
+    def _follow(self, t: float, tick: int, points: np.ndarray, beyond: np.ndarray) -> None:
+        self.follower = make_follower(self.mode, points, self.params)
+        self.beyond = beyond
+        self.plans.append((t, points))
+        self.plan_ticks.append(tick)
+
+    def _wait(self) -> None:
+        """The end of a route's free part: stop there, the rest of the route kept."""
+        assert self.follower is not None
+        self.beyond = np.vstack([self.follower.points[-1:], self.beyond])
+        self.follower = None
 
     # ------------------------------------------------------------------ the loop
 
@@ -332,7 +365,7 @@ class _Loop:
                 update = self._scan(t, x, y, yaw)
                 if tick == 0:
                     self._plan(t, tick, x, y, "start")
-                elif self.follower is None:
+                elif not self.to_goal:
                     self._plan(t, tick, x, y, "retry")
                 elif self._blocked(x, y, update.changed):
                     self._plan(t, tick, x, y, "blocked")
@@ -340,11 +373,13 @@ class _Loop:
                 break
             if self.follower is not None:
                 forward, turn, done = self.follower.command(x, y, yaw)
-                if done:
+                if done and self.to_goal:
                     self.arrived = True
                     drive(0.0, 0.0, yaw)
                     return
-            else:
+                if done:
+                    self._wait()
+            if self.follower is None:
                 forward, turn = 0.0, 0.0
                 ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t  # waiting for a path is not a stall
             drive(forward, turn, yaw)
@@ -367,7 +402,7 @@ class _Loop:
             elif t - ref_t > self.stall_s:
                 self.stalled = True
                 return
-        if self.follower is not None:
+        if self.follower is not None and self.to_goal:
             self.arrived = self.follower.command(x, y, yaw).done
 
     def tracking_error(self, xy: np.ndarray) -> float:
@@ -392,7 +427,7 @@ class _Loop:
             ending = f"stuck for {self.stall_s:g} s at t={last[0]:.2f} s, {gap:.3f} m from the goal ({calls})"
         else:
             ending = f"timed out after {last[0]:.2f} s, {gap:.3f} m from the goal ({calls})"
-            if self.follower is None and self.replans:
+            if not self.to_goal and self.replans:
                 ending += f"; the last call gave {self.replans[-1].status}"
         if self.contact_ticks:
             where = (
@@ -405,3 +440,30 @@ class _Loop:
             touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
             return SimStatus.CONTACT, f"{touched}; {ending}"
         return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending
+
+
+def free_prefix(route: np.ndarray, centres: np.ndarray, limits: np.ndarray, radii: np.ndarray):
+    """The free part of `route` ``(K, 2)``: ``(prefix, beyond)``, the route up to the first
+    point of its first segment that comes closer than `limits` ``(N,)`` to one of the disks
+    (`centres` ``(N, 2)``), cut where that segment enters the disk of radius `radii` (its
+    first entry into any such disk; at the segment's start when it begins inside), and the
+    waypoints after that segment. The whole route and no points beyond when it enters none.
+    Metres."""
+    route = np.asarray(route, dtype=float).reshape(-1, 2)
+    if len(route) < 2 or len(centres) == 0:
+        return route, route[:0]
+    hits = segments_enter_disks(route[:-1], route[1:], centres, limits)
+    entering = np.flatnonzero(hits.any(axis=1))
+    if len(entering) == 0:
+        return route, route[:0]
+    k = int(entering[0])
+    a, b = route[k], route[k + 1]
+    which = np.flatnonzero(hits[k])
+    d = b - a
+    p = a[None, :] - centres[which]
+    qa = float(d @ d)
+    qb = p @ d
+    qc = np.einsum("ij,ij->i", p, p) - radii[which] ** 2
+    root = np.sqrt(np.maximum(qb * qb - qa * qc, 0.0))
+    s = float(np.clip(np.min((-qb - root) / qa), 0.0, 1.0)) if qa > 0.0 else 0.0
+    return np.vstack([route[: k + 1], a + s * d]), route[k + 1 :]

@@ -129,6 +129,10 @@ class TurnWalk:
         self.target = 1  # index of the waypoint being approached
         self.turning = True
 
+    def ahead(self) -> np.ndarray:
+        """The ``(K, 2)`` waypoints not reached yet, in order (the goal last)."""
+        return self.points[self.target :]
+
     def command(self, x: float, y: float, yaw: float) -> Command:
         p = self.params
         xy, last = self._xy, len(self._xy) - 1
@@ -202,6 +206,14 @@ class PurePursuit:
         self.cum = np.concatenate([[0.0], np.cumsum(self.seg_len)])
         self.progress = 0.0  # arc length (m) of the closest path point found so far
         self.done = len(self.points) < 2
+
+    def ahead(self) -> np.ndarray:
+        """The ``(K, 2)`` waypoints past the current progress along the path, in order (the
+        goal last; none once done)."""
+        if self.done:
+            return self.points[:0]
+        k = int(np.searchsorted(self.cum, self.progress, side="right"))
+        return self.points[min(k, len(self.points) - 1) :]
 
     def _closest_progress(self, x: float, y: float) -> float:
         """Arc length of the path point closest to (x, y), searched forward from the current
