@@ -13,7 +13,7 @@ from archie_sim.errors import ScenarioError, SimError
 from archie_sim.results import RunResult, read_results
 from archie_sim.runner import reference_plan, run_one
 from archie_sim.scenario import Scenario, parse_scenario, save_scenario
-from archie_sim.sim.closed_loop import simulate_closed_loop
+from archie_sim.sim.closed_loop import free_prefix, simulate_closed_loop
 from archie_sim.sim.sensor import Sensing, SensorConfig
 from planner.problem import PlanStatus
 from planner.registry import parse_config
@@ -207,7 +207,9 @@ def test_a_failed_call_walks_the_robot_to_the_end_of_the_free_part_of_its_path()
     outcome = run_one(scenario, "bintree-plus", simulate=True, sensing=EXACT, sim_options={"timeout_s": 40.0})
     replans = outcome.closed_loop.replans
     assert replans[0].status is PlanStatus.SOLVED and replans[-1].status is PlanStatus.INVALID_GOAL
-    assert {r.reason for r in replans[1:]} == {"blocked", "retry"}
+    assert [r.reason for r in replans[1:3]] == ["blocked", "retry"]
+    # a call at every scan from the first failure on, while walking and once stopped
+    assert np.diff([r.t_s for r in replans[1:]]) == pytest.approx(0.1)
     row = outcome.result
     assert row.sim_status == "timeout" and row.sim_contacts == 0
     assert "the last call gave invalid_goal" in outcome.sim.message
@@ -232,6 +234,25 @@ def test_a_goal_the_map_covers_from_afar_is_reached_once_seen_from_closer():
     row = outcome.result
     assert row.sim_status == "reached" and row.sim_contacts == 0, outcome.sim.message
     assert row.sim_min_clearance_m > 0.0
+
+
+def test_free_prefix_cuts_the_route_where_it_first_enters_a_disk():
+    route = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    centres = np.array([[2.0, 1.0], [1.0, 0.3]])  # the second is entered first, on segment 0
+    radii = np.array([0.5, 0.5])
+    free, beyond = free_prefix(route, centres, radii - 0.01, radii)
+    assert free.tolist() == [[0.0, 0.0], pytest.approx([1.0 - 0.4, 0.0])]
+    assert beyond.tolist() == route[1:].tolist()
+    # grazing within the slack is not entering: the route runs on to the other disk
+    free, beyond = free_prefix(route, centres, np.array([0.5, 0.29]), radii)
+    assert (
+        free.tolist() == [[0.0, 0.0], [2.0, 0.0], pytest.approx([2.0, 0.5])] and beyond.tolist() == route[2:].tolist()
+    )
+    # a route that starts inside a disk is cut at its start; one that enters none is all free
+    free, _ = free_prefix(np.array([[1.0, 0.5], [1.0, 2.0]]), centres, radii - 0.01, radii)
+    assert free.tolist() == [[1.0, 0.5], [1.0, 0.5]]
+    free, beyond = free_prefix(route, centres + 5.0, radii - 0.01, radii)
+    assert free.tolist() == route.tolist() and len(beyond) == 0
 
 
 def test_the_closed_loop_runs_with_the_pure_pursuit_follower():
