@@ -238,16 +238,16 @@ def test_a_goal_the_map_covers_from_afar_is_reached_once_seen_from_closer():
 
 def test_free_prefix_cuts_the_route_where_it_first_enters_a_disk():
     route = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
-    centres = np.array([[2.0, 1.0], [1.0, 0.3]])  # the second is entered first, on segment 0
-    radii = np.array([0.5, 0.5])
+    # segment 0 enters the second disk at x = 0.6, the third at x = 1.0; the first not at all
+    centres = np.array([[2.0, 1.0], [1.0, 0.3], [1.5, 0.0]])
+    radii = np.array([0.5, 0.5, 0.5])
     free, beyond = free_prefix(route, centres, radii - 0.01, radii)
-    assert free.tolist() == [[0.0, 0.0], pytest.approx([1.0 - 0.4, 0.0])]
+    assert free.tolist() == [[0.0, 0.0], pytest.approx([0.6, 0.0])]
     assert beyond.tolist() == route[1:].tolist()
-    # grazing within the slack is not entering: the route runs on to the other disk
-    free, beyond = free_prefix(route, centres, np.array([0.5, 0.29]), radii)
-    assert (
-        free.tolist() == [[0.0, 0.0], [2.0, 0.0], pytest.approx([2.0, 0.5])] and beyond.tolist() == route[2:].tolist()
-    )
+    # grazing within the slack is not entering: the route runs on to the first disk
+    free, beyond = free_prefix(route, centres[:2], np.array([0.5, 0.29]), radii[:2])
+    assert free.tolist() == [[0.0, 0.0], [2.0, 0.0], pytest.approx([2.0, 0.5])]
+    assert beyond.tolist() == route[2:].tolist()
     # a route that starts inside a disk is cut at its start; one that enters none is all free
     free, _ = free_prefix(np.array([[1.0, 0.5], [1.0, 2.0]]), centres, radii - 0.01, radii)
     assert free.tolist() == [[1.0, 0.5], [1.0, 0.5]]

@@ -113,3 +113,15 @@ def test_tracking_error_worked_example():
     assert tracking_error_max(poly, points) == pytest.approx(math.sqrt(2))
     assert path_length([(0, 0), (3, 4), (3, 5)]) == pytest.approx(6.0)
     assert distances_to_polyline([(1.0, 1.0)], [(4.0, 5.0)]) == pytest.approx([5.0])
+
+
+@pytest.mark.parametrize("mode", ["turn-walk", "pure-pursuit"])
+def test_ahead_is_the_waypoints_not_reached_yet(mode):
+    points = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)]
+    follower = make_follower(mode, points)
+    assert follower.ahead().tolist() == [[1.0, 0.0], [1.0, 1.0]]
+    follower.command(0.5, 0.0, 0.0)
+    assert follower.ahead().tolist() == [[1.0, 0.0], [1.0, 1.0]]
+    follower.command(1.0, 0.0, math.pi / 2)  # at the corner
+    assert follower.ahead().tolist() == [[1.0, 1.0]]
+    assert follower.command(1.0, 1.0, math.pi / 2).done and len(follower.ahead()) == 0
