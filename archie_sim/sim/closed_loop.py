@@ -62,10 +62,9 @@ from archie_sim.sim.map_truth import seen_points, wall_map_error
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
 from archie_sim.sim.sensor import RangeSensor, Scan, Sensing, SensorConfig
 from archie_sim.sim.simulate import (
-    STALL_MOVE_M,
     STALL_S,
-    STALL_TURN_RAD,
     SimOutcome,
+    TickLog,
     default_timeout,
     local_scenario,
     physics_origin,
@@ -208,9 +207,9 @@ def simulate_closed_loop(
     scans = tuple(s._replace(x=s.x + float(shift[0]), y=s.y + float(shift[1])) for s in loop.scans)
     sim = SimOutcome(
         status=status,
-        contact_ticks=loop.contact_ticks,
-        first_contact_s=loop.first_contact_s,
-        min_clearance_m=loop.min_clearance,
+        contact_ticks=loop.log.contact_ticks,
+        first_contact_s=loop.log.first_contact_s,
+        min_clearance_m=loop.log.min_clearance,
         path_length_m=polyline_length(xy),
         duration_s=float(trajectory[-1, 0]) if len(trajectory) else 0.0,
         wall_s=wall_s,
@@ -244,7 +243,6 @@ class _Loop:
         self.goal = goal
         self.mode, self.params = mode, params
         self.inflation = float(inflation)
-        self.stall_s = stall_s
         self.checker = PhysicsChecker(scene)
         self.follower = None
         self.to_goal = False  # the follower's path is a plan to the goal, not a route's free part
@@ -254,12 +252,8 @@ class _Loop:
         self.replans: list[Replan] = []
         self.scans: list[Scan] = []
         self.rows: list[tuple[float, float, float, float]] = []
-        self.contact_ticks = 0
-        self.first_contact_s: float | None = None
-        self.first_contact_obstacle: int | None = None
-        self.min_clearance: float | None = None
+        self.log = TickLog(stall_s, 0.0, 0.0, 0.0, 0.0)
         self.arrived = False
-        self.stalled = False
         self.error = ""
         self._pad = cfg.pad + 2.0 * cfg.noise_m  # a hit this close to a known obstacle is its
         self.walls = scene.walls
@@ -354,10 +348,9 @@ class _Loop:
         drive, step = scene.command, scene.step
         joint_states, robot_id, joints = scene.calls.getJointStates, scene.robot_id, scene.base_joints
         touching, clearance = checker.touching, checker.min_distance
-        distance = clearance(x, y, None)
-        if distance is not None:
-            self.min_clearance = distance
-        ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, 0.0
+        log = self.log
+        log.hold(0.0, x, y, yaw)
+        log.clearance(clearance(x, y, None))
         every = self.every
         for tick in range(0, max_ticks + 1):
             t = tick * dt
@@ -381,7 +374,7 @@ class _Loop:
                     self._wait()
             if self.follower is None:
                 forward, turn = 0.0, 0.0
-                ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t  # waiting for a path is not a stall
+                log.hold(t, x, y, yaw)  # waiting for a path is not a stall
             drive(forward, turn, yaw)
             step()
             t = (tick + 1) * dt
@@ -389,18 +382,8 @@ class _Loop:
             x, y, yaw = sx[0], sy[0], syaw[0]
             self.rows.append((t, x, y, yaw))
             n_touching, touched = touching()
-            distance = clearance(x, y, self.min_clearance)
-            if n_touching:
-                self.contact_ticks += 1
-                if self.first_contact_s is None:
-                    self.first_contact_s = t
-                    self.first_contact_obstacle = touched
-            if distance is not None and (self.min_clearance is None or distance < self.min_clearance):
-                self.min_clearance = distance
-            if math.hypot(x - ref_x, y - ref_y) > STALL_MOVE_M or abs(yaw - ref_yaw) > STALL_TURN_RAD:
-                ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t
-            elif t - ref_t > self.stall_s:
-                self.stalled = True
+            distance = clearance(x, y, log.min_clearance)
+            if log.tick(t, x, y, yaw, n_touching, touched, distance):
                 return
         if self.follower is not None and self.to_goal:
             self.arrived = self.follower.command(x, y, yaw).done
@@ -420,26 +403,9 @@ class _Loop:
             return SimStatus.ERROR, f"simulation failed: {self.error}"
         last = self.rows[-1]
         gap = math.hypot(self.goal[0] - last[1], self.goal[1] - last[2])
-        calls = f"{len(self.replans)} planning calls"
-        if self.arrived:
-            ending = f"reached the goal at t={last[0]:.2f} s ({calls})"
-        elif self.stalled:
-            ending = f"stuck for {self.stall_s:g} s at t={last[0]:.2f} s, {gap:.3f} m from the goal ({calls})"
-        else:
-            ending = f"timed out after {last[0]:.2f} s, {gap:.3f} m from the goal ({calls})"
-            if not self.to_goal and self.replans:
-                ending += f"; the last call gave {self.replans[-1].status}"
-        if self.contact_ticks:
-            where = (
-                f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
-            )
-            if self.walls is not None:
-                where = "a wall of the map" + (
-                    f" (box {self.first_contact_obstacle})" if self.first_contact_obstacle is not None else ""
-                )
-            touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
-            return SimStatus.CONTACT, f"{touched}; {ending}"
-        return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending
+        failed = f"; the last call gave {self.replans[-1].status}" if not self.to_goal and self.replans else ""
+        walls = self.walls is not None
+        return self.log.verdict(self.arrived, last[0], gap, walls, f"{len(self.replans)} planning calls", failed)
 
 
 def free_prefix(route: np.ndarray, centres: np.ndarray, limits: np.ndarray, radii: np.ndarray):

@@ -148,16 +148,16 @@ def simulate_plan(
         if video is not None and not run.error:
             from archie_sim.sim.video import render_gif
 
-            render_gif(scene, trajectory, points, video, contact_s=run.first_contact_s, **(video_options or {}))
+            render_gif(scene, trajectory, points, video, contact_s=run.log.first_contact_s, **(video_options or {}))
     xy = trajectory[:, 1:3].copy()  # local frame
     status, message = run.verdict(points)
     if np.any(origin != 0.0):
         trajectory[:, 1:3] += origin  # reported in the user's frame
     return SimOutcome(
         status=status,
-        contact_ticks=run.contact_ticks,
-        first_contact_s=run.first_contact_s,
-        min_clearance_m=run.min_clearance,
+        contact_ticks=run.log.contact_ticks,
+        first_contact_s=run.log.first_contact_s,
+        min_clearance_m=run.log.min_clearance,
         path_length_m=polyline_length(xy),
         duration_s=float(trajectory[-1, 0]) if len(trajectory) else 0.0,
         wall_s=wall_s,
@@ -194,6 +194,67 @@ def local_scenario(scenario: Scenario, origin) -> Scenario:
     )
 
 
+class TickLog:
+    """What the control ticks of one run have seen: the ticks with a touching contact, the
+    first of them (time, obstacle or wall box index), the smallest clearance (m) and the stall
+    clock: the robot is *stalled* once it has neither moved `STALL_MOVE_M` nor turned
+    `STALL_TURN_RAD` from where it was last seen doing so for more than `stall_s` seconds.
+    Shared by the open-loop (`_Run`) and closed-loop (`archie_sim.sim.closed_loop`) loops."""
+
+    def __init__(self, stall_s: float, t: float, x: float, y: float, yaw: float) -> None:
+        self.stall_s = stall_s
+        self.contact_ticks = 0
+        self.first_contact_s: float | None = None
+        self.first_contact_obstacle: int | None = None
+        self.min_clearance: float | None = None
+        self.stalled = False
+        self.hold(t, x, y, yaw)
+
+    def hold(self, t: float, x: float, y: float, yaw: float) -> None:
+        """Restart the stall clock at this pose (the robot is meant to stand still)."""
+        self._ref_x, self._ref_y, self._ref_yaw, self._ref_t = x, y, yaw, t
+
+    def clearance(self, distance: float | None) -> None:
+        """Lower the smallest clearance to `distance` (m; None: not measured)."""
+        if distance is not None and (self.min_clearance is None or distance < self.min_clearance):
+            self.min_clearance = distance
+
+    def tick(self, t: float, x: float, y: float, yaw: float, touching: int, obstacle, distance) -> bool:
+        """Record the tick ending at time `t` at pose ``x, y, yaw``, with `touching` contact
+        points (the first on `obstacle`) and clearance `distance`; True once stalled."""
+        if touching:
+            self.contact_ticks += 1
+            if self.first_contact_s is None:
+                self.first_contact_s = t
+                self.first_contact_obstacle = obstacle
+        self.clearance(distance)
+        if math.hypot(x - self._ref_x, y - self._ref_y) > STALL_MOVE_M or abs(yaw - self._ref_yaw) > STALL_TURN_RAD:
+            self.hold(t, x, y, yaw)
+        elif t - self._ref_t > self.stall_s:
+            self.stalled = True
+        return self.stalled
+
+    def verdict(self, arrived: bool, t: float, gap: float, walls: bool, calls: str = "", last: str = ""):
+        """``(status, message)`` of a run that ended at time `t`, `gap` metres from the goal,
+        `arrived` or not, in a scene with map `walls` or not; `calls` (e.g. ``"3 planning
+        calls"``) is added in brackets to the ending, `last` after it when the run timed out."""
+        note = f" ({calls})" if calls else ""
+        if arrived:
+            ending = f"reached the goal at t={t:.2f} s{note}"
+        elif self.stalled:
+            ending = f"stuck for {self.stall_s:g} s at t={t:.2f} s, {gap:.3f} m from the goal{note}"
+        else:
+            ending = f"timed out after {t:.2f} s, {gap:.3f} m from the goal{note}{last}"
+        if self.contact_ticks:
+            index = self.first_contact_obstacle
+            where = f"obstacle {index}" if index is not None else "an obstacle"
+            if walls:
+                where = "a wall of the map" + (f" (box {index})" if index is not None else "")
+            touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
+            return SimStatus.CONTACT, f"{touched}; {ending}"
+        return (SimStatus.REACHED if arrived else SimStatus.TIMEOUT), ending
+
+
 class _Run:
     """The control loop of one simulation and what it has seen so far."""
 
@@ -208,12 +269,8 @@ class _Run:
         self.stall_s = stall_s
         self.realtime = realtime
         self.rows: list[tuple[float, float, float, float]] = []
-        self.contact_ticks = 0
-        self.first_contact_s: float | None = None
-        self.first_contact_obstacle: int | None = None
-        self.min_clearance: float | None = None
+        self.log = TickLog(stall_s, 0.0, 0.0, 0.0, 0.0)
         self.arrived = False
-        self.stalled = False
         self.error = ""
 
     def execute(self) -> None:
@@ -228,13 +285,13 @@ class _Run:
         x, y, yaw = pose.x, pose.y, pose.yaw
         rows = self.rows
         rows.append((0.0, x, y, yaw))
-        self._observe(0.0, x, y, touching=False, obstacle=None)
-        ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, 0.0
+        log = self.log
+        log.hold(0.0, x, y, yaw)
+        record = log.tick
         follow, drive, step = follower.command, scene.command, scene.step
         joint_states, robot_id, joints = scene.calls.getJointStates, scene.robot_id, scene.base_joints
         touching, clearance = checker.touching, checker.min_distance
         exact, realtime = self.exact_every_tick, self.realtime
-        hypot = math.hypot
         wall0 = time.perf_counter()
         for tick in range(1, max_ticks + 1):
             forward, turn, done = follow(x, y, yaw)
@@ -249,15 +306,8 @@ class _Run:
             x, y, yaw = sx[0], sy[0], syaw[0]
             rows.append((t, x, y, yaw))
             n_touching, touched = touching()
-            distance = clearance(x, y, None if exact else self.min_clearance)
-            if n_touching:
-                self._observe(t, x, y, touching=True, obstacle=touched, distance=distance)
-            elif distance is not None and (self.min_clearance is None or distance < self.min_clearance):
-                self.min_clearance = distance
-            if hypot(x - ref_x, y - ref_y) > STALL_MOVE_M or abs(yaw - ref_yaw) > STALL_TURN_RAD:
-                ref_x, ref_y, ref_yaw, ref_t = x, y, yaw, t
-            elif t - ref_t > self.stall_s:
-                self.stalled = True
+            distance = clearance(x, y, None if exact else log.min_clearance)
+            if record(t, x, y, yaw, n_touching, touched, distance):
                 return
             if realtime:
                 lag = t - (time.perf_counter() - wall0)
@@ -266,34 +316,9 @@ class _Run:
         # Arrival on the very last tick still counts.
         self.arrived = follower.command(x, y, yaw).done
 
-    def _observe(self, t: float, x: float, y: float, *, touching: bool, obstacle, distance=None) -> None:
-        if touching:
-            self.contact_ticks += 1
-            if self.first_contact_s is None:
-                self.first_contact_s = t
-                self.first_contact_obstacle = obstacle
-        if distance is not None and (self.min_clearance is None or distance < self.min_clearance):
-            self.min_clearance = distance
-
     def verdict(self, points) -> tuple[SimStatus, str]:
         if self.error:
             return SimStatus.ERROR, f"simulation failed: {self.error}"
         last = self.rows[-1]
         gap = math.hypot(points[-1][0] - last[1], points[-1][1] - last[2])
-        if self.arrived:
-            ending = f"reached the goal at t={last[0]:.2f} s"
-        elif self.stalled:
-            ending = f"stuck for {self.stall_s:g} s at t={last[0]:.2f} s, {gap:.3f} m from the goal"
-        else:
-            ending = f"timed out after {last[0]:.2f} s, {gap:.3f} m from the goal"
-        if self.contact_ticks:
-            where = (
-                f"obstacle {self.first_contact_obstacle}" if self.first_contact_obstacle is not None else "an obstacle"
-            )
-            if self.scene.walls is not None:
-                where = "a wall of the map" + (
-                    f" (box {self.first_contact_obstacle})" if self.first_contact_obstacle is not None else ""
-                )
-            touched = f"touched {where} at t={self.first_contact_s:.2f} s ({self.contact_ticks} ticks in contact)"
-            return SimStatus.CONTACT, f"{touched}; {ending}"
-        return (SimStatus.REACHED if self.arrived else SimStatus.TIMEOUT), ending
+        return self.log.verdict(self.arrived, last[0], gap, self.scene.walls is not None)
