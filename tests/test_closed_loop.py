@@ -275,6 +275,20 @@ def test_closed_loop_picture_and_animation_are_written(tmp_path):
         assert image.n_frames == 4
 
 
+def test_the_animation_replays_the_map_with_the_run_s_mapper_thresholds():
+    from archie_sim.report.closed_loop_plot import MapReplay
+    from planner.online_mapper import MapperConfig
+
+    wall = tuple((1.5 + 0.1 * k, 1.0, 0.05) for k in range(20))  # a row of posts: chain circles
+    scenario = Scenario(name="posts", start=(0.0, 0.0), goal=(5.0, 0.0), obstacles=wall)
+    config = MapperConfig(noise_m=0.01, chain_step_m=0.5, pad_m=0.04)
+    loop = simulate_closed_loop(scenario, parse_config("bintree-plus").make(), Sensing(), mapper=config)
+    assert loop.mapper == config
+    replayed = MapReplay(loop).until(loop.sim.duration_s)
+    assert replayed.shape == loop.mapped.shape and len(replayed) > 0
+    assert np.allclose(replayed, loop.mapped, atol=1e-9)
+
+
 def test_closed_loop_summary_counts_failures_and_contacts():
     from archie_sim.report.closed_loop_summary import format_closed_loop, summarize_closed_loop
 

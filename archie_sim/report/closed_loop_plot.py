@@ -116,18 +116,36 @@ def _pick(items, n: int):
     return [items[i] for i in index]
 
 
+class MapReplay:
+    """The map of closed-loop run `loop` rebuilt scan by scan, with the run's mapper thresholds
+    (the mapper is deterministic; the run mapped in the scene's local frame, this in the
+    user's, so the circles agree with the run's to rounding)."""
+
+    def __init__(self, loop) -> None:
+        from planner.online_mapper import OnlineMapper
+
+        self.mapper = OnlineMapper(loop.mapper)
+        self.known = np.asarray(loop.known, dtype=float).reshape(-1, 3)
+        self.scans = list(loop.scans)
+        self.fed = 0  # scans added so far
+
+    def until(self, t: float) -> np.ndarray:
+        """The mapped circles ``(N, 3)`` after every scan up to time `t` (s)."""
+        while self.fed < len(self.scans) and self.scans[self.fed].t <= t + 1e-9:
+            scan = self.scans[self.fed]
+            self.mapper.update((scan.x, scan.y), scan.angles, _without_known(scan, self.known, self.mapper.config))
+            self.fed += 1
+        return self.mapper.circles()
+
+
 def animate_closed_loop(path, scenario, loop, planner: str = "", frames: int = 60, fps: int = 8) -> Path:
-    """Write an animated GIF of `loop` to `path`: `frames` moments evenly over the run. The
-    map at a moment is rebuilt from the scans up to it (the mapper is deterministic; the run
-    mapped in the scene's local frame, so the circles agree with the run's to rounding)."""
+    """Write an animated GIF of `loop` to `path`: `frames` moments evenly over the run, the
+    map at each rebuilt from the scans up to it (`MapReplay`)."""
     from matplotlib.animation import PillowWriter
 
-    from planner.online_mapper import MapperConfig, OnlineMapper
-
     plt = pyplot()
-    mapper = OnlineMapper(MapperConfig(noise_m=loop.sensing.sensor.noise_m))
-    known = np.asarray(loop.known, dtype=float).reshape(-1, 3)
-    scans = list(loop.scans)
+    replay = MapReplay(loop)
+    scans = replay.scans
     trajectory = loop.sim.trajectory
     end = float(trajectory[-1, 0])
     times = np.linspace(0.0, end, max(2, frames))
@@ -135,13 +153,10 @@ def animate_closed_loop(path, scenario, loop, planner: str = "", frames: int = 6
     writer = PillowWriter(fps=fps)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    next_scan = 0
     with writer.saving(fig, str(path), dpi=80):
         for t in times:
-            while next_scan < len(scans) and scans[next_scan].t <= t + 1e-9:
-                scan = scans[next_scan]
-                mapper.update((scan.x, scan.y), scan.angles, _without_known(scan, known, mapper.config))
-                next_scan += 1
+            circles = replay.until(t)
+            next_scan = replay.fed
             ax.clear()
             plans = [p for p in loop.plans if p[0] <= t + 1e-9]
             calls = sum(1 for r in loop.replans if r.t_s <= t + 1e-9)
@@ -149,7 +164,7 @@ def animate_closed_loop(path, scenario, loop, planner: str = "", frames: int = 6
             if next_scan:
                 hits = scans[next_scan - 1].hits()
                 ax.plot(hits[:, 0], hits[:, 1], ".", color=SCAN_COLOUR, markersize=2, alpha=0.5)
-            _circles(ax, mapper.circles(), facecolor="none", edgecolor=MAP_COLOUR, linewidth=0.8)
+            _circles(ax, circles, facecolor="none", edgecolor=MAP_COLOUR, linewidth=0.8)
             if plans:
                 points = plans[-1][1]
                 ax.plot(points[:, 0], points[:, 1], "-", color=PLAN_COLOUR, linewidth=1.2)

@@ -107,7 +107,8 @@ class ClosedLoopOutcome:
     (``(N, 3)`` physical ``x, y, r``, user frame, known obstacles excluded), the `known`
     obstacles (the same, user frame), the `map_error` of the map (known obstacles included)
     against the true obstacles (a map scenario's: its walls, `archie_sim.sim.map_truth`, and
-    `against_walls` is then True), and the `scans` (``Scan`` values, user frame)."""
+    `against_walls` is then True), the `scans` (``Scan`` values, user frame), the `sensing`
+    and the `mapper`'s thresholds the run used."""
 
     sim: SimOutcome
     replans: tuple[Replan, ...]
@@ -117,6 +118,7 @@ class ClosedLoopOutcome:
     map_error: MapError
     scans: tuple[Scan, ...]
     sensing: Sensing
+    mapper: MapperConfig
     against_walls: bool = False
 
     @property
@@ -226,6 +228,7 @@ def simulate_closed_loop(
         map_error=error,
         scans=scans,
         sensing=sensing,
+        mapper=cfg,
         against_walls=walls is not None,
     )
 
