@@ -296,6 +296,7 @@ def _sensor_defaults(overrides: dict) -> dict:
         **sensing.to_dict(),
         "mapper": MapperConfig(noise_m=sensing.sensor.noise_m).to_dict(),
         "block_slack_m": closed_loop.BLOCK_SLACK_M,
+        "min_walk_m": closed_loop.MIN_WALK_M,
         "timeout_factor": closed_loop.TIMEOUT_FACTOR,
     }
     return json.loads(json.dumps(record))
