@@ -88,10 +88,25 @@ def segments_enter_disks(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limi
     limits = np.asarray(limits, dtype=float).reshape(-1)
     if len(a) == 0 or len(centres) == 0:
         return np.zeros((len(a), len(centres)), dtype=bool)
-    dx = (b[:, 0] - a[:, 0])[:, None]
-    dy = (b[:, 1] - a[:, 1])[:, None]
-    px = centres[None, :, 0] - a[:, 0, None]
-    py = centres[None, :, 1] - a[:, 1, None]
+    return _enters(a[:, None, :], b[:, None, :], centres[None, :, :], limits[None, :])
+
+
+def pairs_enter_disks(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """The segment-enters-disk kernel over pairs: ``(M,)`` booleans, True where segment
+    ``a[m] -> b[m]`` comes closer to ``centres[m]`` than ``limits[m]`` (``(M, 2)``, ``(M, 2)``,
+    ``(M, 2)``, ``(M,)``, metres). Same arithmetic as `segment_enters_disk`."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+    return _enters(a, b, centres, np.asarray(limits, dtype=float).reshape(-1))
+
+
+def _enters(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """The kernel's arithmetic on arrays that broadcast (points on the last axis)."""
+    dx = b[..., 0] - a[..., 0]
+    dy = b[..., 1] - a[..., 1]
+    px = centres[..., 0] - a[..., 0]
+    py = centres[..., 1] - a[..., 1]
     dd = dx * dx + dy * dy
     with np.errstate(invalid="ignore", divide="ignore"):
         t = np.where(dd > 0.0, (px * dx + py * dy) / dd, 0.0)
@@ -99,7 +114,7 @@ def segments_enter_disks(a: np.ndarray, b: np.ndarray, centres: np.ndarray, limi
     ex = px - t * dx
     ey = py - t * dy
     lim = np.maximum(limits, 0.0)
-    return ex * ex + ey * ey < (lim * lim)[None, :]
+    return ex * ex + ey * ey < lim * lim
 
 
 def dedupe_points(points, min_step: float = 1e-12) -> np.ndarray:

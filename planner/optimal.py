@@ -51,6 +51,7 @@ import numpy as np
 from planner.geometry import (
     arc_points_distance,
     dedupe_points,
+    pairs_enter_disks,
     segment_points_distance,
     segments_enter_disks,
     segments_points_distance,
@@ -1504,19 +1505,7 @@ def _segments_free_cells(
     row, disk = pairs
     if len(row) == 0:
         return free
-    p, q = a[row], b[row]
-    dx = q[:, 0] - p[:, 0]
-    dy = q[:, 1] - p[:, 1]
-    px = centres[disk, 0] - p[:, 0]
-    py = centres[disk, 1] - p[:, 1]
-    dd = dx * dx + dy * dy
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(dd > 0.0, (px * dx + py * dy) / dd, 0.0)
-    np.clip(t, 0.0, 1.0, out=t)
-    ex = px - t * dx
-    ey = py - t * dy
-    lim = np.maximum(radii[disk] - TOL, 0.0)
-    free[row[ex * ex + ey * ey < lim * lim]] = False
+    free[row[pairs_enter_disks(a[row], b[row], centres[disk], radii[disk] - TOL)]] = False
     return free
 
 

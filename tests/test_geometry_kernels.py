@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from planner.geometry import (
     dedupe_points,
+    pairs_enter_disks,
     segment_enters_disk,
     segment_points_distance,
     segments_enter_disks,
@@ -47,6 +48,9 @@ def test_scalar_and_vector_kernels_agree(segments, disks):
                 float(limits[n]),
             )
             assert scalar == bool(mask[k, n])
+    # the pairwise form: segment k against disk n for every (k, n) pair, the same booleans
+    k, n = np.divmod(np.arange(mask.size), len(centres))
+    assert np.array_equal(pairs_enter_disks(a[k], b[k], centres[n], limits[n]), mask.ravel())
 
 
 @settings(max_examples=300, deadline=None)
