@@ -81,7 +81,13 @@ def test_report_command_redraws_from_files(swept, capsys):
     for page, ref in _site_refs(swept):
         target = ref.split("#")[0].split("?")[0]
         assert target == "" or (page.parent / target).is_file(), (page, ref)
-    assert main(["report", str(swept / "nothing")]) == 2
+    capsys.readouterr()
+    (swept / "empty").mkdir()
+    (swept / "a-file").write_text("")
+    for name, what in (("nothing", "no such folder"), ("empty", "holds no results.csv"), ("a-file", "is not a folder")):
+        assert main(["report", str(swept / name)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err == f"archie-sim report: {swept / name}: {what}: not the --out folder of an archie-sim sweep", err
 
 
 def test_summary_counts_failures_honestly():

@@ -65,7 +65,12 @@ def write_report(
     if plots not in PLOT_MODES:
         raise ResultsError(f"--plots: expected one of {', '.join(PLOT_MODES)}, got {plots!r}")
     if not sweep.results.exists():
-        raise ResultsError(f"{sweep.results}: (file): no results.csv in {sweep.root}")
+        what = (
+            "holds no results.csv"
+            if sweep.root.is_dir()
+            else ("is not a folder" if sweep.root.exists() else "no such folder")
+        )
+        raise ResultsError(f"{sweep.root}: {what}: not the --out folder of an archie-sim sweep")
     stream = stream or sys.stdout
     rows = read_results(sweep.results)
     meta = provenance.read(sweep.meta)
