@@ -75,13 +75,18 @@ PROBE = """<script>window.addEventListener('load', function () {
 });</script>"""
 
 
-def _open(profile: Path, page: Path, check: str = "return null;", query: str = "") -> tuple[str, object]:
-    """Open a copy of `page` (same folder, so relative links hold) with the probe; return the
-    DOM after its scripts ran and the result of `check` (JavaScript, a function body)."""
+def _open(
+    profile: Path, page: Path, check: str = "return null;", query: str = "", window: str = "1280,2000"
+) -> tuple[str, object]:
+    """Open a copy of `page` (same folder, so relative links hold) with the probe, in a window
+    of `window` pixels; return the DOM after its scripts ran and the result of `check`
+    (JavaScript, a function body)."""
     probe = page.with_name(page.stem + ".probe.html")
     probe.write_text(page.read_text().replace("</body>", PROBE % check + "</body>"))
     try:
-        dom = _browser(profile, "--virtual-time-budget=5000", "--dump-dom", probe.as_uri() + query)
+        dom = _browser(
+            profile, f"--window-size={window}", "--virtual-time-budget=5000", "--dump-dom", probe.as_uri() + query
+        )
     finally:
         probe.unlink()
     found = re.search(r"<pre id=\"probe-result\">(.*?)</pre>", dom, re.S)
@@ -190,6 +195,23 @@ def test_images_load_and_links_resolve_in_the_browser(site, profile, page):
         assert all(src.startswith("data:image/png;base64,") for src in found.images)
         assert all(href.startswith("#") for href in found.links)
     assert _broken_links(path, dom) == []
+
+
+WIDTH_CHECK = """
+  var page = document.documentElement;
+  var wide = Array.prototype.filter.call(document.querySelectorAll('body *'), function (e) {
+    var box = e.getBoundingClientRect();
+    return box.right > window.innerWidth + 1 && !e.closest('table');
+  }).slice(0, 5).map(function (e) { return e.tagName + '.' + e.className + ' ' + (e.textContent || '').slice(0, 40); });
+  return {scroll: page.scrollWidth, inner: window.innerWidth, wide: wide};
+"""
+
+
+@pytest.mark.parametrize("page", ["index.html", "runs.html", "report.html", "scenarios/tb3_sandbox-q000.html"])
+def test_pages_fit_a_1280_pixel_window(site, profile, page):
+    """No page is wider than a 1280 px window: wide tables scroll inside their own box."""
+    _, got = _open(profile, site / page, WIDTH_CHECK, window="1280,1000")
+    assert got["scroll"] <= got["inner"], got
 
 
 RUNS_CHECK = """

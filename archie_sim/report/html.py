@@ -40,6 +40,8 @@ body { font-family: sans-serif; margin: 1.5em; color: #222; max-width: 1400px; }
 nav { margin: 0 0 1em; padding: 0.4em 0; border-bottom: 1px solid #ccc; }
 nav a { margin-right: 1.2em; }
 table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.9em; }
+table { display: block; max-width: 100%; overflow-x: auto; }  /* a wide table scrolls in its own box */
+p, li, code { overflow-wrap: anywhere; }
 th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: left; }
 th { background: #eee; }
 th[data-key] { cursor: pointer; }
