@@ -77,6 +77,7 @@ class RunResult:
     map_circles: int | None = None  # circles in the final map (known obstacles included)
     map_missed: int | None = None  # true obstacles no mapped circle reaches
     map_uncovered_m: float | None = None  # farthest point of a detected obstacle outside the map
+    replan_cpu_ms_max: float | None = None  # the longest planning call in CPU time of the process (ms)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", PlanStatus(self.status))
@@ -126,7 +127,14 @@ class RunResult:
 
 COLUMNS = tuple(f.name for f in dataclasses.fields(RunResult))
 CONTRACT_COLUMNS = COLUMNS[: COLUMNS.index("error") + 1]  # the outward contract, in order (docs/contract.md)
-TIMING_COLUMNS = ("plan_ms_median", "plan_ms_min", "sim_wall_s")  # vary run to run: leave out to compare sweeps
+TIMING_COLUMNS = (  # vary run to run: leave out to compare sweeps
+    "plan_ms_median",
+    "plan_ms_min",
+    "sim_wall_s",
+    "replan_ms_median",
+    "replan_ms_max",
+    "replan_cpu_ms_max",
+)
 _KINDS = {f.name: f.type for f in dataclasses.fields(RunResult)}
 
 

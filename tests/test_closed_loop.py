@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from archie_sim.errors import ScenarioError, SimError
-from archie_sim.results import RunResult, read_results
+from archie_sim.results import TIMING_COLUMNS, RunResult, read_results
 from archie_sim.runner import reference_plan, run_one
 from archie_sim.scenario import Scenario, parse_scenario, save_scenario
 from archie_sim.sim.closed_loop import free_prefix, simulate_closed_loop
@@ -21,7 +21,7 @@ from planner.registry import parse_config
 pytestmark = pytest.mark.sim
 
 EXACT = Sensing(SensorConfig(noise_m=0.0))
-CLOSED_LOOP_TIMING = ("plan_ms_median", "plan_ms_min", "sim_wall_s", "replan_ms_median", "replan_ms_max")
+CLOSED_LOOP_TIMING = TIMING_COLUMNS
 
 
 def _hidden_pillar() -> Scenario:
@@ -122,6 +122,8 @@ def test_closed_loop_columns_fill_and_round_trip(tmp_path):
     assert row.executed_ratio == pytest.approx(row.executed_length_m / row.optimal_length_m)
     assert 0.98 <= row.executed_ratio < 1.1  # the follower may cut a corner by its tolerance
     assert row.replan_ms_max >= row.replan_ms_median > 0
+    calls = outcome.closed_loop.replans
+    assert row.replan_cpu_ms_max == max(r.cpu_ms for r in calls) and all(r.cpu_ms >= 0 for r in calls)
     back = RunResult.from_row(row.to_row())
     assert back.to_row() == row.to_row() and isinstance(back.replans, int) and isinstance(back.map_circles, int)
     open_loop = run_one(scenario, "bintree-plus", simulate=True).result
@@ -304,6 +306,7 @@ def test_closed_loop_summary_counts_failures_and_contacts():
             replans=replans,
             replan_ms_median=ms[0],
             replan_ms_max=ms[1],
+            replan_cpu_ms_max=ms[1] / 2,
             executed_ratio=ratio,
         )
 
@@ -319,6 +322,18 @@ def test_closed_loop_summary_counts_failures_and_contacts():
     assert (a.runs, a.with_path, a.reached) == (5, 4, 2) and a.success == 0.5
     assert (a.contact_runs, a.contact_ticks) == (1, 7)
     assert a.ratio_median == pytest.approx(1.06) and a.ratio_max == pytest.approx(1.10)
-    assert a.replan_ms_max == 90.0 and b.success == 1.0
+    assert a.replan_ms_max == 90.0 and a.replan_cpu_ms_max == 45.0 and b.success == 1.0
+    assert format_closed_loop([a, b]).splitlines()[1].split()[-2:] == ["90.00", "45.00"]
     assert "50.0% (2/4)" in format_closed_loop([a, b])
     assert summarize_closed_loop([r for r in rows if r.scenario == "lim"]) == []  # no closed-loop row
+
+
+def test_a_planning_call_s_cpu_time_leaves_out_its_waiting(testing_planners):
+    """`Replan.cpu_ms` is the call's CPU time: a planner that sleeps 50 ms costs ~0 of it."""
+    from planner.registry import parse_config
+
+    planner = parse_config("testing-sleep:seconds=0.05").make()
+    loop = simulate_closed_loop(_hidden_pillar(), planner, EXACT, timeout_s=1.0)
+    assert loop.replans
+    for call in loop.replans:
+        assert call.wall_ms >= 50.0 and 0.0 <= call.cpu_ms < 25.0, call

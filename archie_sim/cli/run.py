@@ -181,7 +181,8 @@ def summary(outcome) -> str:
         )
         lines += [
             f"closed loop   {row.replans} planning calls, median {_fmt(row.replan_ms_median, ' ms', 2)},"
-            f" max {_fmt(row.replan_ms_max, ' ms', 2)}; known at the start: {known}",
+            f" max {_fmt(row.replan_ms_max, ' ms', 2)} ({_fmt(row.replan_cpu_ms_max, ' ms', 2)} CPU);"
+            f" known at the start: {known}",
             f"exec ratio    {_fmt(row.executed_ratio, '', 4)} (executed length over the full-knowledge optimum)",
             f"map           {row.map_circles} circles, {row.map_missed} {missed} missed,"
             f" farthest uncovered {point} {_fmt(row.map_uncovered_m, ' m', 3)}",

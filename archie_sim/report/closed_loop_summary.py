@@ -23,7 +23,8 @@ class ClosedLoopSummary:
     optimum), `reached` (of those, reached without contact), `contact_runs` (runs that
     touched an obstacle) and their `contact_ticks`, the `executed_ratio` median and maximum
     (runs that reached the goal), the median of the runs' `replans`, the median of their
-    median planning call time and the largest call time (ms)."""
+    median planning call time and the largest call time (ms, wall), and the largest call in
+    CPU time of its process (ms; what a call cost whatever else the machine ran)."""
 
     planner: str
     runs: int
@@ -36,6 +37,7 @@ class ClosedLoopSummary:
     replans_median: float | None
     replan_ms_median: float | None
     replan_ms_max: float | None
+    replan_cpu_ms_max: float | None = None
 
     @property
     def success(self) -> float | None:
@@ -62,6 +64,7 @@ def summarize_closed_loop(rows: Iterable[RunResult], order: Sequence[str] = ()) 
         ratios = [r.executed_ratio for r in group if r.sim_status is SimStatus.REACHED and r.executed_ratio is not None]
         medians = [r.replan_ms_median for r in group if r.replan_ms_median is not None]
         maxima = [r.replan_ms_max for r in group if r.replan_ms_max is not None]
+        cpu = [r.replan_cpu_ms_max for r in group if r.replan_cpu_ms_max is not None]
         replans = [r.replans for r in group if r.replans is not None]
         table.append(
             ClosedLoopSummary(
@@ -76,6 +79,7 @@ def summarize_closed_loop(rows: Iterable[RunResult], order: Sequence[str] = ()) 
                 replans_median=statistics.median(replans) if replans else None,
                 replan_ms_median=statistics.median(medians) if medians else None,
                 replan_ms_max=max(maxima) if maxima else None,
+                replan_cpu_ms_max=max(cpu) if cpu else None,
             )
         )
     return table
@@ -93,6 +97,7 @@ HEADER = (
     "replans median",
     "replan ms median",
     "replan ms max",
+    "replan cpu ms max",
 )
 
 
@@ -113,6 +118,7 @@ def _cells(s: ClosedLoopSummary) -> list[str]:
         num(s.replans_median, "g"),
         num(s.replan_ms_median, ".2f"),
         num(s.replan_ms_max, ".2f"),
+        num(s.replan_cpu_ms_max, ".2f"),
     ]
 
 

@@ -88,8 +88,9 @@ TIMEOUT_FACTOR = 2.0
 @dataclass(frozen=True)
 class Replan:
     """One planning call: simulated time `t_s`, planning wall time `wall_ms`, the plan's
-    `status`, its `length_m` (None unless solved), the circles mapped at the time, and why it
-    was called (``start``, ``blocked`` or ``retry``)."""
+    `status`, its `length_m` (None unless solved), the circles mapped at the time, why it was
+    called (``start``, ``blocked`` or ``retry``) and the call's CPU time `cpu_ms` (this
+    process's, `time.process_time`: what the call cost whatever else the machine runs)."""
 
     t_s: float
     wall_ms: float
@@ -97,6 +98,7 @@ class Replan:
     length_m: float | None
     map_circles: int
     reason: str
+    cpu_ms: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,6 +143,7 @@ class ClosedLoopOutcome:
             "map_circles": self.map_error.circles,
             "map_missed": self.map_error.missed,
             "map_uncovered_m": self.map_error.uncovered_m,
+            "replan_cpu_ms_max": max(r.cpu_ms for r in self.replans) if self.replans else None,
         }
 
 
@@ -306,15 +309,15 @@ class _Loop:
         disks[inside, 2] = d[inside]
         rest = self._rest(x, y)
         problem = Problem((x, y), self.goal, disks[:, :2], disks[:, 2])
-        began = time.perf_counter()
+        began, began_cpu = time.perf_counter(), time.process_time()
         try:
             plan = self.planner.plan(problem)
         except Exception as exc:  # noqa: BLE001 - a planner bug is a failed call, recorded
             plan = Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
         wall_ms = (time.perf_counter() - began) * 1000.0
-        self.replans.append(
-            Replan(t, wall_ms, plan.status, plan.length if plan.solved else None, len(self.mapper), reason)
-        )
+        cpu_ms = (time.process_time() - began_cpu) * 1000.0
+        length = plan.length if plan.solved else None
+        self.replans.append(Replan(t, wall_ms, plan.status, length, len(self.mapper), reason, cpu_ms))
         if plan.solved and len(plan.waypoints) >= 1:
             self._follow(t, tick, np.asarray(plan.waypoints, dtype=float).reshape(-1, 2), np.zeros((0, 2)))
             self.to_goal = True
