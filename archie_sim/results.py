@@ -75,8 +75,8 @@ class RunResult:
     executed_length_m: float | None = None  # the executed base path
     executed_ratio: float | None = None  # executed_length_m / optimal_length_m (full knowledge)
     map_circles: int | None = None  # circles in the final map (known obstacles included)
-    map_missed: int | None = None  # true obstacles no mapped circle reaches
-    map_uncovered_m: float | None = None  # farthest point of a detected obstacle outside the map
+    map_missed: int | None = None  # true obstacles (a map scenario: wall pieces) no mapped circle reaches
+    map_uncovered_m: float | None = None  # farthest detected obstacle point (a map: seen wall point) outside the map
     replan_cpu_ms_max: float | None = None  # the longest planning call in CPU time of the process (ms)
 
     def __post_init__(self) -> None:

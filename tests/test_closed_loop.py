@@ -21,7 +21,6 @@ from planner.registry import parse_config
 pytestmark = pytest.mark.sim
 
 EXACT = Sensing(SensorConfig(noise_m=0.0))
-CLOSED_LOOP_TIMING = TIMING_COLUMNS
 
 
 def _hidden_pillar() -> Scenario:
@@ -187,9 +186,7 @@ def test_sweep_with_one_or_two_jobs_gives_the_same_closed_loop_rows(tmp_path, se
             sensing={"seed": 3},
         )
         run_sweep(options, report=None, stream=io.StringIO())
-        rows.append(
-            [dataclasses.replace(r, **{c: None for c in CLOSED_LOOP_TIMING}) for r in read_results(options.out)]
-        )
+        rows.append([dataclasses.replace(r, **{c: None for c in TIMING_COLUMNS}) for r in read_results(options.out)])
     assert len(rows[0]) == 2 and all(r.closed_loop and r.sim_status == "reached" for r in rows[0])
     assert rows[0] == rows[1]
 
@@ -337,3 +334,34 @@ def test_a_planning_call_s_cpu_time_leaves_out_its_waiting(testing_planners):
     assert loop.replans
     for call in loop.replans:
         assert call.wall_ms >= 50.0 and 0.0 <= call.cpu_ms < 25.0, call
+
+
+class _FirstThenRaise:
+    """Plans the straight line at its first call, raises at every later one."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def plan(self, problem):
+        from planner.testing import StraightPlanner
+
+        self.calls += 1
+        if self.calls > 1:
+            raise RuntimeError("planner down")
+        return StraightPlanner().plan(problem)
+
+
+def test_a_failed_call_on_a_route_nothing_blocks_walks_on_and_arrives(monkeypatch):
+    """After a failed call the robot walks the free part of its route; when nothing cuts it,
+    that part ends at the goal and reaching it is arriving (one follower, not one a scan)."""
+    from archie_sim.sim import closed_loop
+    from planner.problem import PlanStatus
+
+    forced = iter([True])  # the first blocked check says blocked: the second call fails
+    monkeypatch.setattr(closed_loop._Loop, "_blocked", lambda self, x, y, changed: next(forced, False))
+    scenario = Scenario(name="open", start=(0.0, 0.0), goal=(3.0, 0.0), obstacles=())
+    loop = simulate_closed_loop(scenario, _FirstThenRaise(), EXACT, timeout_s=60.0)
+    assert [r.reason for r in loop.replans[:3]] == ["start", "blocked", "retry"]
+    assert all(r.status is PlanStatus.ERROR for r in loop.replans[1:])
+    assert loop.sim.status == "reached", loop.sim.message
+    assert len(loop.plans) == 1  # the free part is the rest of the plan: its follower is kept

@@ -91,10 +91,10 @@ def test_dask_workers_get_the_map_scattered_and_never_read_its_files(map_scenari
         assert counts["read"] == 0  # the map came with the tasks, not from the worker's disk
     # The map is scattered to the workers, not sent with each task: one copy per worker as a
     # rule. Dask may hand a worker a second copy when a task is scheduled while the broadcast
-    # is still replicating (seen under load), so the bound is "fewer than the tasks", which a
-    # map carried by every task (6 copies) breaks.
-    provided = sum(c["provided"] for c in loads.values())
-    assert 1 <= provided < QUERIES
+    # is still replicating (seen under load), so the bound is two a worker, which a map carried
+    # by every task breaks (6 tasks on 2 workers: one of them runs at least 3).
+    assert all(c["provided"] <= 2 for c in loads.values()), loads
+    assert sum(c["provided"] for c in loads.values()) >= 1
 
 
 @pytest.mark.parametrize("executor", ["local", pytest.param("dask-local", marks=pytest.mark.slow)])

@@ -80,6 +80,8 @@ BLOCK_SLACK_M = 0.01
 changed circle's planning disk of radius R (m)."""
 MIN_WALK_M = 0.01
 """A free part of a route shorter than this (m) is not walked: the robot waits."""
+SAME_CUT_M = 1e-6
+"""Two cuts of a route (the ends of its free part) this close (m) are the same cut."""
 TIMEOUT_FACTOR = 2.0
 """The default time limit is this many times `default_timeout` of the full-knowledge optimum
 (or of the straight line when there is none)."""
@@ -322,13 +324,29 @@ class _Loop:
             self._follow(t, tick, np.asarray(plan.waypoints, dtype=float).reshape(-1, 2), np.zeros((0, 2)))
             self.to_goal = True
             return
-        self.last_failure = plan.message or str(plan.status)
         self.to_goal = False
         free, beyond = free_prefix(rest, disks[:, :2], disks[:, 2] - BLOCK_SLACK_M, disks[:, 2])
         if polyline_length(free) < MIN_WALK_M:
             self.follower, self.beyond = None, rest[1:]
-        else:
+        elif not self._walking_to(free[-1], beyond):
             self._follow(t, tick, free, beyond)
+
+    def _walking_to(self, end: np.ndarray, beyond: np.ndarray) -> bool:
+        """Whether the robot already follows a free part that ends at `end` with `beyond` after
+        it (the same cut as before, to `SAME_CUT_M`: the follower is kept, not restarted at
+        every scan)."""
+        f = self.follower
+        return (
+            f is not None
+            and bool(np.allclose(f.points[-1], end, rtol=0.0, atol=SAME_CUT_M))
+            and self.beyond.shape == beyond.shape
+            and bool(np.array_equal(self.beyond, beyond))
+        )
+
+    @property
+    def _heads_to_goal(self) -> bool:
+        """The route being followed ends at the goal: a plan, or a free part the map left uncut."""
+        return self.to_goal or len(self.beyond) == 0
 
     def _follow(self, t: float, tick: int, points: np.ndarray, beyond: np.ndarray) -> None:
         self.follower = make_follower(self.mode, points, self.params)
@@ -372,7 +390,7 @@ class _Loop:
                 break
             if self.follower is not None:
                 forward, turn, done = self.follower.command(x, y, yaw)
-                if done and self.to_goal:
+                if done and self._heads_to_goal:
                     self.arrived = True
                     drive(0.0, 0.0, yaw)
                     return
@@ -391,7 +409,7 @@ class _Loop:
             distance = clearance(x, y, log.min_clearance)
             if log.tick(t, x, y, yaw, n_touching, touched, distance):
                 return
-        if self.follower is not None and self.to_goal:
+        if self.follower is not None and self._heads_to_goal:
             self.arrived = self.follower.command(x, y, yaw).done
 
     def tracking_error(self, xy: np.ndarray) -> float:
