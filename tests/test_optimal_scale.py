@@ -183,3 +183,23 @@ def test_batched_departures_are_the_single_circle_ones(field):
         for orientation in (1, -1):
             for a, b in zip(alone[orientation], together[orientation]):
                 assert a.dtype == b.dtype and np.array_equal(a, b), (i, orientation)
+
+
+@pytest.mark.parametrize("reach_windows", [True, False])
+def test_the_planner_with_batches_gives_the_single_circle_answers(reach_windows):
+    """The batches as `make_circle` chooses them (`batch_disks=0`: on every map), with and
+    without `reach_windows`, plan what the single-circle departures plan: same status, same
+    waypoints."""
+    batched = OptimalPlanner(batch_disks=0, reach_windows=reach_windows)
+    single = OptimalPlanner(batch=False)
+    for clusters in (0, 5):
+        for scenario in generate_scenarios(3, 300, clusters=clusters, seed=21):
+            problem = scenario.problem()
+            world = World(problem.centres, problem.radii)
+            for start, goal in ((problem.start, problem.goal), (problem.goal, problem.start)):
+                a = batched.plan(Problem(world=world, query=Query(start, goal)))
+                b = single.plan(Problem(world=World(problem.centres, problem.radii), query=Query(start, goal)))
+                assert a.status is b.status, scenario.name
+                assert np.array_equal(np.asarray(a.waypoints), np.asarray(b.waypoints)), scenario.name
+    with pytest.raises(ValueError, match="batch_disks must not be negative"):
+        OptimalPlanner(batch_disks=-1)
