@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from archie_sim.report.scenario_plot import _draw_map, pyplot
+from archie_sim.report.scenario_plot import draw_map, pyplot
 
 TRUE_COLOUR = "#b0b0b0"
 KNOWN_COLOUR = "#2ca02c"
@@ -51,7 +51,7 @@ def _base(ax, scenario, loop, title: str) -> None:
     ax.set_aspect("equal")
     ax.set_title(title, fontsize=9)
     if scenario.map is not None:  # the walls, not the circle model
-        _draw_map(ax, scenario.map.load(), scenario.map.unknown)
+        draw_map(ax, scenario.map.load(), scenario.map.unknown)
     else:
         _circles(ax, scenario.obstacles, facecolor=TRUE_COLOUR, edgecolor="none", alpha=0.6)
     _circles(ax, loop.known, facecolor="none", edgecolor=KNOWN_COLOUR, linewidth=1.0)

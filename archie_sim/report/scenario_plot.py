@@ -436,7 +436,7 @@ def load_map(image: MapImage | None):
         return None
 
 
-def _draw_map(ax, grid, unknown: str) -> None:
+def draw_map(ax, grid, unknown: str) -> None:
     """The occupancy image under everything (zorder 0), placed by the map's origin and resolution."""
     xmin, ymin, xmax, ymax = grid.extent
     ax.imshow(
@@ -494,7 +494,7 @@ def render(picture: Picture):
         xmin, ymin, xmax, ymax = fill_box((xmin, ymin, xmax, ymax), box_w, box_h)
         fig, ax = _figure(plt, box_w, box_h)
         if grid is not None and picture.map is not None:
-            _draw_map(ax, grid, picture.map.unknown)
+            draw_map(ax, grid, picture.map.unknown)
             handles += [
                 Patch(facecolor=MAP_COLOURS[1], label="occupied (map)"),
                 Patch(facecolor=MAP_COLOURS[2], label="unknown (map)"),
@@ -812,7 +812,7 @@ def render_map(picture: MapPicture):
         fig, ax = _figure(plt, box_w, box_h)
         handles: list = []
         if grid is not None and picture.map is not None:
-            _draw_map(ax, grid, picture.map.unknown)
+            draw_map(ax, grid, picture.map.unknown)
             handles += [
                 Patch(facecolor=MAP_COLOURS[1], label="occupied (map)"),
                 Patch(facecolor=MAP_COLOURS[2], label="unknown (map)"),
