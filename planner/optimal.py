@@ -44,7 +44,7 @@ import bisect
 import heapq
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -1156,35 +1156,74 @@ def _blocked_intervals(ci: np.ndarray, ri: float, c: np.ndarray, r: np.ndarray, 
     are in ``[0, 2 pi)``; an interval across 0 is split into two pieces reaching 1 radian
     past the ends. Returns the largest distance (m) from ``ci`` of such a blocking point
     (``d + R``), 0 if none."""
-    rel = c - ci
-    d = np.hypot(rel[:, 0], rel[:, 1])
-    beta = np.arctan2(rel[:, 1], rel[:, 0])
-    rho = r - TOL - (1e-6 + 1e-8 * d)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        lo_c = (ri + rho) / d  # relative angle psi = theta - beta: cos(psi) in (lo_c', hi_c')
-        hi_c = (ri - rho) / d
-        inside_c = (ri * ri + d * d - rho * rho) / (2.0 * ri * d)
-    ok = (rho > 0.0) & (d > 0.0)
-    foot = ok & (hi_c < 1.0) & (lo_c > -1.0)
-    lo = np.arccos(np.clip(np.where(foot, lo_c, 1.0), -1.0, 1.0)) + COVER_ANGLE
-    hi = np.arccos(np.clip(np.where(foot, hi_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
-    foot &= hi > lo
-    start = ok & (ri > 0.0) & (inside_c < 1.0)
-    half = np.arccos(np.clip(np.where(start, inside_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
-    start &= half > 0.0
+    blocking = _TangentBlocking.of(ci, ri, c, r)
+    foot, start = blocking.foot, blocking.start
     if not (foot.any() or start.any()):
         return 0.0
     for s in (1, -1):
-        # s = -1: psi in [0, pi]; s = +1: psi in [-pi, 0]; the departure point inside: |psi| < half
-        a = np.concatenate([(beta - hi if s > 0 else beta + lo)[foot], (beta - half)[start]])
-        b = np.concatenate([(beta - lo if s > 0 else beta + hi)[foot], (beta + half)[start]])
-        shift = np.floor(a / TWO_PI) * TWO_PI
-        a, b = a - shift, b - shift
-        wrap = b > TWO_PI
+        a, b, wrap = _wrapped(*blocking.interval(s))
         starts, ends = pieces[s]
-        starts.append(np.concatenate([a, np.full(int(wrap.sum()), -1.0)]))
-        ends.append(np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]))
-    return float(np.max(np.concatenate([(d + rho)[foot], np.full(int(start.any()), ri)])))
+        starts.append(a)
+        ends.append(b)
+    return float(np.max(np.concatenate([(blocking.d + blocking.rho)[foot], np.full(int(start.any()), ri)])))
+
+
+class _TangentBlocking(NamedTuple):
+    """Where the tangent rays of circle ``(ci, ri)`` enter disks ``c (K, 2), r (K,)`` (see
+    `_blocked_intervals`), per disk: its distance `d` and bearing `beta` from ``ci``, its
+    radius less the margins `rho`, and the relative angles ``psi = theta - beta`` blocked:
+    ``(lo, hi)`` where the foot of the centre on the ray is inside (`foot`), ``|psi| < half``
+    where the departure point itself is (`start`). Radians, metres."""
+
+    d: np.ndarray
+    beta: np.ndarray
+    rho: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    half: np.ndarray
+    foot: np.ndarray
+    start: np.ndarray
+
+    @classmethod
+    def of(cls, ci: np.ndarray, ri, c: np.ndarray, r: np.ndarray) -> _TangentBlocking:
+        rel = c - ci
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        beta = np.arctan2(rel[:, 1], rel[:, 0])
+        rho = r - TOL - (1e-6 + 1e-8 * d)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            lo_c = (ri + rho) / d  # relative angle psi = theta - beta: cos(psi) in (lo_c', hi_c')
+            hi_c = (ri - rho) / d
+            inside_c = (ri * ri + d * d - rho * rho) / (2.0 * ri * d)
+        ok = (rho > 0.0) & (d > 0.0)
+        foot = ok & (hi_c < 1.0) & (lo_c > -1.0)
+        lo = np.arccos(np.clip(np.where(foot, lo_c, 1.0), -1.0, 1.0)) + COVER_ANGLE
+        hi = np.arccos(np.clip(np.where(foot, hi_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
+        foot &= hi > lo
+        start = ok & (ri > 0.0) & (inside_c < 1.0)
+        half = np.arccos(np.clip(np.where(start, inside_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
+        start &= half > 0.0
+        return cls(d, beta, rho, lo, hi, half, foot, start)
+
+    def interval(self, s: int) -> tuple[np.ndarray, np.ndarray]:
+        """The blocked departure angles of orientation `s`, ``(a, b)``, the foot intervals then
+        the start ones (s = -1: psi in [0, pi]; s = +1: psi in [-pi, 0]; the start: |psi| < half)."""
+        beta, foot, start = self.beta, self.foot, self.start
+        a = np.concatenate([(beta - self.hi if s > 0 else beta + self.lo)[foot], (beta - self.half)[start]])
+        b = np.concatenate([(beta - self.lo if s > 0 else beta + self.hi)[foot], (beta + self.half)[start]])
+        return a, b
+
+
+def _wrapped(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Intervals ``(a, b)`` (radians) moved so that each start is in ``[0, 2 pi)``; one that
+    ends past ``2 pi`` is split into two pieces reaching 1 radian past the ends. Returns
+    ``(starts, ends, wrap)``: the pieces (the moved intervals first, then the second pieces of
+    those that wrap) and which intervals wrap."""
+    shift = np.floor(a / TWO_PI) * TWO_PI
+    a, b = a - shift, b - shift
+    wrap = b > TWO_PI
+    starts = np.concatenate([a, np.full(int(wrap.sum()), -1.0)])
+    ends = np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI])
+    return starts, ends, wrap
 
 
 def _exit_intervals(ci: np.ndarray, ri: float, reach: float, box: tuple, pieces: dict) -> None:
@@ -1211,14 +1250,10 @@ def _exit_intervals(ci: np.ndarray, ri: float, reach: float, box: tuple, pieces:
     if not arcs:
         return
     for s in (1, -1):
-        a = np.array([lo for lo, _ in arcs]) - s * alpha
-        b = np.array([hi for _, hi in arcs]) - s * alpha
-        shift = np.floor(a / TWO_PI) * TWO_PI
-        a, b = a - shift, b - shift
-        wrap = b > TWO_PI
+        a, b, _ = _wrapped(np.array([lo for lo, _ in arcs]) - s * alpha, np.array([hi for _, hi in arcs]) - s * alpha)
         starts, ends = pieces[s]
-        starts.append(np.concatenate([a, np.full(int(wrap.sum()), -1.0)]))
-        ends.append(np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]))
+        starts.append(a)
+        ends.append(b)
 
 
 def _merge(starts: list, ends: list) -> tuple[np.ndarray, np.ndarray]:
@@ -1267,36 +1302,14 @@ def _blocked_rows(ci: np.ndarray, ri, c: np.ndarray, r: np.ndarray):
     departure angles (wrapped as there) with the pair each comes from, and per pair the
     largest distance (m) from the circle's centre of its blocking point (0 if it blocks
     none)."""
-    rel = c - ci
-    d = np.hypot(rel[:, 0], rel[:, 1])
-    beta = np.arctan2(rel[:, 1], rel[:, 0])
-    rho = r - TOL - (1e-6 + 1e-8 * d)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        lo_c = (ri + rho) / d
-        hi_c = (ri - rho) / d
-        inside_c = (ri * ri + d * d - rho * rho) / (2.0 * ri * d)
-    ok = (rho > 0.0) & (d > 0.0)
-    foot = ok & (hi_c < 1.0) & (lo_c > -1.0)
-    lo = np.arccos(np.clip(np.where(foot, lo_c, 1.0), -1.0, 1.0)) + COVER_ANGLE
-    hi = np.arccos(np.clip(np.where(foot, hi_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
-    foot &= hi > lo
-    start = ok & (ri > 0.0) & (inside_c < 1.0)
-    half = np.arccos(np.clip(np.where(start, inside_c, 1.0), -1.0, 1.0)) - COVER_ANGLE
-    start &= half > 0.0
-    distance = np.where(foot, d + rho, np.where(start, ri, 0.0))
+    blocking = _TangentBlocking.of(ci, ri, c, r)
+    foot, start = blocking.foot, blocking.start
+    distance = np.where(foot, blocking.d + blocking.rho, np.where(start, ri, 0.0))
     out = {}
     pair = np.concatenate([np.flatnonzero(foot), np.flatnonzero(start)])
     for s in (1, -1):
-        a = np.concatenate([(beta - hi if s > 0 else beta + lo)[foot], (beta - half)[start]])
-        b = np.concatenate([(beta - lo if s > 0 else beta + hi)[foot], (beta + half)[start]])
-        shift = np.floor(a / TWO_PI) * TWO_PI
-        a, b = a - shift, b - shift
-        wrap = b > TWO_PI
-        out[s] = (
-            np.concatenate([a, np.full(int(wrap.sum()), -1.0)]),
-            np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]),
-            np.concatenate([pair, pair[wrap]]),
-        )
+        a, b, wrap = _wrapped(*blocking.interval(s))
+        out[s] = (a, b, np.concatenate([pair, pair[wrap]]))
     return out, distance
 
 
@@ -1322,16 +1335,8 @@ def _exit_rows(ci: np.ndarray, ri: np.ndarray, reach: np.ndarray, box: tuple):
     hi = np.concatenate([b for _, _, b in sides])
     out = {}
     for s in (1, -1):
-        a = lo - s * alpha[who]
-        b = hi - s * alpha[who]
-        shift = np.floor(a / TWO_PI) * TWO_PI
-        a, b = a - shift, b - shift
-        wrap = b > TWO_PI
-        out[s] = (
-            np.concatenate([a, np.full(int(wrap.sum()), -1.0)]),
-            np.concatenate([np.where(wrap, TWO_PI + 1.0, b), b[wrap] - TWO_PI]),
-            np.concatenate([who, who[wrap]]),
-        )
+        a, b, wrap = _wrapped(lo - s * alpha[who], hi - s * alpha[who])
+        out[s] = (a, b, np.concatenate([who, who[wrap]]))
     return out
 
 
