@@ -3,6 +3,7 @@ find exactly what a pass over every disk finds: clusters, polygon neighbours and
 and the tightening gaps."""
 
 import numpy as np
+import pytest
 
 from archie_sim.scenario.generate import generate_scenarios
 from planner.bintree_plus import BintreePlusPlanner
@@ -11,7 +12,7 @@ from planner.bintree_plus import disks as bp_disks
 from planner.bintree_plus.disks import GRID_AROUND, DiskArrays, DiskSet
 from planner.bintree_plus.polygons import Polygons
 from planner.bintree_plus.tighten import Tightener
-from planner.problem import Problem, World
+from planner.problem import Problem, Query, World
 
 
 def field(n: int, seed: int, touching: int = 0) -> Problem:
@@ -122,15 +123,19 @@ def test_a_prepared_world_has_the_lazy_polygons_and_clusters():
     assert not all(prepared.valid[i].all() for i in range(problem.n_disks))
 
 
-def test_plans_on_a_prepared_world_equal_those_on_a_fresh_one():
-    problem = field(400, seed=9)
-    fresh = BintreePlusPlanner().plan(Problem(world=World(problem.centres, problem.radii), query=problem.query))
+@pytest.mark.parametrize("seed", [9, 10, 11])
+def test_plans_on_a_prepared_world_equal_those_on_a_fresh_one(seed):
+    """Both directions on a prepared world (every polygon built at once) and on fresh worlds
+    (built lazily as the search reaches them): the same plans."""
+    problem = field(400, seed=seed)
     world = World(problem.centres, problem.radii)
     BintreePlusPlanner().prepare(world)
-    prepared = BintreePlusPlanner().plan(Problem(world=world, query=problem.query))
-    assert prepared.stats["nodes_expanded"] > 0
-    assert fresh.status is prepared.status and fresh.length == prepared.length
-    assert np.array_equal(fresh.waypoints, prepared.waypoints)
+    for query in (problem.query, Query(problem.query.goal, problem.query.start)):
+        fresh = BintreePlusPlanner().plan(Problem(world=World(problem.centres, problem.radii), query=query))
+        prepared = BintreePlusPlanner().plan(Problem(world=world, query=query))
+        assert prepared.stats["nodes_expanded"] > 0
+        assert fresh.status is prepared.status and fresh.length == prepared.length
+        assert np.array_equal(fresh.waypoints, prepared.waypoints)
 
 
 def test_culled_disks_through_the_grid_equal_a_pass_over_every_disk(monkeypatch):
