@@ -13,8 +13,8 @@ from archie_sim.sim import bullet
 from archie_sim.sim.scene import Scene
 from archie_sim.sim.sensor import RangeSensor, SensorConfig, parse_sensor_text
 
-CYLINDER_TOL = 2e-3  # Bullet's convex ray cast against a cylinder: within 2 mm where the ray meets it
-GRAZING_TOL = 5e-3  # steeply, within a few mm where it grazes it (the outer fifth of the silhouette)
+CYLINDER_TOL = 1e-4  # a ray-cast cylinder (a polygon within MESH_TOL_M): where the ray meets it steeply
+GRAZING_TOL = 5e-3  # within a few mm where it grazes it (the outer fifth of the silhouette)
 
 
 def _scene(obstacles):
@@ -82,9 +82,10 @@ def test_wall_ranges_are_analytic():
     assert np.max(np.abs(scan.ranges[both] - expected[both])) <= 1e-4
 
 
-def test_exact_cylinders_and_bullet_agree_on_a_mixed_scene():
-    """Cylinders and a box wall: the analytic cylinders plus rayTestBatch for the wall give what
-    rayTestBatch alone gives (within Bullet's cylinder error), the wall's hits included."""
+def test_analytic_and_ray_cast_cylinders_agree_on_a_mixed_scene():
+    """Cylinders and a box wall added to the scene: the analytic cylinders plus rayTestBatch for
+    the wall give what rayTestBatch alone gives (the wall cast in the scene, the cylinders in the
+    sensor world), the wall's hits included."""
     obstacles = [(1.5, 0.0, 0.3), (-1.0, 1.2, 0.4), (0.3, -2.0, 0.5), (1.6, 0.5, 0.3)]
     with _scene(obstacles) as scene:
         pb = bullet.pybullet()

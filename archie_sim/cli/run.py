@@ -93,7 +93,7 @@ def add_sensing_options(parser) -> None:
         default=None,
         metavar="K=V,...",
         help="range sensor parameters over the scenario's sensing: block: rays (360), range_m (4.0), "
-        "rate_hz (10), noise_m (0.01), height_m (0.5), seed (0), exact_cylinders (true)",
+        "rate_hz (10), noise_m (0.01), height_m (0.5), seed (0), exact_cylinders (false)",
     )
     parser.add_argument(
         "--known",

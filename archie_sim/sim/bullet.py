@@ -26,6 +26,7 @@ import numpy as np
 __all__ = [
     "pybullet",
     "bullet_client_class",
+    "connect",
     "fd_silenced",
     "BoundCalls",
     "ContactPoint",
@@ -95,6 +96,23 @@ def bullet_client_class():
     from pybullet_utils.bullet_client import BulletClient
 
     return BulletClient
+
+
+def connect(gui: bool = False):
+    """A new `BulletClient` (DIRECT, or GUI when `gui`), its ``argv[0]=`` line silenced;
+    `archie_sim.errors.SimError` with one line when PyBullet refuses it."""
+    from archie_sim.errors import SimError
+
+    module = pybullet()
+    mode = module.GUI if gui else module.DIRECT
+    try:
+        with fd_silenced(1):
+            client = bullet_client_class()(connection_mode=mode)
+    except module.error as exc:
+        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): {exc}") from None
+    if client._client < 0:  # GUI refused (e.g. one is open already)
+        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): connection refused")
+    return client
 
 
 class ContactPoint(NamedTuple):

@@ -194,6 +194,8 @@ def simulate_closed_loop(
             loop.execute(timeout_s)
         except pybullet.error as exc:
             loop.error = f"pybullet: {exc}"
+        finally:
+            loop.sensor.close()
         walls = scene.walls
     wall_s = time.perf_counter() - began
     trajectory = np.array(loop.rows, dtype=float).reshape(-1, 4)

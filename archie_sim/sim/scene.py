@@ -92,17 +92,7 @@ def _stdout_silenced():
 def _connect(gui: bool):
     if gui and not display_available():
         raise SimError("--gui needs a display, but DISPLAY is not set; run without --gui (headless)")
-    pybullet = bullet.pybullet()
-
-    mode = pybullet.GUI if gui else pybullet.DIRECT
-    try:
-        with _stdout_silenced():
-            client = bullet.bullet_client_class()(connection_mode=mode)
-    except pybullet.error as exc:
-        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): {exc}") from None
-    if client._client < 0:  # GUI refused (e.g. one is open already)
-        raise SimError(f"cannot start PyBullet ({'GUI' if gui else 'DIRECT'}): connection refused")
-    return client
+    return bullet.connect(gui)
 
 
 def load_robot(client, urdf: Path) -> int:

@@ -3,30 +3,21 @@
 Each scan casts `SensorConfig.rays` rays in one horizontal plane `height_m` above the ground,
 evenly over a full turn starting at the robot's heading (ray k at ``yaw + 2 pi k / rays``,
 counter-clockwise), with one ``rayTestBatch`` from the sensor's pose. The sensor sits on the
-base axis; its rays start just outside the robot's footprint radius and are cast with a collision
-mask that leaves out moving bodies (the robot's links), so they never hit the robot itself
-(and a hit on the robot, should one happen, is dropped as well). A ray sees
-whatever static body the scene holds, whatever its shape. Ranges are measured from the base
-axis (metres), up to `range_m`; each hit's range gets Gaussian noise of standard deviation
-`noise_m` from the sensor's own seeded generator (the same seed and the same poses give the
-same scans). A ray that hits nothing has range ``inf``.
+base axis; its rays start just outside the robot's footprint radius and never hit the robot
+itself. Ranges are measured from the base axis (metres), up to `range_m`; each hit's range gets
+Gaussian noise of standard deviation `noise_m` from the sensor's own seeded generator (the same
+seed and the same poses give the same scans). A ray that hits nothing has range ``inf``.
 
-The obstacle cylinders of a scene without a map (`archie_sim.sim.scene.Scene.obstacle_ids`,
-built from the scenario's obstacles) are, with `exact_cylinders` (the default), intersected
-analytically instead (numpy, exact), and ``rayTestBatch`` is cast only when the scene holds
-other static bodies (anything added to the scene), which it then finds as before; the
-nearer of the two answers counts. Why: Bullet's ray test against an implicit cylinder runs a
-convex cast per ray and cylinder whose bounding box the ray crosses, whatever the collision
-mask (the mask filters hits after that work), which makes a 360-ray scan of a seed map cost
-about 10 ms (a scan at 10 Hz then costs more than the physics), and it is short by up to
-2 mm. While such a sensor looks, the obstacle bodies are in collision group
-`CYLINDER_GROUP` (their mask is kept, so the physics is unchanged) and the batch's mask
-leaves that group out. With ``exact_cylinders=False`` every ray goes through
-``rayTestBatch``.
-
-A map scene's obstacle bodies are the map's wall boxes (`archie_sim.sim.scene`), never its
-circle model: every scan casts ``rayTestBatch`` at them, whatever `exact_cylinders` says
-(there are no cylinders to intersect), so the sensor sees the real walls.
+What the rays meet: the scene's obstacles (the scenario's cylinders, or a map's wall boxes) are
+ray-cast in the sensor's `archie_sim.sim.sensor_world.SensorWorld`, a PyBullet client of its own
+holding the same obstacles as triangle meshes (a cylinder within 0.05 mm, a box exactly; Bullet's
+ray test against a mesh is several times faster than against its implicit cylinders and does
+not come up short by millimetres as those do), and any other static body of the scene (anything
+added to it) is ray-cast in the scene itself, with a collision mask that leaves out the robot's
+links and the obstacle bodies (collision group `OBSTACLE_GROUP` while a sensor looks; their mask
+is kept, so the physics is unchanged); the nearer hit counts. With ``exact_cylinders=True`` the
+cylinders of a scene without a map are intersected analytically instead (numpy, exact); a map's
+walls are ray-cast whatever it says.
 
 Units: metres, radians (counter-clockwise from +x), seconds, hertz.
 """
@@ -40,11 +31,12 @@ from typing import NamedTuple
 import numpy as np
 
 from archie_sim.errors import SimError, suggest
+from archie_sim.sim.sensor_world import SensorWorld
 
 START_PAD_M = 1e-3
 """The rays start this far (m) outside the robot's footprint radius."""
-CYLINDER_GROUP = 1 << 10
-"""The collision group bit of the obstacle-cylinder bodies while an exact-cylinder sensor looks."""
+OBSTACLE_GROUP = 1 << 10
+"""The collision group bit of the scene's obstacle bodies while a sensor looks at the scene."""
 STATIC_MASK = -1 ^ 2
 """PyBullet's collision mask of a static body (everything but the static filter group)."""
 DYNAMIC_GROUP = 1
@@ -57,7 +49,8 @@ class SensorConfig:
     `rate_hz` (scans per simulated second), `noise_m` (standard deviation of the Gaussian
     noise on each range, m), `height_m` (height of the scan plane above the ground, m) and
     the `seed` of the noise; `exact_cylinders`: intersect the obstacle cylinders of a scene
-    without a map analytically (see the module; a map's walls are always ray-cast). Invalid
+    without a map analytically instead of ray-casting them (see the module; a map's walls are
+    always ray-cast). Invalid
     values raise `SimError` with one line."""
 
     rays: int = 360
@@ -66,7 +59,7 @@ class SensorConfig:
     noise_m: float = 0.01
     height_m: float = 0.5
     seed: int = 0
-    exact_cylinders: bool = True
+    exact_cylinders: bool = False
 
     def __post_init__(self) -> None:
         checks = (
@@ -225,12 +218,15 @@ class Scan(NamedTuple):
 
 
 class RangeSensor:
-    """The sensor on one `archie_sim.sim.scene.Scene`'s robot."""
+    """The sensor on one `archie_sim.sim.scene.Scene`'s robot. It owns a `SensorWorld` (unless
+    its cylinders are intersected analytically): use as a context manager or call `close()`."""
 
     def __init__(self, scene, config: SensorConfig = SensorConfig()) -> None:
+        from archie_sim.sim.scene import OBSTACLE_HEIGHT
+
         config.check_rate(1.0 / scene.timestep)
         self.config = config
-        self._ray_batch = scene.calls.rayTestBatch
+        self._calls = scene.calls
         self.robot_id = scene.robot_id
         self.start_m = scene.footprint_radius + START_PAD_M
         if self.start_m >= config.range_m:
@@ -239,26 +235,26 @@ class RangeSensor:
             )
         self._rng = np.random.default_rng(config.seed)
         self._offsets = 2.0 * math.pi * np.arange(config.rays) / config.rays
-        self._mask = -1 ^ DYNAMIC_GROUP  # the scene's only moving body is the robot
-        self._cylinders = np.zeros((0, 3))
-        self._calls = scene.calls
+        # The scene's other static bodies: cast in the scene, the robot and the obstacles left out.
+        self._mask = -1 ^ DYNAMIC_GROUP ^ OBSTACLE_GROUP  # the scene's only moving body is the robot
+        for body in sorted(set(scene.obstacle_ids)):
+            scene.calls.setCollisionFilterGroupMask(body, -1, OBSTACLE_GROUP, STATIC_MASK)
         self._skip = {scene.robot_id, *scene.obstacle_ids}
         if scene.ground_id is not None:
             self._skip.add(scene.ground_id)  # it collides with nothing, rays included
         self._n_bodies = -1
         self._cast = True
-        self.exact_ranges = np.zeros(0)
-        """The ranges of the last scan before the noise (``inf`` where nothing was hit)."""
-        if config.exact_cylinders and len(scene.obstacle_ids) and scene.walls is None:
-            from archie_sim.sim.scene import OBSTACLE_HEIGHT
-
-            for body in sorted(set(scene.obstacle_ids)):
-                scene.calls.setCollisionFilterGroupMask(body, -1, CYLINDER_GROUP, STATIC_MASK)
-            self._mask ^= CYLINDER_GROUP
-            if 0.0 <= config.height_m <= OBSTACLE_HEIGHT:  # the scan plane cuts the cylinders
+        self._cylinders = np.zeros((0, 3))
+        self._world: SensorWorld | None = None
+        if config.exact_cylinders and scene.walls is None:
+            if len(scene.obstacle_ids) and 0.0 <= config.height_m <= OBSTACLE_HEIGHT:  # the plane cuts them
                 cylinders = np.array(scene.scenario.obstacles, dtype=float).reshape(-1, 3)
                 cylinders[:, 2] = np.maximum(cylinders[:, 2], 1e-4)  # as the scene builds them
                 self._cylinders = cylinders
+        elif len(scene.obstacle_ids):
+            self._world = SensorWorld.of_scene(scene)
+        self.exact_ranges = np.zeros(0)
+        """The ranges of the last scan before the noise (``inf`` where nothing was hit)."""
 
     def scan(self, t: float, x: float, y: float, yaw: float) -> Scan:
         """Cast the rays from the base axis at ``(x, y)`` with heading `yaw`."""
@@ -268,14 +264,17 @@ class RangeSensor:
         h = cfg.height_m
         starts = np.column_stack([x + self.start_m * c, y + self.start_m * s, np.full(len(c), h)])
         ends = np.column_stack([x + cfg.range_m * c, y + cfg.range_m * s, np.full(len(c), h)])
-        ranges = np.full(len(angles), np.inf)
+        span = cfg.range_m - self.start_m
+        if self._world is not None:
+            ranges = self.start_m + self._world.cast(starts, ends) * span  # inf stays inf
+        else:
+            ranges = np.full(len(angles), np.inf)
         if self._must_cast():
-            raw = self._ray_batch(starts.tolist(), ends.tolist(), numThreads=1, collisionFilterMask=self._mask)
-            span = cfg.range_m - self.start_m
+            raw = self._calls.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=1, collisionFilterMask=self._mask)
             robot = self.robot_id
             for k, hit in enumerate(raw):
                 if hit[0] >= 0 and hit[0] != robot:
-                    ranges[k] = self.start_m + hit[2] * span
+                    ranges[k] = min(ranges[k], self.start_m + hit[2] * span)
         if len(self._cylinders):
             np.minimum(ranges, self._cylinder_ranges(x, y, c, s), out=ranges)
         self.exact_ranges = ranges.copy()
@@ -286,16 +285,26 @@ class RangeSensor:
         return Scan(float(t), float(x), float(y), float(yaw), angles, ranges)
 
     def _must_cast(self) -> bool:
-        """Whether ``rayTestBatch`` has anything to find: always without exact cylinders, else
-        only when the scene holds bodies besides the robot, the ground and the cylinders."""
-        if not len(self._cylinders) and self._mask & CYLINDER_GROUP:
-            return True
+        """Whether the scene holds static bodies besides the robot, the ground and the
+        obstacles (which the sensor world or the analytic cylinders stand for)."""
         n = self._calls.getNumBodies()
         if n != self._n_bodies:  # bodies were added or removed: look again
             ids = {self._calls.getBodyUniqueId(i) for i in range(n)}
             self._cast = bool(ids - self._skip)
             self._n_bodies = n
         return self._cast
+
+    def close(self) -> None:
+        """Close the sensor world's PyBullet client (the scene stays open)."""
+        if self._world is not None:
+            self._world.close()
+            self._world = None
+
+    def __enter__(self) -> RangeSensor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def _cylinder_ranges(self, x: float, y: float, c: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Exact range along each ray (unit direction ``(c, s)``) to the nearest obstacle
