@@ -148,7 +148,9 @@ def test_the_sensor_world_agrees_with_bullets_ray_test_on_the_scene():
                 raw = scene.calls.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=1)
                 bullet = np.array([h[2] if h[0] >= 0 and h[0] != robot else np.inf for h in raw])
                 both = np.isfinite(got) & np.isfinite(bullet)
-                agree = both & (np.abs(np.where(both, got - bullet, 0.0)) * 3.7 <= GRAZING_TOL)
+                gap = np.full(len(got), np.inf)
+                gap[both] = np.abs(got[both] - bullet[both]) * 3.7
+                agree = gap <= GRAZING_TOL
                 # silhouette rays: one method grazes a cylinder the other passes (to a farther one
                 # or to none); every cylinder in sight has two silhouette edges
                 seen = (np.isfinite(got) | np.isfinite(bullet)).sum()
