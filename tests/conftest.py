@@ -79,6 +79,12 @@ def _kill_blocked_sweep(args, results, gate, rows: int, deadline_s: float) -> No
 
 
 @pytest.fixture
+def sweep_script() -> str:
+    """Python code that runs ``archie-sim ARGV`` with the test planners installed."""
+    return SWEEP_SCRIPT
+
+
+@pytest.fixture
 def kill_blocked_sweep():
     """`_kill_blocked_sweep(args, results, gate, rows, deadline_s)`: a sweep killed mid-run."""
     return _kill_blocked_sweep

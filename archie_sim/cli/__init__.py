@@ -6,14 +6,18 @@ points to. Modules import heavy libraries (pybullet, matplotlib, pandas) inside 
 functions, so ``archie-sim --help`` stays fast.
 
 Exit codes: 0 success; 1 a check found a regression; 2 bad input or usage (one line on
-stderr naming the file and the field, never a traceback).
+stderr naming the file and the field, never a traceback); 130 interrupted (Ctrl-C); 143
+terminated (SIGTERM). Both stop a sweep's worker processes before exiting (what was written
+stays: ``--resume`` goes on from it).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 
 from archie_sim import __version__
 from planner.errors import ArchieError
@@ -46,14 +50,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """SIGTERM arrived: unwinds the command like Ctrl-C (every ``finally`` runs: a sweep's
+    pool kills its busy workers instead of leaving them running as orphans)."""
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return int(args.func(args) or 0)
+    except Terminated:
+        print(f"archie-sim {args.command}: terminated", file=sys.stderr)
+        return 143
     except ArchieError as exc:
         print(f"archie-sim {args.command}: {exc}", file=sys.stderr)
         return 2
@@ -62,6 +81,9 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":
