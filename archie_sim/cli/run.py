@@ -1,6 +1,6 @@
 """`archie-sim run SCENARIO [--planner NAME] [--follower MODE] [--json] [--out DIR] [--gui]
 [--video FILE.gif [--video-size WxH] [--video-fps N]] [--repeats N] [--timeout S]
-[--sensing [--sensor K=V,...] [--known K]]`: plan, then execute the plan in PyBullet; with
+[--sensing [--sensor K=V,...] [--known K] [--on-failure walk|stop]]`: plan, then execute the plan in PyBullet; with
 ``--sensing``, a closed-loop run instead (the robot senses, maps and replans as it walks, see
 `archie_sim.sim.closed_loop`).
 
@@ -81,7 +81,8 @@ def video_size(text: str) -> tuple[int, int]:
 
 
 def add_sensing_options(parser) -> None:
-    """``--sensing``, ``--sensor K=V,...`` and ``--known``: shared by ``run`` and ``sweep``."""
+    """``--sensing``, ``--sensor K=V,...``, ``--known`` and ``--on-failure``: shared by ``run``
+    and ``sweep``."""
     parser.add_argument(
         "--sensing",
         action="store_true",
@@ -101,19 +102,30 @@ def add_sensing_options(parser) -> None:
         metavar="K",
         help="obstacles known at the start of a closed-loop run: all, none (default) or a fraction in [0, 1]",
     )
+    parser.add_argument(
+        "--on-failure",
+        default=None,
+        metavar="walk|stop",
+        help="after a failed planning call of a closed-loop run: walk on along the free part of the "
+        "route and wait at its end (walk, default) or stop where it is (stop); either way the planner "
+        "is called again at every scan",
+    )
 
 
 def sensing_overrides_of(args) -> dict | None:
     """The closed-loop overrides the options ask for (None: not a closed-loop run); SimError
-    with one line on a bad value, and when --sensor or --known come without --sensing."""
+    with one line on a bad value, and when --sensor, --known or --on-failure come without
+    --sensing."""
     from archie_sim.errors import SimError
     from archie_sim.sim.sensor import sensing_overrides
 
     if not args.sensing:
         if args.sensor is not None or args.known is not None:
             raise SimError("--sensor and --known need --sensing")
+        if args.on_failure is not None:
+            raise SimError("--on-failure needs --sensing")
         return None
-    return sensing_overrides(args.sensor, args.known)
+    return sensing_overrides(args.sensor, args.known, args.on_failure)
 
 
 def result_record(outcome) -> dict:
@@ -182,7 +194,7 @@ def summary(outcome) -> str:
         lines += [
             f"closed loop   {row.replans} planning calls, median {_fmt(row.replan_ms_median, ' ms', 2)},"
             f" max {_fmt(row.replan_ms_max, ' ms', 2)} ({_fmt(row.replan_cpu_ms_max, ' ms', 2)} CPU);"
-            f" known at the start: {known}",
+            f" known at the start: {known}; on failure: {loop.sensing.on_failure}",
             f"exec ratio    {_fmt(row.executed_ratio, '', 4)} (executed length over the full-knowledge optimum)",
             f"map           {row.map_circles} circles, {row.map_missed} {missed} missed,"
             f" farthest uncovered {point} {_fmt(row.map_uncovered_m, ' m', 3)}",

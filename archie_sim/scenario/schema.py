@@ -323,10 +323,11 @@ def scenario_from_dict(data, source: str = "<scenario>") -> Scenario:
 
 
 def _sensing(found: _Problems, block) -> Sensing | None:
-    """The ``sensing:`` block: the sensor's keys and ``known``; one problem per bad key."""
+    """The ``sensing:`` block: the sensor's keys, ``known`` and ``on_failure``; one problem per
+    bad key."""
     from archie_sim.sim.sensor import SENSOR_KEYS, sensing_from_dict
 
-    allowed = (*SENSOR_KEYS, "known")
+    allowed = (*SENSOR_KEYS, "known", "on_failure")
     if not isinstance(block, dict):
         found.fail("sensing", f"expected a mapping of {', '.join(allowed)}, got {show(block)}")
         return None

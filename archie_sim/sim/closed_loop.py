@@ -18,13 +18,17 @@ mapped circles, each inflated by the robot's ``hip_length / 2 + margin``. The ro
 A disk that contains the robot's position is shrunk to pass through it for the call (the
 robot is where it is; the planner must not report an invalid start for a map that grew
 around it). The follower switches to a new path at once (a fresh follower from the robot's
-pose). A failed call does not stop the robot at once: it walks on along the *free part* of
+pose). What a failed call does is `Sensing.on_failure`. With ``walk`` (the default) it does
+not stop the robot at once: it walks on along the *free part* of
 the rest of its route (the path it was following, `free_prefix`: up to where the route first
 comes closer than ``R - BLOCK_SLACK_M`` to a planning disk of the call, cut on the disk's
 boundary R) and stops there, retrying at every scan. Coming closer is how the map gets
 better: a pillar seen at the edge of the range is a short arc, mapped as chain circles that
 stick out of it and may cover a free goal or passage; from nearer it is fitted. Without a
-route (the first call failed) or with nothing free ahead, the robot stays where it is. The
+route (the first call failed) or with nothing free ahead, the robot stays where it is. With
+``stop`` (issue 13's rule) the robot stops where it is at once (the follower is dropped, the
+base commanded to zero) and waits there, retrying at every scan, until a call succeeds or
+the time limit. The
 run ends at the goal, at the time limit, or when the robot, following a path, has not moved
 for `stall_s`. Contacts and clearance are
 checked against the true obstacles by `archie_sim.sim.checker.PhysicsChecker`, as in the
@@ -60,7 +64,7 @@ from archie_sim.sim.checker import PhysicsChecker
 from archie_sim.sim.follower import DEFAULT_FOLLOWER, follower_params, make_follower
 from archie_sim.sim.map_truth import seen_points, wall_map_error
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
-from archie_sim.sim.sensor import RangeSensor, Scan, Sensing, SensorConfig
+from archie_sim.sim.sensor import RangeSensor, Scan, Sensing
 from archie_sim.sim.simulate import (
     STALL_S,
     SimOutcome,
@@ -189,7 +193,7 @@ def simulate_closed_loop(
     known = model[sensing.known_indices(len(model))]
     cfg = mapper or MapperConfig(noise_m=sensing.sensor.noise_m)
     with Scene(local, start_yaw=yaw0, urdf=urdf, timestep=timestep, drive=drive, visuals=False, origin=origin) as scene:
-        loop = _Loop(scene, planner, sensing.sensor, cfg, known, goal, mode, params, scenario.inflation, stall_s)
+        loop = _Loop(scene, planner, sensing, cfg, known, goal, mode, params, scenario.inflation, stall_s)
         try:
             loop.execute(timeout_s)
         except pybullet.error as exc:
@@ -243,11 +247,12 @@ def simulate_closed_loop(
 class _Loop:
     """The control loop of one closed-loop run (scene frame throughout)."""
 
-    def __init__(self, scene, planner, sensor: SensorConfig, cfg, known, goal, mode, params, inflation, stall_s):
+    def __init__(self, scene, planner, sensing: Sensing, cfg, known, goal, mode, params, inflation, stall_s):
         self.scene = scene
+        self.on_failure = sensing.on_failure  # after a failed call: walk the route's free part, or stop
         self.planner = planner
-        self.sensor = RangeSensor(scene, sensor)
-        self.every = sensor.scan_every(scene.timestep)
+        self.sensor = RangeSensor(scene, sensing.sensor)
+        self.every = sensing.sensor.scan_every(scene.timestep)
         self.mapper = OnlineMapper(cfg)
         self.known = known
         self.goal = goal
@@ -327,6 +332,9 @@ class _Loop:
             self.to_goal = True
             return
         self.to_goal = False
+        if self.on_failure == "stop":  # stop where it is: no follower, the base commanded to zero
+            self.follower, self.beyond = None, rest[1:]
+            return
         free, beyond = free_prefix(rest, disks[:, :2], disks[:, 2] - BLOCK_SLACK_M, disks[:, 2])
         if polyline_length(free) < MIN_WALK_M:
             self.follower, self.beyond = None, rest[1:]

@@ -173,19 +173,37 @@ def parse_known(value) -> str | float:
     return float(value)
 
 
+ON_FAILURE_CHOICES = ("walk", "stop")
+"""What the robot does after a failed planning call (`archie_sim.sim.closed_loop`): ``walk``
+on along the free part of the route it had and wait at its end, or ``stop`` where it is."""
+
+
+def parse_on_failure(value) -> str:
+    """``walk`` or ``stop`` (any case, surrounding blanks ignored); SimError with one line
+    otherwise."""
+    if isinstance(value, str) and value.strip().lower() in ON_FAILURE_CHOICES:
+        return value.strip().lower()
+    raise SimError(f"on_failure: must be {' or '.join(ON_FAILURE_CHOICES)}, got {value!r}")
+
+
 @dataclass(frozen=True)
 class Sensing:
-    """How a closed-loop run senses: the sensor's parameters and what is `known` at the start
-    (``all``, ``none`` or the fraction of obstacles, chosen with the sensor's seed)."""
+    """How a closed-loop run senses: the sensor's parameters, what is `known` at the start
+    (``all``, ``none`` or the fraction of obstacles, chosen with the sensor's seed) and what
+    the robot does after a failed planning call, `on_failure` (``walk``, the default: on along
+    the free part of its route, then wait; ``stop``: stop where it is; in both it retries at
+    every scan, see `archie_sim.sim.closed_loop`)."""
 
     sensor: SensorConfig = field(default_factory=SensorConfig)
     known: str | float = "none"
+    on_failure: str = "walk"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "known", parse_known(self.known))
+        object.__setattr__(self, "on_failure", parse_on_failure(self.on_failure))
 
     def to_dict(self) -> dict:
-        return {**self.sensor.to_dict(), "known": self.known}
+        return {**self.sensor.to_dict(), "known": self.known, "on_failure": self.on_failure}
 
     def known_indices(self, n: int) -> np.ndarray:
         """Indices (sorted) of the obstacles known at the start, out of `n`."""
@@ -326,12 +344,14 @@ class RangeSensor:
 
 
 __all__ = [
+    "ON_FAILURE_CHOICES",
     "SENSOR_KEYS",
     "RangeSensor",
     "Scan",
     "Sensing",
     "SensorConfig",
     "parse_known",
+    "parse_on_failure",
     "parse_sensor_overrides",
     "parse_sensor_text",
     "sensing_from_dict",
@@ -340,18 +360,25 @@ __all__ = [
 ]
 
 
-def sensing_overrides(sensor_text: str | None, known: str | None) -> dict:
-    """The CLI's ``--sensor TEXT`` and ``--known VALUE`` as overrides of a scenario's block."""
+def sensing_overrides(sensor_text: str | None, known: str | None, on_failure: str | None = None) -> dict:
+    """The CLI's ``--sensor TEXT``, ``--known VALUE`` and ``--on-failure RULE`` as overrides
+    of a scenario's block (an option not given is no override)."""
     overrides = parse_sensor_overrides(sensor_text or "")
     if known is not None:
         overrides["known"] = parse_known(known)
+    if on_failure is not None:
+        overrides["on_failure"] = parse_on_failure(on_failure)
     return overrides
 
 
 def sensing_from_dict(data: dict, base: Sensing | None = None) -> Sensing:
-    """A `Sensing` from a mapping of sensor keys and ``known`` (a scenario's ``sensing:``
-    block), over `base`; SimError ``sensor: KEY: what`` (or ``known: what``) on a bad one."""
+    """A `Sensing` from a mapping of sensor keys, ``known`` and ``on_failure`` (a scenario's
+    ``sensing:`` block), over `base`; SimError ``sensor: KEY: what`` (or ``known: what``,
+    ``on_failure: what``) on a bad one."""
     base = base or Sensing()
     data = dict(data or {})
     known = data.pop("known", base.known)
-    return Sensing(sensor=sensor_config(data, base.sensor), known=parse_known(known))
+    on_failure = data.pop("on_failure", base.on_failure)
+    return Sensing(
+        sensor=sensor_config(data, base.sensor), known=parse_known(known), on_failure=parse_on_failure(on_failure)
+    )

@@ -273,7 +273,8 @@ def _show(value) -> str:
 
 
 def _sensing_record(overrides: dict) -> dict:
-    """meta.json's ``sensing``: every default of a closed-loop run (the sensor's and ``known``)
+    """meta.json's ``sensing``: every default of a closed-loop run (the sensor's, ``known`` and
+    ``on_failure``)
     with the sweep's overrides applied (a scenario's own sensing: block may change them for
     that scenario), and the overrides themselves."""
     from archie_sim.sim.sensor import sensing_from_dict
@@ -282,8 +283,8 @@ def _sensing_record(overrides: dict) -> dict:
 
 
 def _sensor_defaults(overrides: dict) -> dict:
-    """meta.json's ``defaults.sensor`` for a closed-loop sweep: the sensor's parameters and
-    ``known`` (the sweep's overrides applied; a scenario's sensing: block may change them for
+    """meta.json's ``defaults.sensor`` for a closed-loop sweep: the sensor's parameters,
+    ``known`` and ``on_failure`` (the sweep's overrides applied; a scenario's sensing: block may change them for
     that scenario), the mapper's thresholds and the replanning rule's constants."""
     import json
 
@@ -300,6 +301,27 @@ def _sensor_defaults(overrides: dict) -> dict:
         "timeout_factor": closed_loop.TIMEOUT_FACTOR,
     }
     return json.loads(json.dumps(record))
+
+
+def _with_recorded_walk(previous: dict | None) -> dict | None:
+    """`previous` (a folder's meta.json) as a copy in which a closed-loop sweep recorded before
+    ``on_failure`` existed says ``on_failure: walk`` in its ``sensing.defaults`` and
+    ``defaults.sensor``, so that `--resume` does not count the new key as a change. Only a record
+    that holds ``min_walk_m`` walked (the rule came with that constant); an older one stopped,
+    and is left as it is (refused as before: its ``min_walk_m``, and now ``on_failure``, are
+    missing)."""
+    import copy
+
+    defaults = (previous or {}).get("defaults")
+    sensor = defaults.get("sensor") if isinstance(defaults, dict) else None
+    if not isinstance(sensor, dict) or "min_walk_m" not in sensor or "on_failure" in sensor:
+        return previous
+    previous = copy.deepcopy(previous)
+    previous["defaults"]["sensor"]["on_failure"] = "walk"
+    sensing = previous.get("sensing")
+    if isinstance(sensing, dict) and isinstance(sensing.get("defaults"), dict):
+        sensing["defaults"].setdefault("on_failure", "walk")
+    return previous
 
 
 def finalize_results(sweep: SweepDir, scenario_rank: dict[str, int], planner_order: Sequence[str]) -> int:
@@ -334,7 +356,7 @@ def run_sweep(options: SweepOptions, report: Callable[..., object] | None = None
     if options.simulate:
         _check_simulation()
     sweep = SweepDir(options.out)
-    previous = provenance.read(sweep.meta) if options.resume else None
+    previous = _with_recorded_walk(provenance.read(sweep.meta)) if options.resume else None
     option_values = {
         "planners": labels,
         "simulate": options.simulate,
