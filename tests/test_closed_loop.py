@@ -135,11 +135,16 @@ def test_scenario_sensing_block_is_validated_and_round_trips():
     scenario = parse_scenario(text, "s.yaml")
     assert scenario.sensing == Sensing(SensorConfig(rays=90), known=0.25)
     assert parse_scenario(scenario.to_yaml()) == scenario
+    stopping = parse_scenario(text + "  on_failure: stop\n", "s.yaml")
+    assert stopping.sensing == Sensing(SensorConfig(rays=90), known=0.25, on_failure="stop")
+    assert parse_scenario(stopping.to_yaml()) == stopping
     for bad, message in (
         ("  colour: 1\n", "s.yaml: sensing.colour: unknown key"),
         ("  rays: 0\n", "s.yaml: sensing.rays: must be an integer, at least 1, got 0"),
         ("  noise_m: -1\n", "s.yaml: sensing.noise_m: must be a number of metres, not negative, got -1"),
         ("  known: most\n", "s.yaml: sensing.known: must be all, none or a fraction in [0, 1], got 'most'"),
+        ("  on_failure: halt\n", "s.yaml: sensing.on_failure: must be walk or stop, got 'halt'"),
+        ("  on_failure: 1\n", "s.yaml: sensing.on_failure: must be walk or stop, got 1"),
     ):
         with pytest.raises(ScenarioError) as info:
             parse_scenario("name: s\nstart: [0, 0]\ngoal: [3, 0]\nobstacles: []\nsensing:\n" + bad, "s.yaml")
@@ -156,6 +161,8 @@ def test_scenario_sensing_block_is_validated_and_round_trips():
         (["--sensing", "--sensor", "rate_hz=61"], "archie-sim run: sensor: rate_hz: 61 Hz is above the control rate"),
         (["--sensing", "--known", "lots"], "archie-sim run: known: must be all, none or a fraction"),
         (["--sensor", "rays=10"], "archie-sim run: --sensor and --known need --sensing"),
+        (["--sensing", "--on-failure", "halt"], "archie-sim run: on_failure: must be walk or stop, got 'halt'"),
+        (["--on-failure", "stop"], "archie-sim run: --on-failure needs --sensing"),
     ],
 )
 def test_cli_bad_sensor_input_is_one_line_exit_2(argv, message, capsys, repo_root):
@@ -365,3 +372,178 @@ def test_a_failed_call_on_a_route_nothing_blocks_walks_on_and_arrives(monkeypatc
     assert all(r.status is PlanStatus.ERROR for r in loop.replans[1:])
     assert loop.sim.status == "reached", loop.sim.message
     assert len(loop.plans) == 1  # the free part is the rest of the plan: its follower is kept
+
+
+# ------------------------------------------------------------------ after a failed call: walk or stop
+
+
+def test_on_failure_is_walk_unless_asked_and_is_parsed_as_the_other_sensing_keys(tmp_path, repo_root, capsys):
+    from archie_sim.cli import build_parser, main
+    from archie_sim.cli.run import sensing_overrides_of
+    from archie_sim.sim.sensor import sensing_from_dict, sensing_overrides
+
+    assert Sensing().on_failure == "walk" and Sensing().to_dict()["on_failure"] == "walk"
+    assert Sensing(on_failure=" Stop ").on_failure == "stop"
+    with pytest.raises(SimError, match=r"^on_failure: must be walk or stop, got 'halt'$"):
+        Sensing(on_failure="halt")
+    # a scenario's block and the options: each key over the base, the others kept
+    base = Sensing(SensorConfig(rays=90), known=0.25, on_failure="stop")
+    assert sensing_from_dict({}, base) == base
+    assert sensing_from_dict({"on_failure": "walk"}, base) == Sensing(SensorConfig(rays=90), known=0.25)
+    assert sensing_from_dict({"rays": 10}, base).on_failure == "stop"
+    assert sensing_overrides(None, None, "stop") == {"on_failure": "stop"} and sensing_overrides(None, None) == {}
+    fig87 = str(repo_root / "scenarios" / "seed" / "fig87.yaml")
+    for argv in (["run", fig87], ["sweep", fig87]):
+        args = build_parser().parse_args([*argv, "--sensing", "--on-failure", "stop"])
+        assert sensing_overrides_of(args) == {"on_failure": "stop"}
+        assert sensing_overrides_of(build_parser().parse_args([*argv, "--sensing"])) == {}
+    code = main(["sweep", fig87, "--sensing", "--on-failure", "halt", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and err == "archie-sim sweep: on_failure: must be walk or stop, got 'halt'\n"
+    assert not (tmp_path / "out").exists()
+
+
+class _Scripted:
+    """Plans the straight line, except at the calls numbered in `fail` (1 is the first): those
+    report no path."""
+
+    def __init__(self, fail) -> None:
+        self.fail, self.calls = set(fail), 0
+
+    def plan(self, problem):
+        from planner.problem import Plan
+        from planner.testing import StraightPlanner
+
+        self.calls += 1
+        if self.calls in self.fail:
+            return Plan.failed(PlanStatus.NO_PATH, "scripted")
+        return StraightPlanner().plan(problem)
+
+
+def _failing_then_solving(monkeypatch, on_failure: str):
+    """An open field, the straight line planned at the start; at the tenth scan (t = 1 s, the
+    robot walking) the blocked check is forced, and that call and the next two fail; the
+    fourth call from there succeeds. Returns the run and the ticks of the first failed and of
+    the next successful call."""
+    from archie_sim.sim import closed_loop
+
+    forced = iter([False] * 9 + [True])
+    monkeypatch.setattr(closed_loop._Loop, "_blocked", lambda self, x, y, changed: next(forced, False))
+    scenario = Scenario(name="open", start=(0.0, 0.0), goal=(3.0, 0.0), obstacles=())
+    sensing = Sensing(SensorConfig(noise_m=0.0), on_failure=on_failure)
+    loop = simulate_closed_loop(scenario, _Scripted({2, 3, 4}), sensing, timeout_s=60.0)
+    calls = [(r.reason, r.status) for r in loop.replans]
+    assert calls == [("start", PlanStatus.SOLVED), ("blocked", PlanStatus.NO_PATH)] + [
+        ("retry", PlanStatus.NO_PATH)
+    ] * 2 + [("retry", PlanStatus.SOLVED)], calls
+    dt = loop.sim.trajectory[1, 0]
+    failed, solved = (int(round(loop.replans[k].t_s / dt)) for k in (1, 4))
+    return loop, failed, solved
+
+
+def test_with_stop_the_robot_stands_between_a_failed_call_and_the_next_good_one(monkeypatch):
+    """``stop``: the failed call drops the follower and commands the base to zero; the robot
+    brakes within one physics step (less than one tick's travel at walking speed) and then
+    does not move until the call that succeeds. ``walk`` walks on at speed meanwhile (the
+    route is free). Both then reach the goal; the same run twice is the same run."""
+    from archie_sim.sim.follower import DEFAULT_FOLLOWER, follower_params
+
+    speed = follower_params(DEFAULT_FOLLOWER).speed
+    stop, failed, solved = _failing_then_solving(monkeypatch, "stop")
+    xy = stop.sim.trajectory[:, 1:3]
+    dt = stop.sim.trajectory[1, 0]
+    braking = float(np.hypot(*(xy[failed + 1] - xy[failed])))
+    assert 0.0 < braking < speed * dt
+    assert np.abs(xy[failed + 1 : solved + 1] - xy[failed + 1]).max() <= 1e-9  # stands still
+    assert stop.sim.status == "reached" and stop.sim.contact_ticks == 0, stop.sim.message
+    assert len(stop.plans) == 2  # the start's plan, then the successful call's: nothing in between
+
+    walk, failed_w, solved_w = _failing_then_solving(monkeypatch, "walk")
+    assert (failed_w, solved_w) == (failed, solved)
+    steps = np.hypot(*np.diff(walk.sim.trajectory[failed : solved + 1, 1:3], axis=0).T)
+    assert steps.min() > 0.5 * speed * dt  # walks on, at speed, the whole time
+    assert walk.sim.status == "reached"
+
+    again, _, _ = _failing_then_solving(monkeypatch, "stop")
+    assert np.array_equal(again.sim.trajectory, stop.sim.trajectory)
+    assert [(r.t_s, r.status, r.length_m, r.reason) for r in again.replans] == [
+        (r.t_s, r.status, r.length_m, r.reason) for r in stop.replans
+    ]
+
+
+def test_with_stop_a_goal_the_map_covers_from_afar_is_never_reached():
+    """The scenario of the walk test above, with issue 13's rule: the robot stops where the
+    first call fails (the pillar's chain circle at the edge of the range covers the goal);
+    standing there it never sees the pillar better, and every call to the time limit fails.
+    The run's record says which rule it ran."""
+    from archie_sim.cli.run import result_record
+
+    scenario = Scenario(name="edge-goal", start=(0.0, 0.0), goal=(5.0, 0.0), obstacles=((5.76, 0.0, 0.5),))
+    sensing = Sensing(SensorConfig(noise_m=0.0), on_failure="stop")
+    outcome = run_one(scenario, "bintree-plus", simulate=True, sensing=sensing, sim_options={"timeout_s": 30.0})
+    replans = outcome.closed_loop.replans
+    first = next(k for k, r in enumerate(replans) if r.status is not PlanStatus.SOLVED)
+    assert all(r.status is PlanStatus.INVALID_GOAL for r in replans[first:])
+    assert [r.reason for r in replans[first + 1 :]] == ["retry"] * (len(replans) - first - 1)
+    assert np.diff([r.t_s for r in replans[first:]]) == pytest.approx(0.1)  # every scan to the end
+    trajectory = outcome.sim.trajectory
+    dt = trajectory[1, 0]
+    k = int(round(replans[first].t_s / dt))
+    assert np.abs(trajectory[k + 1 :, 1:3] - trajectory[k + 1, 1:3]).max() <= 1e-9
+    row = outcome.result
+    assert row.sim_status == "timeout" and row.sim_contacts == 0
+    assert "the last call gave invalid_goal" in outcome.sim.message
+    assert result_record(outcome)["sensing"]["on_failure"] == "stop"
+
+
+def test_resume_refuses_another_on_failure_and_accepts_a_folder_recorded_before_it(tmp_path, testing_planners):
+    """meta.json records ``on_failure`` (``sensing.defaults``, ``defaults.sensor``); `--resume`
+    with another value is refused like any other option. A folder recorded before the key
+    existed walked when it records ``min_walk_m`` (resumed with ``walk``, refused with
+    ``stop``) and stopped when it does not (refused, as before)."""
+    import json
+
+    from archie_sim.errors import ArchieError
+    from archie_sim.sweep import SweepOptions, run_sweep
+
+    folder = tmp_path / "maps"
+    save_scenario(Scenario(name="open", start=(0.0, 0.0), goal=(1.0, 0.0), obstacles=()), folder / "open.yaml")
+
+    def sweep(out, sensing, resume=False):
+        options = SweepOptions(
+            paths=(str(folder),),
+            planners=("testing-straight",),
+            out=out,
+            repeats=1,
+            jobs=1,
+            executor="serial",
+            plots="none",
+            resume=resume,
+            sensing=sensing,
+        )
+        return run_sweep(options, report=None, stream=io.StringIO())
+
+    stopped = tmp_path / "stopped"
+    assert sweep(stopped, {"on_failure": "stop"}).ran == 1
+    meta = json.loads((stopped / "meta.json").read_text())
+    assert meta["sensing"]["overrides"] == {"on_failure": "stop"}
+    assert meta["sensing"]["defaults"]["on_failure"] == "stop" and meta["defaults"]["sensor"]["on_failure"] == "stop"
+    with pytest.raises(ArchieError, match=r"--resume: other options .*--sensing"):
+        sweep(stopped, {}, resume=True)
+    assert sweep(stopped, {"on_failure": "stop"}, resume=True).skipped == 1
+
+    walked = tmp_path / "walked"
+    sweep(walked, {})
+    meta = json.loads((walked / "meta.json").read_text())
+    assert meta["sensing"]["defaults"]["on_failure"] == "walk" and meta["defaults"]["sensor"]["on_failure"] == "walk"
+    del meta["sensing"]["defaults"]["on_failure"], meta["defaults"]["sensor"]["on_failure"]  # as recorded before
+    (walked / "meta.json").write_text(json.dumps(meta))
+    assert sweep(walked, {}, resume=True).skipped == 1
+    with pytest.raises(ArchieError, match=r"--resume: other options .*--sensing"):
+        sweep(walked, {"on_failure": "stop"}, resume=True)
+    meta = json.loads((walked / "meta.json").read_text())
+    del meta["sensing"]["defaults"]["on_failure"], meta["defaults"]["sensor"]["on_failure"]
+    del meta["defaults"]["sensor"]["min_walk_m"]  # before the walking rule: it stopped
+    (walked / "meta.json").write_text(json.dumps(meta))
+    with pytest.raises(ArchieError, match=r"--resume: other options .*--sensing"):
+        sweep(walked, {}, resume=True)
