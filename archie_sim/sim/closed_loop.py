@@ -26,7 +26,7 @@ boundary R) and stops there, retrying at every scan. Coming closer is how the ma
 better: a pillar seen at the edge of the range is a short arc, mapped as chain circles that
 stick out of it and may cover a free goal or passage; from nearer it is fitted. Without a
 route (the first call failed) or with nothing free ahead, the robot stays where it is. With
-``stop`` (issue 13's rule) the robot stops where it is at once (the follower is dropped, the
+``stop`` the robot stops where it is at once (the follower is dropped, the
 base commanded to zero) and waits there, retrying at every scan, until a call succeeds or
 the time limit. The
 run ends at the goal, at the time limit, or when the robot, following a path, has not moved
