@@ -263,15 +263,24 @@ class OnlineMapper:
         return None
 
     def _drop_repeated_pillars(self) -> None:
-        """Refits can bring two pillars onto one circle: keep the older, drop the newer."""
+        """Refits can bring two pillars onto one circle: keep the older, drop the newer (in
+        order of age, a pillar repeating an older one that is kept)."""
         tol = self.config.match_tol
+        pillars = [k for k, kind in enumerate(self._kind) if kind == PILLAR]
+        if len(pillars) < 2:
+            return
+        xyr = np.array([self._xyr[k] for k in pillars])
+        d = np.hypot(xyr[:, None, 0] - xyr[None, :, 0], xyr[:, None, 1] - xyr[None, :, 1])
+        d += np.abs(xyr[:, None, 2] - xyr[None, :, 2])
+        close = np.triu(d <= tol + 1e-9, 1)  # [i, j]: older i may repeat j (confirmed by _repeats)
+        if not close.any():
+            return
         keep = [True] * len(self._xyr)
-        for j, ((x, y, r), kind) in enumerate(zip(self._xyr, self._kind)):
-            if kind != PILLAR:
-                continue
-            for i in range(j):
-                if keep[i] and self._kind[i] == PILLAR and _repeats(self._xyr[i], (x, y, r), tol):
-                    keep[j] = False
+        for j in np.flatnonzero(close.any(axis=0)).tolist():
+            for i in np.flatnonzero(close[:, j]).tolist():
+                older, newer = pillars[i], pillars[j]
+                if keep[older] and _repeats(self._xyr[older], self._xyr[newer], tol):
+                    keep[newer] = False
                     break
         if not all(keep):
             for name in ("_xyr", "_kind", "_fit", "_id"):

@@ -128,3 +128,42 @@ def test_map_error_counts_missed_and_uncovered():
     assert (err.circles, err.missed) == (1, 1)
     assert abs(err.uncovered_m - 0.05) < 1e-9
     assert map_error([], truth).missed == 2
+
+
+def _drop_repeated_reference(xyr, kinds, tol):
+    """The rule, written out: in order of age, a pillar that repeats an older kept pillar
+    (centres and radii within `tol` together) is dropped; chain circles always stay."""
+    keep = [True] * len(xyr)
+    for j in range(len(xyr)):
+        if kinds[j] != PILLAR:
+            continue
+        for i in range(j):
+            if keep[i] and kinds[i] == PILLAR:
+                (xi, yi, ri), (xj, yj, rj) = xyr[i], xyr[j]
+                if math.hypot(xi - xj, yi - yj) + abs(ri - rj) <= tol:
+                    keep[j] = False
+                    break
+    return keep
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 4), st.integers(0, 4), st.integers(0, 3), st.booleans(), st.floats(-0.03, 0.03)),
+        min_size=2,
+        max_size=40,
+    )
+)
+def test_repeated_pillars_are_dropped_newest_first(items):
+    """Circles on a coarse lattice jittered by up to 3 cm (so that many pairs repeat within the
+    5 cm tolerance, in chains: a repeats b repeats c, a not c): the mapper keeps exactly what
+    the rule keeps, in the order the circles were mapped."""
+    mapper = OnlineMapper()
+    tol = mapper.config.match_tol
+    xyr = [(0.04 * x + j, 0.04 * y - j, 0.2 + 0.02 * r) for x, y, r, _, j in items]
+    kinds = [PILLAR if pillar else CHAIN for *_, pillar, _ in items]
+    mapper._xyr, mapper._kind = list(xyr), list(kinds)
+    mapper._fit, mapper._id = [None] * len(xyr), list(range(len(xyr)))
+    mapper._drop_repeated_pillars()
+    keep = _drop_repeated_reference(xyr, kinds, tol)
+    assert mapper._id == [i for i, kept in enumerate(keep) if kept]
