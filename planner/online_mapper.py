@@ -6,7 +6,15 @@ apart (`MapperConfig.gap_m`, or three ray spacings at that range if wider). A cl
 first matched against the *pillars* already mapped: points that lie on a pillar's circle
 (within `match_m`) are added to that pillar's least-squares fit, which is solved again (an
 algebraic, Kasa, circle fit over every point the pillar has ever received: a pillar seen
-again is updated, never duplicated). The cluster's other points are fitted with a new
+again is updated, never duplicated). A refit is kept only when no ray of the scan passes
+through the new circle shrunk by the matching tolerance (`_seen_through`: free space the
+sensor saw cannot be inside a pillar); otherwise the pillar keeps its circle and its fit,
+and the points still count as its own (they lie on it). Without this rule a wall's corner
+seen from inside, a staircase of occupied cells, captures a small pillar fitted to one of
+its steps: the points of the wall within `match_m` of the circle pull it out towards the
+sensor, the bigger circle reaches more of the wall, and scan after scan it grows into a
+circle that fits the concave corner from the free side, far past the wall's data (the rays
+that reach the corner pass through it). The cluster's other points are fitted with a new
 circle; the fit is accepted as a pillar when it is convex towards the sensor, its RMS
 residual is at most `fit_m`, its radius in [`min_r_m`, `max_r_m`] and its points span at
 least `min_arc_rad` of it. A cluster that does not fit is split where it is concave (two
@@ -23,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -139,6 +148,15 @@ class MapUpdate:
         return bool(self.added or self.updated or self.dropped)
 
 
+class _Scan(NamedTuple):
+    """One scan's hits: the sensor's `origin` ``(x, y)``, each hit ray's unit direction
+    `dirs` ``(K, 2)`` and its range `ranges` ``(K,)`` (m)."""
+
+    origin: tuple[float, float]
+    dirs: np.ndarray
+    ranges: np.ndarray
+
+
 class OnlineMapper:
     """The map: circles ``(x, y, r)`` (physical radii, metres), each a pillar or a chain link."""
 
@@ -177,6 +195,7 @@ class OnlineMapper:
         r = ranges[idx]
         pts = np.column_stack([ox + r * np.cos(angles[idx]), oy + r * np.sin(angles[idx])])
         step = 2.0 * math.pi / max(n_rays, 1)
+        scan = _Scan((ox, oy), (pts - (ox, oy)) / r[:, None], r)
         added: set[int] = set()
         updated: set[int] = set()
         dropped = 0
@@ -184,12 +203,12 @@ class OnlineMapper:
         # Largest first: a stray hit split off a pillar's arc then finds the pillar mapped.
         for members in sorted(clusters, key=len, reverse=True):
             c_pts, c_r = pts[members], r[members]
-            explained = self._feed_pillars(c_pts, updated)
+            explained = self._feed_pillars(c_pts, scan, updated)
             rest = ~explained
             if not rest.any():
                 continue
             for run in _runs(rest):
-                dropped += self._new_geometry(c_pts[run], c_r[run], (ox, oy), added)
+                dropped += self._new_geometry(c_pts[run], c_r[run], scan, added)
         self._drop_repeated_pillars()
         updated -= added
         changed = [xyr for xyr, i in zip(self._xyr, self._id) if i in added or i in updated]
@@ -200,8 +219,9 @@ class OnlineMapper:
             changed=np.array(changed, dtype=float).reshape(-1, 3),
         )
 
-    def _feed_pillars(self, pts: np.ndarray, updated: set[int]) -> np.ndarray:
-        """Add to each pillar the points on its circle; the mask of points so explained."""
+    def _feed_pillars(self, pts: np.ndarray, scan: _Scan, updated: set[int]) -> np.ndarray:
+        """Add to each pillar the points (hits of `scan`) on its circle; the mask of points so
+        explained."""
         explained = np.zeros(len(pts), dtype=bool)
         if not self._xyr:
             return explained
@@ -221,7 +241,7 @@ class OnlineMapper:
             explained |= on
             if on.sum() < 3:  # too few to refit with, but they are this pillar's points
                 continue
-            self._refit(i, pts[on], updated)
+            self._refit(i, pts[on], scan, updated)
         return explained
 
     def _covered(self, pts: np.ndarray) -> np.ndarray:
@@ -231,15 +251,15 @@ class OnlineMapper:
         d = np.hypot(pts[:, None, 0] - xyr[None, :, 0], pts[:, None, 1] - xyr[None, :, 1]) - xyr[None, :, 2]
         return (d <= self.config.pad).any(axis=1)
 
-    def _new_geometry(self, pts, ranges, origin, added: set[int]) -> int:
+    def _new_geometry(self, pts, ranges, scan: _Scan, added: set[int]) -> int:
         """Pillars for the parts of a run that fit a circle, chains for the rest's uncovered
         points; the number of chain circles dropped."""
         dropped = 0
-        for piece, circle in _fit_or_split(pts, ranges, origin, self.config):
+        for piece, circle in _fit_or_split(pts, ranges, scan.origin, self.config):
             if circle is not None:
                 same = self._same_pillar(circle)
                 if same is not None:  # seen again: update that pillar, never a duplicate
-                    self._refit(same, piece, added)
+                    self._refit(same, piece, scan, added)
                     continue
                 dropped += self._drop_chains_inside(circle)
                 fit = _Pillar(piece.mean(axis=0))
@@ -286,13 +306,17 @@ class OnlineMapper:
             for name in ("_xyr", "_kind", "_fit", "_id"):
                 setattr(self, name, [v for v, kept in zip(getattr(self, name), keep) if kept])
 
-    def _refit(self, i: int, pts: np.ndarray, changed: set[int]) -> None:
-        """Add `pts` to pillar `i`'s fit and solve it again."""
+    def _refit(self, i: int, pts: np.ndarray, scan: _Scan, changed: set[int]) -> None:
+        """Add `pts` (hits of `scan`) to pillar `i`'s fit and solve it again; nothing
+        changes (circle and fit) when a ray of `scan` passes through the new circle
+        (`_seen_through`)."""
         fit = self._fit[i]
         assert fit is not None
-        fit.add(pts)
-        circle = fit.circle()
-        if circle is not None:
+        trial = _Pillar(fit.ref, fit.sums.copy())
+        trial.add(pts)
+        circle = trial.circle()
+        if circle is not None and not _seen_through(circle, scan, self.config.match_tol):
+            self._fit[i] = trial
             self._xyr[i] = circle
             changed.add(self._id[i])
 
@@ -346,6 +370,23 @@ def _runs(mask: np.ndarray):
         return []
     cuts = np.flatnonzero(np.diff(where) > 1) + 1
     return np.split(where, cuts)
+
+
+def _seen_through(circle, scan: _Scan, tol: float) -> bool:
+    """Whether a ray of `scan` crosses `circle` ``(x, y, r)`` shrunk by `tol` (m) before its
+    hit: free space the sensor saw, which a solid pillar cannot hold. The shrinking keeps a
+    true pillar's own hits (on its circle, within the noise) from counting; a circle of
+    radius at most `tol` is never seen through."""
+    cx, cy, cr = circle
+    inner = cr - tol
+    if inner <= 0.0 or len(scan.ranges) == 0:
+        return False
+    ox, oy = scan.origin
+    along = (cx - ox) * scan.dirs[:, 0] + (cy - oy) * scan.dirs[:, 1]
+    across2 = (cx - ox) ** 2 + (cy - oy) ** 2 - along * along
+    half = np.sqrt(np.maximum(inner * inner - across2, 0.0))
+    crosses = (across2 < inner * inner) & (along + half > 0.0) & (np.maximum(along - half, 0.0) < scan.ranges)
+    return bool(crosses.any())
 
 
 def _accept(pts: np.ndarray, circle, origin, cfg: MapperConfig) -> bool:

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from planner.online_mapper import CHAIN, PILLAR, OnlineMapper, fit_circle, map_error
+from planner.online_mapper import CHAIN, PILLAR, MapperConfig, OnlineMapper, fit_circle, map_error
 
 RAYS = 360
 ANGLES0 = 2.0 * math.pi * np.arange(RAYS) / RAYS
@@ -41,6 +42,57 @@ def wall_scan(x, y, yaw, y_wall, x0, x1, noise, rng, max_range=4.0):
     fin = np.isfinite(ranges)
     ranges[fin] += rng.normal(0.0, noise, fin.sum())
     return angles, ranges
+
+
+CELL_M = 0.05  # a ROS map's cell, as in tb3_sandbox
+
+
+def corner_legs(heading, opening):
+    """The two walls' inward normals (unit, into the room) of a corner at the origin whose room
+    is the wedge of `opening` rad about the direction `heading` (rad): each wall's direction
+    ``heading +- opening / 2`` turned a quarter turn towards `heading`."""
+    return [
+        np.array([math.cos(heading + s * (opening - math.pi) / 2), math.sin(heading + s * (opening - math.pi) / 2)])
+        for s in (+1, -1)
+    ]
+
+
+def room_depth(points, heading, opening):
+    """How far each ``(K, 2)`` point lies inside the corner's room (m; negative behind a wall):
+    its distance to the nearer wall line, the wedge being convex."""
+    return np.min([points @ n for n in corner_legs(heading, opening)], axis=0)
+
+
+def corner_cells(heading, opening, thickness=3 * CELL_M, extent=2.5):
+    """Boxes ``xmin, ymin, xmax, ymax`` of the occupied cells of a rasterised corner at the
+    origin: a cell whose centre is outside the room, at most `thickness` from it and `extent`
+    from the corner (a staircase where a wall does not run along the grid)."""
+    n = int(extent / CELL_M) + 4
+    g = (np.arange(-n, n) + 0.5) * CELL_M
+    c = np.column_stack([a.ravel() for a in np.meshgrid(g, g)])
+    depth = room_depth(c, heading, opening)
+    behind_both = np.all([c @ nrm < 0 for nrm in corner_legs(heading, opening)], axis=0)
+    outside = np.where(behind_both, np.hypot(c[:, 0], c[:, 1]), -depth)
+    keep = (depth < 0) & (outside <= thickness) & (np.hypot(c[:, 0], c[:, 1]) <= extent)
+    return np.column_stack([c[keep] - CELL_M / 2, c[keep] + CELL_M / 2])
+
+
+def box_scan(x, y, yaw, boxes, noise, rng, max_range=4.0):
+    """Ranges from (x, y) to the nearest of the axis-aligned `boxes` (slab method), with
+    Gaussian noise, and the exact ranges."""
+    angles = yaw + ANGLES0
+    ux, uy = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx1, tx2 = (boxes[None, :, 0] - x) / ux, (boxes[None, :, 2] - x) / ux
+        ty1, ty2 = (boxes[None, :, 1] - y) / uy, (boxes[None, :, 3] - y) / uy
+    t_in = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
+    t_out = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
+    exact = np.where((t_out >= t_in) & (t_in > 0), t_in, np.inf).min(axis=1)
+    exact[exact > max_range] = np.inf
+    ranges = exact.copy()
+    fin = np.isfinite(ranges)
+    ranges[fin] += rng.normal(0.0, noise, fin.sum())
+    return angles, ranges, exact
 
 
 def test_fit_circle_is_exact_on_exact_points():
@@ -167,3 +219,37 @@ def test_repeated_pillars_are_dropped_newest_first(items):
     mapper._drop_repeated_pillars()
     keep = _drop_repeated_reference(xyr, kinds, tol)
     assert mapper._id == [i for i, kept in enumerate(keep) if kept]
+
+
+@pytest.mark.parametrize(
+    ("opening_deg", "heading_deg", "seed"),
+    [(120, 62, 0), (120, 45, 1), (90, 0, 2)],  # a hexagon's corners (tb3_sandbox), a square room diagonal to the grid
+)
+def test_a_wall_corner_seen_from_inside_stays_covered_and_grows_no_circle_into_the_room(opening_deg, heading_deg, seed):
+    """A robot walks up a rasterised corner's bisector and stands in front of it, scanning: a
+    pillar fitted to one step of the staircase must not grow, scan after scan, into a circle
+    fitting the concave corner from the room (the rays reaching the corner pass through it)."""
+    rng = np.random.default_rng(seed)
+    heading, opening = math.radians(heading_deg), math.radians(opening_deg)
+    boxes = corner_cells(heading, opening)
+    cfg = MapperConfig()
+    mapper = OnlineMapper(cfg)
+    u, v = np.array([math.cos(heading), math.sin(heading)]), np.array([-math.sin(heading), math.cos(heading)])
+    walk = [d * u + 0.1 * math.sin(3.0 * d) * v for d in np.linspace(3.0, 0.5, 25)]
+    hits = []
+    for x, y in walk + [walk[-1]] * 50:
+        angles, ranges, exact = box_scan(x, y, heading + math.pi, boxes, cfg.noise_m, rng)
+        mapper.update((x, y), angles, ranges)
+        ok = np.isfinite(exact)
+        hits.append(np.column_stack([x + exact[ok] * np.cos(angles[ok]), y + exact[ok] * np.sin(angles[ok])]))
+    hits = np.vstack(hits)
+    circles = mapper.circles()
+    # the corner's points stay covered: each within the pad of a circle (up to the noise)
+    d = np.hypot(hits[:, None, 0] - circles[None, :, 0], hits[:, None, 1] - circles[None, :, 1]) - circles[None, :, 2]
+    assert d.min(axis=1).max() <= cfg.pad + 3.0 * cfg.noise_m
+    # and no circle reaches into the room farther than a chain link on a straight wall can:
+    # half a chain step plus the pad, plus a cell of staircase
+    a = 2.0 * math.pi * np.arange(72) / 72
+    rim = circles[:, None, :2] + circles[:, None, 2:3] * np.stack([np.cos(a), np.sin(a)], axis=-1)[None]
+    reach = room_depth(rim.reshape(-1, 2), heading, opening).reshape(len(circles), -1).max(axis=1)
+    assert reach.max() <= cfg.chain_step_m / 2 + cfg.pad + CELL_M, (reach.max(), mapper.kinds()[int(np.argmax(reach))])
