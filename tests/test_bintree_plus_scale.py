@@ -121,6 +121,17 @@ def test_a_prepared_world_has_the_lazy_polygons_and_clusters():
         assert np.array_equal(prepared.vertices[i], lazy.vertices(i)), i
     assert sum(len(prepared.near[i]) for i in range(problem.n_disks)) > 0
     assert not all(prepared.valid[i].all() for i in range(problem.n_disks))
+    # the plain lists, every cluster's Group and the vertex set of every cluster of two or more
+    for i in range(problem.n_disks):
+        assert prepared.vlists[i] == lazy.vertex_lists(i), i
+        assert prepared.oklists[i] == lazy.valid_list(i), i
+        group = lazy.group_of(i)
+        assert prepared.groups[i].member_list == group.member_list, i
+        assert prepared.groups[i].bounds == group.bounds, i
+        if len(group.member_list) > 1:
+            for mine, theirs in zip(prepared.cluster_vertices[group.label], lazy.group_vertices(i)):
+                assert np.array_equal(mine, theirs), i
+    assert sum(len(g.member_list) > 1 for g in prepared.labelled.values()) > 10
 
 
 @pytest.mark.parametrize("seed", [9, 10, 11])

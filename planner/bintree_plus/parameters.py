@@ -66,8 +66,9 @@ class BintreePlusPlanner:
     def prepare(self, world: World) -> None:
         """Build what every query on `world` shares, once (OMPL's space information): the
         disk arrays, the grid, the clusters and, on maps of `disks.GRID_AROUND` disks or more,
-        every disk's polygon, its neighbours and the validity of its vertices (otherwise each
-        is made when a query first needs it). Planning works without it; the answers are the
+        every disk's polygon, its neighbours and the validity of its vertices, and (clusters on)
+        every cluster's `Group` and vertex set (otherwise each is made when a query first needs
+        it). Planning works without it; the answers are the
         same. Prepares the world's local frame, where planning happens."""
         world = world.local
         arrays = disks.DiskArrays.of(world)
@@ -75,7 +76,9 @@ class BintreePlusPlanner:
             world.derived("bintree_plus.grid", disks._grid)
         world.derived("bintree_plus.clusters", call._clusters)
         if arrays.n >= disks.GRID_AROUND:
-            call.polygon_cache(world, self.polygon_sides, self.clusters).fill(arrays)
+            cache = call.polygon_cache(world, self.polygon_sides, self.clusters)
+            if cache.fill(arrays) and self.clusters:
+                cache.fill_groups(arrays, world.derived("bintree_plus.clusters", call._clusters))
 
     def plan(self, problem: Problem) -> Plan:
         """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""

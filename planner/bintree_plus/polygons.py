@@ -103,11 +103,32 @@ class PolygonCache:
         valid = inside == 0
         bounds = np.searchsorted(i, np.arange(n + 1))
         near = k.tolist()
+        xs, ys, oks = verts[:, :, 0].tolist(), verts[:, :, 1].tolist(), valid.tolist()
         for disk in range(n):
             self.vertices[disk] = verts[disk]
             self.valid[disk] = valid[disk]
             self.near[disk] = near[bounds[disk] : bounds[disk + 1]]
+            self.vlists[disk] = (xs[disk], ys[disk])
+            self.oklists[disk] = oks[disk]
         return True
+
+    def fill_groups(self, disks, clusters: DiskClusters) -> None:
+        """The `Group` of every disk's cluster and the valid vertices of every cluster of two
+        or more disks, at once (after `fill`, with clusters on): what `Polygons.group_of` and
+        `Polygons.group_vertices` would make on first use, the same values."""
+        centres, radii = disks.centres, disks.radii
+        for disk in range(disks.n):
+            if disk in self.groups:
+                continue
+            label = clusters.label(disk)
+            group = self.labelled.get(label)
+            if group is None:
+                group = Group.of(label, clusters.members(label), centres, radii)
+                self.labelled[label] = group
+                if len(group.member_list) > 1 and label not in self.cluster_vertices:
+                    members = [i for i in group.member_list if radii[i] > TOL]
+                    self.cluster_vertices[label] = _vertex_set(members, self.vertices, self.valid, True, len(self.unit))
+            self.groups[disk] = group
 
 
 class Polygons:
@@ -239,17 +260,9 @@ class Polygons:
             radii = self.disks.radii
             members = [i for i in self.group(disk).tolist() if radii[i] > TOL]
             self._prepare(members)
-            pts, owners, idx = [], [], []
             for i in members:
-                ok = self._valid[i] if self.use_clusters else np.ones(self.m, dtype=bool)
-                js = np.flatnonzero(ok)
-                pts.append(self.vertices(i)[js])
-                owners.append(np.full(len(js), i))
-                idx.append(js)
-            if pts:
-                cached = (np.vstack(pts), np.concatenate(owners), np.concatenate(idx))
-            else:
-                cached = (np.zeros((0, 2)), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+                self.vertices(i)
+            cached = _vertex_set(members, self._vertices, self._valid, self.use_clusters, self.m)
             self._cluster_vertices[label] = cached
         return cached
 
@@ -285,3 +298,18 @@ class Polygons:
             self._vertices[i] = verts[k]
             self._near[i] = cols[np.flatnonzero(close[k])].tolist()
             self._valid[i] = ok_all[k]
+
+
+def _vertex_set(members: list, vertices: dict, valid: dict, use_valid: bool, m: int):
+    """`Polygons.group_vertices` of the disks `members` (their `vertices` and `valid` made):
+    the valid vertices (every vertex unless `use_valid`) ``(K, 2)``, owner disks, indices."""
+    pts, owners, idx = [], [], []
+    for i in members:
+        ok = valid[i] if use_valid else np.ones(m, dtype=bool)
+        js = np.flatnonzero(ok)
+        pts.append(vertices[i][js])
+        owners.append(np.full(len(js), i))
+        idx.append(js)
+    if pts:
+        return (np.vstack(pts), np.concatenate(owners), np.concatenate(idx))
+    return (np.zeros((0, 2)), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
