@@ -206,6 +206,12 @@ def test_first_blocker_worked_example(path):
     # radius-zero disks (and radii below TOL) block nothing
     points = [(1.0, 0.0, 0.0), (2.0, 0.0, TOL / 2), (3.0, 0.0, 0.5)]
     assert first_blocker(points, path, (0.0, 0.0), (4.0, 0.0)) == 2
+    # grazing: a leg passing a relative 1e-9 inside the limit R - TOL is blocked, 1e-9 outside it is not
+    # (the grid's quick line test must not pass over the first)
+    limit = 1.0 - TOL
+    for y, found in ((limit * (1.0 - 1e-9), 0), (limit * (1.0 + 1e-9), -1)):
+        assert first_blocker([(3.0, 0.0, 1.0)], path, (0.0, y), (6.0, y)) == found
+        assert first_blocker([(3.0, 0.0, 1.0)], path, (0.7, 0.3 + y), (5.3, -0.3 + y)) in (found, 0)
 
 
 def test_the_seed_rule_picks_the_blocker_nearest_the_start():

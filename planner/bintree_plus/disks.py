@@ -36,6 +36,7 @@ class DiskArrays:
         self.rl = self.radii.tolist()
         self.rmax = float(self.radii.max()) if self.n else 0.0
         self._grid: DiskGrid | None = None
+        self._rows: dict | None = None
         self._pairs: tuple | None = None  # (): too many pairs
 
     @classmethod
@@ -47,6 +48,19 @@ class DiskArrays:
         if self._grid is None:
             self._grid = DiskGrid.build(self.centres, self.radii)
         return self._grid
+
+    def cell_rows(self) -> dict:
+        """The grid's cells as `DiskSet.first_blocker` reads them: for each cell, a tuple of
+        ``(k, x, y, limit, limit^2, R)`` per disk k registered in it (metres), in the grid's
+        order, without the disks whose blocking limit ``R - TOL`` is not positive (they block
+        nothing). Made once per world, on first use."""
+        if self._rows is None:
+            cx, cy, lim, r = self.cxl, self.cyl, self.liml, self.rl
+            self._rows = {
+                key: tuple((k, cx[k], cy[k], lim[k], lim[k] * lim[k], r[k]) for k in members if lim[k] > 0.0)
+                for key, members in self.grid().cells.items()
+            }
+        return self._rows
 
     def close_pairs(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Index arrays ``(i, j)``, ``i < j``, of every pair of disks whose centres are closer
@@ -144,6 +158,9 @@ PAIR_REACH = 1.0 + 1.0 / math.cos(math.pi / 6) + 1e-6
 the circumscribed polygon (6 sides or more) of another."""
 MAX_PAIRS_PER_DISK = 64
 BOX_CELLS = 64
+LINE_MARGIN = 1e-6
+"""`DiskSet.first_blocker`'s quick line test passes over a disk only where the squared
+distance of its centre from the segment's line exceeds its squared limit by this fraction."""
 """`DiskArrays.in_box` walks the grid's cells for a box of at most one cell per this many
 disks of the map."""
 
@@ -167,6 +184,7 @@ class DiskSet:
         self.cxl, self.cyl, self.liml, self.rl = arrays.cxl, arrays.cyl, arrays.liml, arrays.rl
         use_grid = first_entered and self.n >= grid_from
         self.grid: DiskGrid | None = problem.world.derived("bintree_plus.grid", _grid) if use_grid else None
+        self.rows: dict = arrays.cell_rows() if use_grid else {}
         self.checks = 0
 
     # ----------------------------------------------------------------- first blocker
@@ -234,36 +252,50 @@ class DiskSet:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
         walked from a (the cells of `DiskGrid.walk`, in its order); once a blocker is found, the
         walk ends at the cell holding its entry point, since a disk entered earlier is
-        registered in a cell crossed before it. The walk and the entry test (`_entry`) are
-        written out in one loop: this is the planner's innermost loop."""
+        registered in a cell crossed before it. The walk (`DiskGrid.traversal`) and the entry
+        test (`_entry`) are written out in one loop over the cells' rows (`DiskArrays.cell_rows`):
+        this is the planner's innermost loop. A disk whose centre lies farther from the
+        segment's line than its limit (with a relative margin of `LINE_MARGIN` on the squared
+        distance, far above rounding) is passed over before the exact test, which decides the rest."""
         grid = self.grid
         assert grid is not None  # called only when the grid is built
         ax, ay = float(a[0]), float(a[1])
         dx, dy = float(b[0]) - ax, float(b[1]) - ay
+        bx, by = ax + dx, ay + dy  # (the end as the walk always took it)
         dd = dx * dx + dy * dy
         length = math.sqrt(dd)
-        cells = grid.cells
-        cxl, cyl, liml, rl = self.cxl, self.cyl, self.liml, self.rl
+        line = dd * (1.0 + LINE_MARGIN) if dd > 0.0 else -1.0  # < 0: no line test (a point)
+        rows = self.rows
         h = grid.cell
         ox, oy = grid.origin
-        # DiskGrid.walk((ax, ay), (ax + dx, ay + dy)), inlined
-        ix, iy, jx, jy, step_x, step_y, t_max_x, t_max_y, t_dx, t_dy = grid.traversal(ax, ay, ax + dx, ay + dy)
+        # DiskGrid.traversal(ax, ay, bx, by), inlined
+        gx, gy = (ax - ox) / h, (ay - oy) / h
+        hx, hy = (bx - ox) / h, (by - oy) / h
+        ix, iy = math.floor(gx), math.floor(gy)
+        jx, jy = math.floor(hx), math.floor(hy)
+        ux, uy = hx - gx, hy - gy
+        step_x = 1 if ux > 0 else -1
+        step_y = 1 if uy > 0 else -1
+        t_max_x = ((ix + (ux > 0)) - gx) / ux if ux != 0 else math.inf
+        t_max_y = ((iy + (uy > 0)) - gy) / uy if uy != 0 else math.inf
+        t_dx = abs(1.0 / ux) if ux != 0 else math.inf
+        t_dy = abs(1.0 / uy) if uy != 0 else math.inf
         seen: set = set()
         walked: set = set()
         best, best_entry, stop = -1, math.inf, None
         for _ in range(abs(jx - ix) + abs(jy - iy) + 1):
             key = (ix, iy)
             walked.add(key)
-            members = cells.get(key)
-            if members:
-                for k in members:
+            cell = rows.get(key)
+            if cell:
+                for k, kx, ky, limit, limit2, radius in cell:
                     if k in seen:
                         continue
                     seen.add(k)
-                    limit = liml[k]
-                    if limit <= 0.0:
-                        continue
-                    px, py = cxl[k] - ax, cyl[k] - ay
+                    px, py = kx - ax, ky - ay
+                    cross = px * dy - py * dx
+                    if cross * cross >= limit2 * line >= 0.0:
+                        continue  # the whole line passes outside the limit
                     proj = px * dx + py * dy
                     t = proj / dd if dd > 0.0 else 0.0
                     t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
@@ -275,7 +307,6 @@ class DiskSet:
                     else:
                         along = proj / length
                         perp2 = max(px * px + py * py - along * along, 0.0)
-                        radius = rl[k]
                         entry = along - math.sqrt(max(radius * radius - perp2, 0.0))
                     if entry < best_entry:
                         best, best_entry = k, entry
