@@ -30,6 +30,9 @@ RIGHT = 1
 ORIENTATION = {LEFT: -1, RIGHT: +1}
 """Travel orientation around the disk for each side: +1 counter-clockwise, -1 clockwise."""
 SAME_POINT = 1e-9
+PYTHON_VERTICES = 56
+"""`Avoidance._cluster_extremes` runs in plain Python below this many cluster vertices (where
+numpy's per-call overhead dominates), with numpy from it on."""
 
 
 class Avoidance:
@@ -121,7 +124,38 @@ class Avoidance:
     def _cluster_extremes(self, x, blocker: int, extent: tuple[float, float]):
         """`extremes` of a cluster of two or more disks whose angular `extent` seen from x
         leaves a gap (x outside every polygon of it): its extreme valid vertices on each side
-        of the gap, as the general way finds them, with fewer array passes."""
+        of the gap, as the general way finds them, in one plain-Python pass over the
+        cluster's vertex lists (`Polygons.group_vertex_lists`; the same arithmetic as numpy's
+        ``arctan2`` and ``mod``, which agree with `math` bit for bit), or with numpy for
+        clusters of `PYTHON_VERTICES` vertices or more."""
+        xs, ys, owners, idx = self.polygons.group_vertex_lists(blocker)
+        if len(xs) >= PYTHON_VERTICES:
+            return self._cluster_extremes_numpy(x, blocker, extent)
+        x0, x1 = float(x[0]), float(x[1])
+        right, left = extent
+        cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
+        atan2, hypot = math.atan2, math.hypot
+        keys: list[float] = []
+        rows: list[int] = []
+        for k in range(len(xs)):
+            rx, ry = xs[k] - x0, ys[k] - x1
+            if hypot(rx, ry) > SAME_POINT:
+                keys.append((atan2(ry, rx) - cut) % TWO_PI)
+                rows.append(k)
+        if not keys:
+            return []
+        out = []
+        for side, value in ((LEFT, max(keys)), (RIGHT, min(keys))):
+            k = keys.index(value)
+            ties = [t for t, v in enumerate(keys) if abs(v - value) <= 1e-9]
+            if len(ties) > 1:
+                far = [(xs[rows[t]] - x0) ** 2 + (ys[rows[t]] - x1) ** 2 for t in ties]
+                k = ties[far.index(max(far))]
+            out.append((side, owners[rows[k]], idx[rows[k]]))
+        return out
+
+    def _cluster_extremes_numpy(self, x, blocker: int, extent: tuple[float, float]):
+        """`_cluster_extremes` with numpy (quicker for `PYTHON_VERTICES` vertices or more)."""
         pts, owners, idx = self.polygons.group_vertices(blocker)
         if len(pts) == 0:
             return []

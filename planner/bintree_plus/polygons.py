@@ -73,6 +73,7 @@ class PolygonCache:
         self.vlists: dict[int, tuple[list, list]] = {}
         self.oklists: dict[int, list] = {}
         self.cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.cluster_lists: dict[int, tuple[list, list, list, list]] = {}
         self.groups: dict[int, Group] = {}  # by disk
         self.labelled: dict[int, Group] = {}  # by label
 
@@ -127,7 +128,9 @@ class PolygonCache:
                 self.labelled[label] = group
                 if len(group.member_list) > 1 and label not in self.cluster_vertices:
                     members = [i for i in group.member_list if radii[i] > TOL]
-                    self.cluster_vertices[label] = _vertex_set(members, self.vertices, self.valid, True, len(self.unit))
+                    pts, owners, idx = _vertex_set(members, self.vertices, self.valid, True, len(self.unit))
+                    self.cluster_vertices[label] = (pts, owners, idx)
+                    self.cluster_lists[label] = (pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist())
             self.groups[disk] = group
 
 
@@ -155,6 +158,7 @@ class Polygons:
         self._vlists = cache.vlists
         self._oklists = cache.oklists
         self._cluster_vertices = cache.cluster_vertices
+        self._cluster_lists = cache.cluster_lists
         self._groups = cache.groups
         self._labelled = cache.labelled
         self.touched: set[int] = set()
@@ -265,6 +269,16 @@ class Polygons:
             cached = _vertex_set(members, self._vertices, self._valid, self.use_clusters, self.m)
             self._cluster_vertices[label] = cached
         return cached
+
+    def group_vertex_lists(self, disk: int) -> tuple[list, list, list, list]:
+        """`group_vertices` of `disk` as plain lists: x, y, owner disk and index."""
+        label = self.group_label(disk)
+        out = self._cluster_lists.get(label)
+        if out is None:
+            pts, owners, idx = self.group_vertices(disk)
+            out = (pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist())
+            self._cluster_lists[label] = out
+        return out
 
     def _prepare(self, members: list) -> None:
         """`near` and `valid` for several disks in two vectorised passes."""
