@@ -65,15 +65,16 @@ class BintreePlusPlanner:
 
     def prepare(self, world: World) -> None:
         """Build what every query on `world` shares, once (OMPL's space information): the
-        disk arrays, the grid, the clusters and, on maps of `disks.GRID_AROUND` disks or more,
-        every disk's polygon, its neighbours and the validity of its vertices, and (clusters on)
-        every cluster's `Group` and vertex set (otherwise each is made when a query first needs
-        it). Planning works without it; the answers are the
+        disk arrays, the grid and its cells' rows, the clusters and, on maps of
+        `disks.GRID_AROUND` disks or more, every disk's polygon, its neighbours and the validity
+        of its vertices, and (clusters on) every cluster's `Group` and vertex set (otherwise each
+        is made when a query first needs it). Planning works without it; the answers are the
         same. Prepares the world's local frame, where planning happens."""
         world = world.local
         arrays = disks.DiskArrays.of(world)
         if arrays.n >= self.grid_from and self.first_entered:
             world.derived("bintree_plus.grid", disks._grid)
+            arrays.cell_rows()
         world.derived("bintree_plus.clusters", call._clusters)
         if arrays.n >= disks.GRID_AROUND:
             cache = call.polygon_cache(world, self.polygon_sides, self.clusters)
