@@ -33,8 +33,10 @@ shortest branch to reach G wins. Each known flaw of the seed (the algorithm note
 5. `bound`: best-first expansion by ``length so far + straight distance to G`` with
    branch-and-bound (a branch that cannot beat the best complete path is dropped; the first
    complete path taken off the queue is the best of the tree) and merging of branches that
-   reach the same polygon vertex (only the shorter is kept). Off, the tree is expanded level
-   by level like the seed's, every complete leaf is kept, and the shortest is chosen.
+   reach the same polygon vertex (only the shorter is kept). On maps of `weight_from` disks
+   or more, the distance to G is weighted by `heuristic_weight` (weighted A*: the tree path
+   found is at most that factor longer than the tree's shortest, with far fewer expansions).
+   Off, the tree is expanded level by level like the seed's, every complete leaf is kept, and the shortest is chosen.
    (`skip_corners`: a child whose first leg turns back sharply is also tried straight from
    the waypoint before its parent, as Theta* does; the search's cost then follows the
    obstacles near the path, not the map's size, and a uniform grid (`planner.spatial`)

@@ -30,6 +30,12 @@ class BintreePlusPlanner:
       the waypoint before its parent's (an any-angle repair, as in Theta*).
     - `tighten_passes`: rounds of rebuilding the runs around each disk (each round starts
       from the tangent points the previous one found).
+    - `heuristic_weight`, `weight_from`: on maps of `weight_from` disks or more, the
+      best-first search orders and bounds its nodes by ``g + heuristic_weight * h`` (weighted
+      A*: the tree path it returns is at most `heuristic_weight` times the tree's shortest,
+      and it expands far fewer nodes in a dense field, where thousands of partial paths lie
+      within a metre of the best); below, by ``g + h`` (the tree's shortest path). 1.0
+      switches it off everywhere.
     - `check_legs`, `first_entered`, `multi_waypoints`, `tighten`, `clusters`, `bound`,
       `fallback`: the fixes, each on by default; switch one off to measure its gain.
     """
@@ -43,6 +49,8 @@ class BintreePlusPlanner:
     grid_from: int = 48
     hull_steps: int = 1
     skip_corners: bool = True
+    heuristic_weight: float = 1.003
+    weight_from: int = 1000
     check_legs: bool = True
     first_entered: bool = True
     multi_waypoints: bool = True
@@ -60,6 +68,8 @@ class BintreePlusPlanner:
             raise ValueError(f"max_nodes must be a positive integer, got {self.max_nodes!r}")
         if not (isinstance(self.tighten_passes, int) and self.tighten_passes >= 1):
             raise ValueError(f"tighten_passes must be a positive integer, got {self.tighten_passes!r}")
+        if not (1.0 <= self.heuristic_weight < math.inf):
+            raise ValueError(f"heuristic_weight must be a finite number >= 1, got {self.heuristic_weight!r}")
         if not (isinstance(self.max_leg_depth, int) and self.max_leg_depth >= 0):
             raise ValueError(f"max_leg_depth must be a non-negative integer, got {self.max_leg_depth!r}")
 

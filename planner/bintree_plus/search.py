@@ -4,7 +4,9 @@ Metres. A node is a point x reached by a run of waypoints; its children are the 
 walks around the obstacle between x and the goal (`planner.bintree_plus.avoidance`), or none
 when x sees the goal. With `bound` on, nodes are expanded best-first by ``length so far +
 straight distance to the goal`` with branch-and-bound and merging of branches that reach the
-same polygon vertex; the first complete path taken off the queue is the best of the tree.
+same polygon vertex; the first complete path taken off the queue is the best of the tree. On
+maps of `weight_from` disks or more the distance to the goal is weighted by
+`heuristic_weight` (weighted A*: a path at most that factor longer than the tree's best).
 With `bound` off, the seed's level-by-level expansion of every leaf is used.
 """
 
@@ -51,6 +53,8 @@ class TreeSearch:
         self.expanded = 0
         self.pushed = 0
         self._children: dict = {}  # (x, came) -> children, for a node re-expanded with a lower g
+        # the weight of the straight-line distance to the goal in `best_first`'s order and bound
+        self.weight = float(params.heuristic_weight) if self.disks.n >= params.weight_from else 1.0
 
     def children(self, x: np.ndarray, came=None):
         """``(points (K, 2), disks, key, came)`` for each child of a node at x, or None when
@@ -150,13 +154,17 @@ class TreeSearch:
         return points[::-1], labels[::-1]
 
     def best_first(self):
-        """Fix 5: best-first expansion with branch-and-bound and merging at polygon vertices."""
+        """Fix 5: best-first expansion with branch-and-bound and merging at polygon vertices,
+        ordered by ``g + weight * h`` (`weight` 1: the tree's shortest path; above 1, weighted
+        A*: a path at most `weight` times as long, the first complete path taken off the queue;
+        complete paths are queued at their length, with no weight)."""
         # node: (points leading to it (K, 2), disk, parent, g); node 0 is the start
         nodes = [(self.start[None, :], -1, -1, 0.0)]
         came: dict = {}  # node -> (group, side) of the walk that reached it
         best_g: dict = {}
         gx, gy = float(self.goal[0]), float(self.goal[1])
-        heap = [(math.hypot(gx - float(self.start[0]), gy - float(self.start[1])), 0.0, 0, False)]
+        w = self.weight
+        heap = [(w * math.hypot(gx - float(self.start[0]), gy - float(self.start[1])), 0.0, 0, False)]
         best_total = math.inf
         while heap:
             f, g, k, done = heapq.heappop(heap)
@@ -184,7 +192,7 @@ class TreeSearch:
                 if prior is not None and g2 >= prior - 1e-12:
                     continue
                 last = pts[-1]
-                f2 = g2 + math.hypot(gx - float(last[0]), gy - float(last[1]))
+                f2 = g2 + w * math.hypot(gx - float(last[0]), gy - float(last[1]))
                 if f2 >= best_total:
                     continue
                 best_g[key] = g2
