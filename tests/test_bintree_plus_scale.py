@@ -149,18 +149,21 @@ def test_plans_on_a_prepared_world_equal_those_on_a_fresh_one(seed):
         assert np.array_equal(fresh.waypoints, prepared.waypoints)
 
 
-def test_culled_disks_through_the_grid_equal_a_pass_over_every_disk(monkeypatch):
+def test_culled_disks_equal_a_pass_over_every_disk():
+    """`DiskSet.culled` (a slab of the disks sorted by x, then the box test) finds exactly the
+    disks whose bounding box meets the box, in index order, as a test of every disk does."""
     problem = field(600, seed=4)
     disks = parts(problem)[0]
     rng = np.random.default_rng(8)
-    boxes = []
-    for _ in range(200):
-        lo = rng.uniform(problem.centres.min(axis=0), problem.centres.max(axis=0))
-        boxes.append((lo, lo + rng.uniform(0.0, 1.0, size=2) * rng.choice([0.5, 5.0, 50.0])))
-    fast = [disks.culled(lo, hi) for lo, hi in boxes]
-    assert sum(disks.arrays.in_box(*lo, *hi) is not None for lo, hi in boxes) > 100  # the grid answered most
-    monkeypatch.setattr(bp_disks, "GRID_AROUND", 10**9)
-    plain = [disks.culled(lo, hi) for lo, hi in boxes]
-    assert sum(len(limits) for _c, limits in plain) > 0
-    for (fc, fl), (pc, pl) in zip(fast, plain):
-        assert np.array_equal(fc, pc) and np.array_equal(fl, pl)
+    c, r = problem.centres, problem.radii
+    found = 0
+    for _ in range(300):
+        lo = rng.uniform(c.min(axis=0), c.max(axis=0))
+        hi = lo + rng.uniform(0.0, 1.0, size=2) * rng.choice([0.05, 0.5, 5.0, 50.0])
+        centres, limits = disks.culled(lo, hi)
+        every = np.flatnonzero(
+            (c[:, 0] + r > lo[0]) & (c[:, 0] - r < hi[0]) & (c[:, 1] + r > lo[1]) & (c[:, 1] - r < hi[1])
+        )
+        assert np.array_equal(centres, c[every]) and np.array_equal(limits, disks.limits[every])
+        found += len(every)
+    assert found > 300

@@ -8,6 +8,7 @@ through a uniform grid (`planner.spatial.DiskGrid`).
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -37,6 +38,7 @@ class DiskArrays:
         self.rmax = float(self.radii.max()) if self.n else 0.0
         self._grid: DiskGrid | None = None
         self._rows: dict | None = None
+        self._by_x: tuple[np.ndarray, list] | None = None
         self._pairs: tuple | None = None  # (): too many pairs
 
     @classmethod
@@ -61,6 +63,14 @@ class DiskArrays:
                 for key, members in self.grid().cells.items()
             }
         return self._rows
+
+    def by_x(self) -> tuple[np.ndarray, list]:
+        """The disks' indices sorted by centre x and those x as a plain list (for `bisect`),
+        made once per world."""
+        if self._by_x is None:
+            order = np.argsort(self.cx, kind="stable")
+            self._by_x = (order, self.cx[order].tolist())
+        return self._by_x
 
     def close_pairs(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Index arrays ``(i, j)``, ``i < j``, of every pair of disks whose centres are closer
@@ -123,27 +133,6 @@ class DiskArrays:
                     found.update(members)
         return np.array(sorted(found), dtype=np.int64)
 
-    def in_box(self, lo_x: float, lo_y: float, hi_x: float, hi_y: float) -> np.ndarray | None:
-        """Sorted indices of the disks registered in the grid's cells over the box (every
-        disk whose bounding box meets it, and some more); None on maps below `GRID_AROUND`
-        disks or where the box covers more than one cell in `BOX_CELLS` of the map's disks
-        count (a numpy pass over every disk is then quicker)."""
-        if self.n < GRID_AROUND:
-            return None
-        grid = self.grid()
-        h, (ox, oy), cells = grid.cell, grid.origin, grid.cells
-        x0, x1 = math.floor((lo_x - 1e-6 - ox) / h), math.floor((hi_x + 1e-6 - ox) / h)
-        y0, y1 = math.floor((lo_y - 1e-6 - oy) / h), math.floor((hi_y + 1e-6 - oy) / h)
-        if (x1 - x0 + 1) * (y1 - y0 + 1) * BOX_CELLS > self.n:
-            return None
-        found: set = set()
-        for ix in range(x0, x1 + 1):
-            for iy in range(y0, y1 + 1):
-                members = cells.get((ix, iy))
-                if members:
-                    found.update(members)
-        return np.array(sorted(found), dtype=np.int64)
-
     def around_disk(self, i: int, extra: float) -> np.ndarray | None:
         """`around` the centre of disk i with reach ``R_i + extra + R_max`` (every disk that
         comes within `extra` of disk i), or None on small maps."""
@@ -157,12 +146,9 @@ PAIR_REACH = 1.0 + 1.0 / math.cos(math.pi / 6) + 1e-6
 """`DiskArrays.close_pairs` finds the disks closer than this many largest radii: a disk and
 the circumscribed polygon (6 sides or more) of another."""
 MAX_PAIRS_PER_DISK = 64
-BOX_CELLS = 64
 LINE_MARGIN = 1e-6
 """`DiskSet.first_blocker`'s quick line test passes over a disk only where the squared
 distance of its centre from the segment's line exceeds its squared limit by this fraction."""
-"""`DiskArrays.in_box` walks the grid's cells for a box of at most one cell per this many
-disks of the map."""
 
 
 def _grid(world: World) -> DiskGrid:
@@ -362,15 +348,14 @@ class DiskSet:
         """Centres and limits of the disks whose bounding box meets the box ``lo, hi``."""
         if self.n <= 64:
             return self.centres, self.limits
-        cand = self.arrays.in_box(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
-        if cand is None:  # a mid-sized map or a large box: every disk
-            cx, cy, radii = self.cx, self.cy, self.radii
-        else:  # the grid's cells over the box hold every disk whose bounding box meets it
-            cx, cy, radii = self.cx[cand], self.cy[cand], self.radii[cand]
+        # the disks whose centre x lies within the largest radius of the box's x range (a
+        # slab of the disks sorted by x; 1 micrometre to spare), then the exact box test
+        order, xs = self.arrays.by_x()
+        spare = self.arrays.rmax + 1e-6
+        cand = order[bisect.bisect_left(xs, float(lo[0]) - spare) : bisect.bisect_right(xs, float(hi[0]) + spare)]
+        cx, cy, radii = self.cx[cand], self.cy[cand], self.radii[cand]
         keep = (cx + radii > lo[0]) & (cx - radii < hi[0]) & (cy + radii > lo[1]) & (cy - radii < hi[1])
-        if cand is None:
-            return self.centres[keep], self.limits[keep]
-        rows = cand[keep]
+        rows = np.sort(cand[keep])  # in index order, as a pass over every disk finds them
         return self.centres[rows], self.limits[rows]
 
     def path_free(self, waypoints: np.ndarray, chunk: int = 16) -> bool:

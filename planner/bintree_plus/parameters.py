@@ -85,6 +85,7 @@ class BintreePlusPlanner:
         if arrays.n >= self.grid_from and self.first_entered:
             world.derived("bintree_plus.grid", disks._grid)
             arrays.cell_rows()
+        arrays.by_x()
         world.derived("bintree_plus.clusters", call._clusters)
         if arrays.n >= disks.GRID_AROUND:
             cache = call.polygon_cache(world, self.polygon_sides, self.clusters)
