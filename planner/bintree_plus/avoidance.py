@@ -38,13 +38,13 @@ numpy's per-call overhead dominates), with numpy from it on."""
 class Avoidance:
     """The avoidance choices of one planning call; `params` is the `BintreePlusPlanner`."""
 
-    def __init__(self, params, problem: Problem, disks: DiskSet, polygons: Polygons) -> None:
+    def __init__(self, params, problem: Problem, disks: DiskSet, polygons: Polygons, gaps: dict | None = None) -> None:
         self.p = params
         self.problem = problem
         self.disks = disks
         self.polygons = polygons
         self.clusters = polygons.clusters
-        self._gaps: dict[int, list] = {}
+        self._gaps: dict[int, list] = {} if gaps is None else gaps  # shared by a world's calls
 
     def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False, alone: bool = False):
         """The left and right avoidance waypoints of the obstacle `blocker` (with its

@@ -56,8 +56,12 @@ class PlanningCall:
         self.clusters = world.derived("bintree_plus.clusters", _clusters)
         cache = polygon_cache(world, params.polygon_sides, params.clusters)
         self.polygons = Polygons(self.disks, self.clusters, params.polygon_sides, params.clusters, cache)
-        self.search = TreeSearch(params, Avoidance(params, problem, self.disks, self.polygons), self.start, self.goal)
-        self.tightener = Tightener(self.disks, params.tight_step)
+        # the narrow gaps of each disk depend on the disks only: shared by the world's calls
+        gaps = world.derived(("bintree_plus.gap_neighbours", params.polygon_sides), lambda w: {})
+        avoidance = Avoidance(params, problem, self.disks, self.polygons, gaps)
+        self.search = TreeSearch(params, avoidance, self.start, self.goal)
+        tight_gaps = world.derived(("bintree_plus.tight_gaps", params.tight_step), lambda w: {})
+        self.tightener = Tightener(self.disks, params.tight_step, tight_gaps)
 
     def run(self) -> Plan:
         if self.disks.first_blocker(self.start, self.goal) < 0:

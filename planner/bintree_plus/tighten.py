@@ -25,10 +25,10 @@ class Tightener:
     """Shortens a path ``points`` (list of ``(2,)``) with ``labels`` (the disk each point
     wraps, -1 for none) without ever letting a leg enter a disk of `disks`."""
 
-    def __init__(self, disks: DiskSet, tight_step: float) -> None:
+    def __init__(self, disks: DiskSet, tight_step: float, gaps: dict | None = None) -> None:
         self.disks = disks
         self.tight_step = tight_step
-        self._gaps: dict[int, list] = {}
+        self._gaps: dict[int, list] = {} if gaps is None else gaps  # shared by a world's calls
 
     def shortcut(self, points: list, labels: list, window: int = 8):
         """Greedy: from each kept point, jump to the farthest of the next `window` points in
