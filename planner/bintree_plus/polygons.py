@@ -10,6 +10,7 @@ and cached, so a call pays only for the disks near its path.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -76,6 +77,7 @@ class PolygonCache:
         self.cluster_lists: dict[int, tuple[list, list, list, list]] = {}
         self.groups: dict[int, Group] = {}  # by disk
         self.labelled: dict[int, Group] = {}  # by label
+        self._matrices: tuple[np.ndarray, np.ndarray] | None = None  # (vertices, valid) of every disk, from `fill`
 
     def fill(self, disks) -> bool:
         """Vertices, `near` lists and validity of every disk at once (numpy), from the close
@@ -104,6 +106,7 @@ class PolygonCache:
         valid = inside == 0
         bounds = np.searchsorted(i, np.arange(n + 1))
         near = k.tolist()
+        self._matrices = (verts, valid)
         xs, ys, oks = verts[:, :, 0].tolist(), verts[:, :, 1].tolist(), valid.tolist()
         for disk in range(n):
             self.vertices[disk] = verts[disk]
@@ -118,20 +121,53 @@ class PolygonCache:
         or more disks, at once (after `fill`, with clusters on): what `Polygons.group_of` and
         `Polygons.group_vertices` would make on first use, the same values."""
         centres, radii = disks.centres, disks.radii
+        cx, cy, rl = disks.cxl, disks.cyl, disks.rl
+        todo: list[Group] = []
         for disk in range(disks.n):
             if disk in self.groups:
                 continue
             label = clusters.label(disk)
             group = self.labelled.get(label)
             if group is None:
-                group = Group.of(label, clusters.members(label), centres, radii)
+                members = clusters.members(label)
+                if len(members) == 1:  # `Group.of` written out for a disk alone: the same values
+                    x, y, r = cx[disk], cy[disk], rl[disk]
+                    box = (x - r, y - r, x + r, y + r)
+                    group = Group(
+                        label, members, [disk], frozenset((disk,)), centres[members], radii[members], [x], [y], [r], box
+                    )
+                else:
+                    group = Group.of(label, members, centres, radii)
                 self.labelled[label] = group
                 if len(group.member_list) > 1 and label not in self.cluster_vertices:
-                    members = [i for i in group.member_list if radii[i] > TOL]
-                    pts, owners, idx = _vertex_set(members, self.vertices, self.valid, True, len(self.unit))
-                    self.cluster_vertices[label] = (pts, owners, idx)
-                    self.cluster_lists[label] = (pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist())
+                    todo.append(group)
             self.groups[disk] = group
+        # the vertex sets of the clusters of two or more disks in one pass: each member's
+        # valid vertices in the order of its members and of its vertex indices
+        if not todo or self._matrices is None:
+            for group in todo:
+                members = [i for i in group.member_list if radii[i] > TOL]
+                self._set_vertices(group.label, _vertex_set(members, self.vertices, self.valid, True, len(self.unit)))
+            return
+        verts, valid = self._matrices
+        big = radii > TOL
+        rows = [group.members[big[group.members]] for group in todo]
+        order = np.concatenate(rows)
+        counts = valid[order].sum(axis=1)
+        k, js = np.nonzero(valid[order])
+        owners = order[k]
+        pts = verts[owners, js]
+        ends = np.cumsum(
+            [int(counts[a:b].sum()) for a, b in itertools.pairwise([0, *np.cumsum([len(r) for r in rows])])]
+        )
+        for group, lo, hi in zip(todo, [0, *ends[:-1]], ends):
+            self._set_vertices(group.label, (pts[lo:hi], owners[lo:hi], js[lo:hi]))
+
+    def _set_vertices(self, label: int, vertex_set: tuple) -> None:
+        """Keep a cluster's vertex set ``(points, owners, indices)`` and its plain lists."""
+        pts, owners, idx = vertex_set
+        self.cluster_vertices[label] = vertex_set
+        self.cluster_lists[label] = (pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist())
 
 
 class Polygons:
