@@ -167,3 +167,27 @@ def test_culled_disks_equal_a_pass_over_every_disk():
         assert np.array_equal(centres, c[every]) and np.array_equal(limits, disks.limits[every])
         found += len(every)
     assert found > 300
+
+
+def test_shortcuts_through_the_grid_equal_the_vectorised_ones():
+    """`Tightener.shortcut` on a map with the grid (leg by leg, farthest first) keeps the same
+    points as its vectorised pass over the disks near each window."""
+    problem = field(600, seed=4)
+    disks, _clusters, _polygons, tightener = parts(problem)
+    assert disks.grid is not None
+    rng = np.random.default_rng(12)
+    lo, hi = problem.centres.min(axis=0), problem.centres.max(axis=0)
+    dropped = 0
+    for _ in range(60):
+        walk = np.cumsum(rng.normal(0.0, 0.8, size=(40, 2)), axis=0) + rng.uniform(lo, hi)
+        points = [p for p in walk if not problem.world.inside(p)]
+        labels = list(range(len(points)))
+        fast = tightener.shortcut(points, labels)
+        grid, disks.grid = disks.grid, None
+        try:
+            plain = tightener.shortcut(points, labels)
+        finally:
+            disks.grid = grid
+        assert fast[1] == plain[1]
+        dropped += len(points) - len(fast[1])
+    assert dropped > 100

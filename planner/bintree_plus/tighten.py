@@ -32,7 +32,9 @@ class Tightener:
 
     def shortcut(self, points: list, labels: list, window: int = 8):
         """Greedy: from each kept point, jump to the farthest of the next `window` points in
-        free view (tested in one vectorised pass per point, against the disks near them)."""
+        free view (tested in one vectorised pass per point, against the disks near them; on
+        maps with the grid, leg by leg through it from the farthest point back, which stops at
+        the first free one)."""
         d = self.disks
         n = len(points)
         if n <= 2:
@@ -58,6 +60,21 @@ class Tightener:
                 i = j
             return out_p, out_l
         i = 0
+        if d.grid is not None:  # a large map: leg by leg through the grid, farthest first
+            xy = pts.tolist()
+            blocker = d._grid_first_blocker
+            while i < n - 1:
+                j = i + 1
+                last = min(n - 1, i + window)
+                d.checks += max(0, last - i - 1)
+                for k in range(last, i + 1, -1):
+                    if blocker(xy[i], xy[k]) < 0:
+                        j = k
+                        break
+                out_p.append(points[j])
+                out_l.append(labels[j])
+                i = j
+            return out_p, out_l
         while i < n - 1:
             j = i + 1
             last = min(n - 1, i + window)
