@@ -191,3 +191,32 @@ def test_shortcuts_through_the_grid_equal_the_vectorised_ones():
         assert fast[1] == plain[1]
         dropped += len(points) - len(fast[1])
     assert dropped > 100
+
+
+def test_a_rebuilt_run_is_free_exactly_when_every_leg_is():
+    """`Tightener._wrap_free` (inner legs against the wrapped disk's `near` disks, ends through
+    the grid) agrees with `DiskSet.polyline_free` on runs rebuilt around random disks of a dense
+    field, blocked at an end, blocked between corners, and free."""
+    problem = field(600, seed=6, touching=20)
+    world = World(problem.centres, problem.radii)
+    call = bp_call.PlanningCall(BintreePlusPlanner(), Problem(world=world, query=problem.query))
+    tightener, disks = call.tightener, call.disks
+    rng = np.random.default_rng(3)
+    kinds = {"free": 0, "ends": 0, "inner": 0}
+    crowded = [i for i in range(problem.n_disks) if call.polygons.near(i)]
+    for _ in range(3000):
+        i = int(rng.choice(crowded))
+        c, r = problem.centres[i], float(problem.radii[i])
+        a0, a1 = rng.uniform(0.0, 2 * np.pi, size=2)
+        prev = c + (r + rng.uniform(0.02, 0.6)) * np.array([np.cos(a0), np.sin(a0)])
+        nxt = c + (r + rng.uniform(0.02, 0.6)) * np.array([np.cos(a1), np.sin(a1)])
+        mid = c + 1.05 * r * np.array([np.cos(0.5 * (a0 + a1)), np.sin(0.5 * (a0 + a1))])
+        new = tightener.wrap(prev, nxt, i, [mid])
+        if new is None or len(new) < 4 or problem.world.inside(prev) or problem.world.inside(nxt):
+            continue
+        cand = np.vstack([prev[None, :], new, nxt[None, :]])
+        every = disks.polyline_free(cand)
+        assert tightener._wrap_free(cand, i) == every
+        ends = disks.polyline_free(cand[:2]) and disks.polyline_free(cand[-2:])
+        kinds["free" if every else ("inner" if ends else "ends")] += 1
+    assert min(kinds.values()) >= 10, kinds

@@ -8,6 +8,8 @@ branches all hand over to the exact `planner.optimal` search (``stats["fallback"
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from planner.bintree_plus import disks as disks_module
@@ -61,7 +63,11 @@ class PlanningCall:
         avoidance = Avoidance(params, problem, self.disks, self.polygons, gaps)
         self.search = TreeSearch(params, avoidance, self.start, self.goal)
         tight_gaps = world.derived(("bintree_plus.tight_gaps", params.tight_step), lambda w: {})
-        self.tightener = Tightener(self.disks, params.tight_step, tight_gaps)
+        # a rebuilt run's corners lie within R / cos(tight_step / 2) of the centre: inside the
+        # circumcircle of the polygons when tight_step <= 2 pi / sides, whose `near` disks are then
+        # the only ones its inner legs can enter
+        near = self.polygons.near if params.tight_step <= 2.0 * math.pi / params.polygon_sides else None
+        self.tightener = Tightener(self.disks, params.tight_step, tight_gaps, near)
 
     def run(self) -> Plan:
         if self.disks.first_blocker(self.start, self.goal) < 0:

@@ -17,7 +17,7 @@ import numpy as np
 from planner.bintree_plus.circles import tangent_angle
 from planner.bintree_plus.disks import DiskSet
 from planner.clusters import TWO_PI
-from planner.geometry import segments_points_distance
+from planner.geometry import segments_enter_disks, segments_points_distance
 from planner.problem import TOL, polyline_length
 
 
@@ -25,10 +25,15 @@ class Tightener:
     """Shortens a path ``points`` (list of ``(2,)``) with ``labels`` (the disk each point
     wraps, -1 for none) without ever letting a leg enter a disk of `disks`."""
 
-    def __init__(self, disks: DiskSet, tight_step: float, gaps: dict | None = None) -> None:
+    def __init__(self, disks: DiskSet, tight_step: float, gaps: dict | None = None, near=None) -> None:
+        """`near` (optional): ``near(disk)``, the disks that come within ``rho`` of the disk's
+        centre plus their radius, for a ``rho`` of at least ``R / cos(tight_step / 2)``
+        (`Polygons.near` of polygons of no more than ``2 pi / tight_step`` sides): the only
+        disks a rebuilt run's inner legs can enter."""
         self.disks = disks
         self.tight_step = tight_step
         self._gaps: dict[int, list] = {} if gaps is None else gaps  # shared by a world's calls
+        self.near = near
 
     def shortcut(self, points: list, labels: list, window: int = 8):
         """Greedy: from each kept point, jump to the farthest of the next `window` points in
@@ -99,7 +104,7 @@ class Tightener:
         """Rebuild every run of waypoints around one disk from the exact tangent points of
         the run's neighbours, with pieces of at most `tight_step`; keep it if free and
         shorter. Returns the new path and whether anything changed."""
-        polyline_free = self.disks.polyline_free
+        polyline_free = self._wrap_free
         out_p, out_l = [points[0]], [labels[0]]
         i, n = 1, len(points)
         changed = False
@@ -119,7 +124,7 @@ class Tightener:
                 if skip is not None:
                     old = np.vstack([*out_p[last_start - 1 :], *run, nxt])
                     cand = np.vstack([before[None, :], skip, nxt[None, :]]) if len(skip) else np.vstack([before, nxt])
-                    if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand):
+                    if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand, disk):
                         del out_p[last_start:], out_l[last_start:]
                         out_p.extend(skip)
                         out_l.extend([disk] * len(skip))
@@ -131,7 +136,7 @@ class Tightener:
             if new is not None:
                 old = np.vstack([prev, *run, nxt])
                 cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
-                if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand):
+                if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand, disk):
                     run = list(new)
                     changed = True
             if disk >= 0 and len(run):
@@ -142,6 +147,22 @@ class Tightener:
         out_p.append(points[-1])
         out_l.append(labels[-1])
         return out_p, out_l, changed
+
+    def _wrap_free(self, cand: np.ndarray, disk: int) -> bool:
+        """`DiskSet.polyline_free` of a rebuilt run ``cand`` (an end, corners around `disk`
+        from `wrap`, an end): with `near` and the grid, its first and last legs through the
+        grid and the legs between the corners (chords of a circle of radius at most
+        ``R / cos(tight_step / 2)``) against `disk` and ``near(disk)`` only, in one numpy pass."""
+        d = self.disks
+        if self.near is None or d.grid is None or len(cand) <= 5:
+            return d.polyline_free(cand)
+        d.checks += len(cand) - 1
+        xy = cand.tolist()
+        if d._grid_first_blocker(xy[0], xy[1]) >= 0 or d._grid_first_blocker(xy[-2], xy[-1]) >= 0:
+            return False
+        ks = [disk, *self.near(disk)]
+        inner = cand[1:-1]
+        return not bool(segments_enter_disks(inner[:-1], inner[1:], d.centres[ks], d.limits[ks]).any())
 
     def wrap(self, prev, nxt, disk: int, run) -> np.ndarray | None:
         """Circumscribed points ``(K, 2)`` around `disk` from the tangent point seen from
