@@ -121,10 +121,9 @@ class Tightener:
                 # the point before the previous run
                 before = out_p[last_start - 1]
                 skip = self.wrap(before, nxt, disk, run)
-                if skip is not None:
-                    old = np.vstack([*out_p[last_start - 1 :], *run, nxt])
+                if skip is not None and _shorter([before, *skip, nxt], [*out_p[last_start - 1 :], *run, nxt]):
                     cand = np.vstack([before[None, :], skip, nxt[None, :]]) if len(skip) else np.vstack([before, nxt])
-                    if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand, disk):
+                    if polyline_free(cand, disk):
                         del out_p[last_start:], out_l[last_start:]
                         out_p.extend(skip)
                         out_l.extend([disk] * len(skip))
@@ -133,10 +132,9 @@ class Tightener:
                         i = k + 1
                         continue
             new = self.wrap(prev, nxt, disk, run) if disk >= 0 else None
-            if new is not None:
-                old = np.vstack([prev, *run, nxt])
+            if new is not None and _shorter([prev, *new, nxt], [prev, *run, nxt]):
                 cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
-                if polyline_length(cand) < polyline_length(old) - 1e-12 and polyline_free(cand, disk):
+                if polyline_free(cand, disk):
                     run = list(new)
                     changed = True
             if disk >= 0 and len(run):
@@ -225,3 +223,29 @@ class Tightener:
             out = [math.atan2(d.cyl[k] - d.cyl[disk], d.cxl[k] - d.cxl[disk]) for k in near.tolist()]
             self._gaps[disk] = out
         return out
+
+
+def _shorter(cand: list, old: list) -> bool:
+    """``polyline_length(cand) < polyline_length(old) - 1e-12`` (points as rows ``(2,)``),
+    decided from plain-Python sums of the legs where they differ by more than a bound on
+    the rounding of both ways of summing (``1e-15`` of the total length per point), else by
+    `polyline_length` itself: the same answer, without numpy for all but near-ties."""
+    lc, lo = _length(cand), _length(old)
+    slack = 1e-15 * (len(cand) + len(old) + 2) * (lc + lo)
+    if lc < lo - 1e-12 - slack:
+        return True
+    if lc > lo - 1e-12 + slack:
+        return False
+    return polyline_length(np.vstack(cand)) < polyline_length(np.vstack(old)) - 1e-12
+
+
+def _length(points: list) -> float:
+    """The length of the polyline through `points` (rows ``(2,)``), leg after leg."""
+    total = 0.0
+    hypot = math.hypot
+    px, py = float(points[0][0]), float(points[0][1])
+    for q in points[1:]:
+        qx, qy = float(q[0]), float(q[1])
+        total += hypot(qx - px, qy - py)
+        px, py = qx, qy
+    return total
