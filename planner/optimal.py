@@ -122,6 +122,10 @@ class OptimalPlanner:
       largest reach over the departure angles whose rays can meet them (`_window_reach`).
     - `spatial_index`: the reduction and each circle's overlapping neighbours are found from
       disks near it (a window in x, cells) instead of from every disk; same results.
+    - `goal_rows`: with `visibility`, the goal's tangents from every circle are made once per
+      query (vectorised, `_Search._goal_rows`) instead of per reached circle, and a segment
+      to the goal whose direction from the goal a nearer disk blocks (`_cover_levels` of the
+      goal as a circle of radius 0) is dropped without its grid test; the same departures.
     """
 
     name: ClassVar[str] = "optimal"
@@ -133,6 +137,7 @@ class OptimalPlanner:
     batch: bool = True
     batch_disks: int = 1500
     reach_windows: bool = True
+    goal_rows: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -453,6 +458,7 @@ class _Search:
         self.circles: dict[tuple[int, int], _Circle] = {}
         self.made: set[int] = set()
         self._target_arrays = None
+        self._goal_cache: tuple | None = None
         self.stats = {"disks_used": self.n, "nodes": 2, "expanded": 0, "edges_checked": 0, "circles": 0}
 
     # ----------------------------------------------------------------- geometry helpers
@@ -561,10 +567,55 @@ class _Search:
         cells = self.prepared.cells()
         return cells.square(*cells.cell(self.cx[i], self.cy[i]), int(reach / cells.h) + 1)
 
+    def _goal_rows(self) -> tuple:
+        """The goal's tangents from every circle (`goal_rows`), made at the first call of the
+        query: rows ``2 i`` (s = +1) and ``2 i + 1`` (s = -1) of circle i, as lists ``(valid,
+        departure angle in [0, 2 pi), arrival angle in [0, 2 pi), p1, p2, length (m), blocked)``.
+        Each row is the arithmetic `directed_tangents` does for circle i alone, element by
+        element. `blocked`: the segment's direction from the goal is in an interval of
+        `_cover_levels` of the goal (a circle of radius 0: direction = departure angle + pi / 2)
+        whose reach (m) it exceeds, so a disk enters it (the segment is tangent to circle i at
+        p1: circle i blocks none of its directions)."""
+        if self._goal_cache is None:
+            n = self.n
+            twice = np.repeat(np.arange(n), 2)
+            valid, phi1, phi2, p1, p2 = directed_tangents(
+                self.c[twice],
+                self.r[twice],
+                np.tile([1, -1], n),
+                np.tile(self.goal, (2 * n, 1)),
+                np.zeros(2 * n),
+                np.ones(2 * n, dtype=np.int64),
+            )
+            seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
+            gx, gy = float(self.goal[0]), float(self.goal[1])
+            cells = self.prepared.cells()
+            levels, _covered, _reach = self._cover_levels(self.goal, 0.0, *cells.cell(gx, gy), -1)
+            angle = np.mod(np.arctan2(p1[:, 1] - gy, p1[:, 0] - gx) - 0.5 * math.pi, TWO_PI)
+            far = np.hypot(p1[:, 0] - gx, p1[:, 1] - gy)
+            blocked = np.zeros(2 * n, dtype=bool)
+            for level_reach, merged in levels:
+                sel = np.flatnonzero(valid & (far > level_reach) & ~blocked)
+                if len(sel):
+                    starts, ends = merged[1]
+                    blocked[sel] = _inside(starts, ends, angle[sel])
+            self._goal_cache = (
+                valid.tolist(),
+                np.mod(phi1, TWO_PI).tolist(),
+                np.mod(phi2, TWO_PI).tolist(),
+                p1.tolist(),
+                p2.tolist(),
+                seglen.tolist(),
+                blocked.tolist(),
+            )
+        return self._goal_cache
+
     def _goal_departures(self, i: int) -> dict:
         """The departures of circle i towards the goal (one per orientation, if its point is
         free of the disks circle i enters and the segment of every disk, through the grid),
         as `_Circle` rows."""
+        if self.planner.goal_rows:
+            return self._goal_departures_rows(i)
         ci, ri = self.c[i], float(self.r[i])
         valid, phi1, phi2, p1, p2 = directed_tangents(
             ci, ri, np.array([1, -1]), np.tile(self.goal, (2, 1)), np.zeros(2), np.array([1, 1])
@@ -588,6 +639,27 @@ class _Search:
             if inside or not self.segment_free((x1, y1), (x2, y2), (i,)):
                 continue
             out[1 if row == 0 else -1] = (angles[row], -1, 1, x1, y1, x2, y2, arrive[row], seglen[row], True)
+        return out
+
+    def _goal_departures_rows(self, i: int) -> dict:
+        """`_goal_departures` from `_goal_rows`: the same rows."""
+        valid, angles, arrive, p1l, p2l, seglen, blocked = self._goal_rows()
+        nb = self.neighbours(i)[0].tolist()
+        cx, cy, rl = self.cx, self.cy, self.rl
+        out = {}
+        for row in (2 * i, 2 * i + 1):
+            if not valid[row]:
+                continue
+            (x1, y1), (x2, y2) = p1l[row], p2l[row]
+            inside = False
+            for k in nb:  # departures inside a disk that circle i enters are dropped
+                dx, dy, limit = x1 - cx[k], y1 - cy[k], rl[k] - TOL
+                if dx * dx + dy * dy < limit * limit:
+                    inside = True
+                    break
+            if inside or blocked[row] or not self.segment_free((x1, y1), (x2, y2), (i,)):
+                continue
+            out[1 if row == 2 * i else -1] = (angles[row], -1, 1, x1, y1, x2, y2, arrive[row], seglen[row], True)
         return out
 
     def visible_departures(self, i: int):

@@ -203,3 +203,25 @@ def test_the_planner_with_batches_gives_the_single_circle_answers(reach_windows)
                 assert np.array_equal(np.asarray(a.waypoints), np.asarray(b.waypoints)), scenario.name
     with pytest.raises(ValueError, match="batch_disks must not be negative"):
         OptimalPlanner(batch_disks=-1)
+
+
+@pytest.mark.parametrize("field", ["uniform", "clusters", "depot"])
+def test_goal_rows_give_the_per_circle_goal_departures(field):
+    """`goal_rows` (the goal's tangents from every circle at once, the ones whose direction
+    from the goal a nearer disk blocks dropped untested) gives every circle exactly the goal
+    departures that the per-circle tangents and grid tests give, for both ends of the query;
+    the filter does drop some."""
+    if field == "depot":
+        problem = depot_problem()
+    else:
+        problem = generate_scenarios(1, 600, clusters=5 if field == "clusters" else 0, seed=23)[0].problem()
+    dropped = 0
+    for start, goal in ((problem.start, problem.goal), (problem.goal, problem.start)):
+        world = World(problem.centres, problem.radii)
+        rows = optimal_module._Search(FAST, Problem(world=world, query=Query(start, goal)))
+        single = optimal_module._Search(OptimalPlanner(goal_rows=False), Problem(world=world, query=Query(start, goal)))
+        for i in range(rows.n):
+            assert rows._goal_departures(i) == single._goal_departures(i), i
+        dropped += sum(rows._goal_rows()[-1])
+        assert rows.stats["edges_checked"] < single.stats["edges_checked"]
+    assert dropped > 0
