@@ -126,6 +126,11 @@ class OptimalPlanner:
       query (vectorised, `_Search._goal_rows`) instead of per reached circle, and a segment
       to the goal whose direction from the goal a nearer disk blocks (`_cover_levels` of the
       goal as a circle of radius 0) is dropped without its grid test; the same departures.
+    - `envelope`: with `visibility`, on a circle whose levels cover every angle, a candidate
+      departure is also dropped untested where the envelope of its blockers (`_envelope`:
+      per bin of departure angle the smallest distance within which one blocker of the bin
+      stops the tangent ray) says that it is blocked, a tighter bound than the levels' reach;
+      about half the segment tests go (measured on 10 000 disks); the same departures.
     """
 
     name: ClassVar[str] = "optimal"
@@ -138,6 +143,7 @@ class OptimalPlanner:
     batch_disks: int = 1500
     reach_windows: bool = True
     goal_rows: bool = True
+    envelope: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -679,7 +685,9 @@ class _Search:
         ci, ri = c[i], float(r[i])
         cells = self.prepared.cells()
         ix, iy = cells.cell(self.cx[i], self.cy[i])
-        levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i)
+        use_envelope = self.planner.envelope
+        blockers: dict | None = {s: ([], [], []) for s in (1, -1)} if use_envelope else None
+        levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i, blockers)
         if covered:
             near = self._near(i, reach + COVER_MARGIN + self.rmax)
         else:
@@ -710,6 +718,13 @@ class _Search:
                 if len(sel):
                     starts, ends = merged[orientation]
                     blocked[sel] = _inside(starts, ends, angle[sel])
+        if covered and blockers is not None:
+            parts = [[np.concatenate(column) if column else np.zeros(0) for column in blockers[s]] for s in (1, -1)]
+            group = np.repeat([0, 1], [len(parts[0][0]), len(parts[1][0])])
+            a, b, v = (np.concatenate([parts[0][q], parts[1][q]]) for q in range(3))
+            env = _envelope(a, b, v, 2, group=group)
+            sel = np.flatnonzero(~blocked)
+            blocked[sel] = _envelope_blocks(env, (s1[rows[sel]] < 0).astype(np.int64), angle[sel], far[sel])
         rows = rows[~blocked]
         p1, p2 = p1[rows], p2[rows]
         if covered:
@@ -762,6 +777,7 @@ class _Search:
         reach = np.zeros(k)
         merged = (np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64))
         levels: list = []  # (slots active, reach per group, starts, ends, group)
+        own: list = []  # each blocker's pieces (starts, ends, group, distance) for `_envelope`
         active = np.arange(k)
         covered = np.zeros(k, dtype=bool)
         m = 0
@@ -780,6 +796,8 @@ class _Search:
             for s, odd in ((1, 0), (-1, 1)):
                 a, b, who = pieces[s]
                 g = 2 * slot[who] + odd
+                if self.planner.envelope:
+                    own.append((a, b, g, distance[who]))
                 starts.append(a + GROUP * g)
                 ends.append(b + GROUP * g)
                 group.append(g)
@@ -817,9 +835,12 @@ class _Search:
             ahead = _window_reach(ci[slot], ri[slot], c[disk], r[disk], 2 * slot, bins)
             pick = np.flatnonzero(ahead.any(axis=0))
             slot, disk, ahead = slot[pick], disk[pick], ahead[:, pick]
-        near = _within_reach_rows(
-            ci[slot], ri[slot], c[disk], r[disk], GROUP * (2 * slot), GROUP * (2 * slot + 1), points, value
-        )
+        env = None
+        if self.planner.envelope and own:
+            a, b, g, v = (np.concatenate([part[q] for part in own]) for q in range(4))
+            env = _envelope(a, b, v, 2 * k, group=g)
+        bases = (GROUP * (2 * slot), GROUP * (2 * slot + 1))
+        near = _within_reach_rows(ci[slot], ri[slot], c[disk], r[disk], *bases, points, value, env, 2 * slot)
         if self.planner.reach_windows:
             near &= np.repeat(ahead, 2, axis=0)  # blocks (+,+), (+,-) leave with s1 = +1
         block, pair = np.nonzero(near)
@@ -871,12 +892,16 @@ class _Search:
                 columns[orientation] = tuple(col[a:b] for col in cols) + (np.ones(b - a, dtype=bool),)
             prepared.departures[ids[j]] = (columns, int(tested[j]))
 
-    def _cover_levels(self, centre: np.ndarray, radius: float, ix: int, iy: int, exclude: int):
+    def _cover_levels(
+        self, centre: np.ndarray, radius: float, ix: int, iy: int, exclude: int, blockers: dict | None = None
+    ):
         """Levels ``(reach, {s: intervals})`` of blocked tangent-ray departure angles of the
         circle ``(centre, radius)`` (a point for radius 0) in cell ``(ix, iy)``, from rings of
         cells around it (disk `exclude` left out), until the intervals cover every angle for
         both orientations or the rings hold no more disks. Returns the levels, whether they
-        cover every angle, and the last reach (m)."""
+        cover every angle, and the last reach (m). `blockers` (``{s: (starts, ends, values)}``
+        of lists): each blocker's own intervals are appended to it, with their distances
+        (`_blocked_intervals`)."""
         c, r = self.c, self.r
         cells = self.prepared.cells()
         top = cells.max_ring(ix, iy)
@@ -895,7 +920,7 @@ class _Search:
             if len(ring) == 0:
                 continue
             pieces: dict[int, tuple[list, list]] = {s: ([merged[s][0]], [merged[s][1]]) for s in (1, -1)}
-            reach = max(reach, _blocked_intervals(centre, radius, c[ring], r[ring], pieces))
+            reach = max(reach, _blocked_intervals(centre, radius, c[ring], r[ring], pieces, blockers))
             _exit_intervals(centre, radius, reach, cells.box, pieces)
             merged = {s: _merge(*pieces[s]) for s in (1, -1)}
             levels.append((reach + COVER_MARGIN, merged))
@@ -1219,7 +1244,9 @@ COVER_ANGLE = 1e-7
 above the rounding of ``arccos`` near +-1)."""
 
 
-def _blocked_intervals(ci: np.ndarray, ri: float, c: np.ndarray, r: np.ndarray, pieces: dict) -> float:
+def _blocked_intervals(
+    ci: np.ndarray, ri: float, c: np.ndarray, r: np.ndarray, pieces: dict, blockers: dict | None = None
+) -> float:
     """Append to ``pieces[s] = (starts, ends)`` the open intervals of departure angles
     ``theta`` on circle ``(ci, ri)`` whose tangent ray (orientation s: from
     ``ci + ri u(theta)`` along ``u(theta + s pi / 2)``) enters a disk ``c (K, 2), r (K,)``
@@ -1227,16 +1254,25 @@ def _blocked_intervals(ci: np.ndarray, ri: float, c: np.ndarray, r: np.ndarray, 
     itself is inside) and is closer to the centre than ``R - TOL`` minus the margin. Angles
     are in ``[0, 2 pi)``; an interval across 0 is split into two pieces reaching 1 radian
     past the ends. Returns the largest distance (m) from ``ci`` of such a blocking point
-    (``d + R``), 0 if none."""
+    (``d + R``), 0 if none. `blockers` (``{s: (starts, ends, values)}`` of lists): the
+    same pieces are appended to it, each with the distance (m) from ``ci`` within which it
+    blocks the ray (``d + R`` for a foot, ``ri`` where the departure point itself is inside)."""
     blocking = _TangentBlocking.of(ci, ri, c, r)
     foot, start = blocking.foot, blocking.start
     if not (foot.any() or start.any()):
         return 0.0
+    if blockers is not None:
+        values = np.concatenate([(blocking.d + blocking.rho)[foot], np.full(int(start.sum()), float(ri))])
     for s in (1, -1):
         a, b, wrap = _wrapped(*blocking.interval(s))
         starts, ends = pieces[s]
         starts.append(a)
         ends.append(b)
+        if blockers is not None:
+            starts, ends, held = blockers[s]
+            starts.append(a)
+            ends.append(b)
+            held.append(np.concatenate([values, values[wrap]]))
     return float(np.max(np.concatenate([(blocking.d + blocking.rho)[foot], np.full(int(start.any()), ri)])))
 
 
@@ -1438,13 +1474,15 @@ def _full_groups(starts: np.ndarray, ends: np.ndarray, group: np.ndarray, count:
     return full
 
 
-def _within_reach_rows(ci, ri, c, r, base1, base2, points, value):
+def _within_reach_rows(ci, ri, c, r, base1, base2, points, value, env=None, group1=None):
     """Which of the four tangents (blocks ``(s1, s2) = (+,+), (+,-), (-,+), (-,-)``) from
     circle ``ci[k], ri[k]`` to disk ``c[k], r[k]`` the levels of its batch do not block: the
     arrival (closed form ``|p2 - ci|^2 = d^2 + R^2 + 2 s2 R d cos``) no farther than the reach
     of the departure angle, found at ``angle + base`` (`base1`, `base2` per pair for s1 = +1,
     -1) in the step function ``points, value`` (`_reach_steps`). A tangent within
-    `REACH_ANGLE` of a step, or that may not exist, is kept. Returns ``(4, K)`` booleans."""
+    `REACH_ANGLE` of a step, or that may not exist, is kept. With `env` (`_envelope` over
+    the groups, ``group1[k]`` that of s1 = +1 and ``group1[k] + 1`` of s1 = -1) a tangent that
+    `_envelope_blocks` finds blocked goes too. Returns ``(4, K)`` booleans."""
     rel = c - ci
     d = np.hypot(rel[:, 0], rel[:, 1])
     beta = np.arctan2(rel[:, 1], rel[:, 0])
@@ -1455,12 +1493,15 @@ def _within_reach_rows(ci, ri, c, r, base1, base2, points, value):
             cos = (s1 * ri - k2) / d
         exists = (d > 0.0) & (np.abs(cos) <= 1.0 + 1e-9)
         cos = np.clip(np.where(exists, cos, 0.0), -1.0, 1.0)
-        theta = np.mod(beta - np.arccos(cos) + (0.0 if s1 > 0 else math.pi), TWO_PI) + (base1 if s1 > 0 else base2)
+        local = np.mod(beta - np.arccos(cos) + (0.0 if s1 > 0 else math.pi), TWO_PI)
+        theta = local + (base1 if s1 > 0 else base2)
         far = np.sqrt(np.maximum(d * d + r * r + 2.0 * k2 * d * cos, 0.0))
         lo = np.searchsorted(points, theta - REACH_ANGLE, side="left")
         hi = np.searchsorted(points, theta + REACH_ANGLE, side="right")
         piece = np.clip(lo - 1, 0, len(value) - 1)
         keep[block] = ~exists | (hi > lo) | (far - REACH_MARGIN <= value[piece])
+        if env is not None:
+            keep[block] &= ~exists | ~_envelope_blocks(env, group1 + (0 if s1 > 0 else 1), local, far)
     return keep
 
 
@@ -1483,6 +1524,48 @@ def _reach_steps(levels: list, groups: int) -> tuple[np.ndarray, np.ndarray]:
         inside = _inside(starts, stops, mids)
         value[inside] = np.minimum(value[inside], reach[owner[inside]])
     return points, value
+
+
+ENVELOPE_BINS = 1024
+"""Bins of departure angle per (circle, orientation) in `_envelope`."""
+ENVELOPE_SPAN = 64
+"""Bins: `_envelope` leaves out the intervals that hold more (near blockers, whose distance
+the levels' reach already bounds about as well), where binning costs most."""
+
+
+def _envelope(starts: np.ndarray, ends: np.ndarray, distance: np.ndarray, groups: int, *, group) -> np.ndarray:
+    """The lower envelope of blockers' distances, binned: ``(groups * ENVELOPE_BINS,)``, per
+    group (a circle and orientation) and bin of departure angle (``[q w, (q + 1) w]``, ``w =
+    2 pi / ENVELOPE_BINS``) the smallest `distance` (m) of an interval ``(starts, ends)``
+    (radians, from the group's own 0, as `_wrapped` gives them) that holds the whole bin, inf
+    where none does (an interval that holds more than `ENVELOPE_SPAN` bins is left out). An
+    interval's ray is blocked within its distance at every angle of it, so at every angle of
+    the bin: the tangent ray there is blocked within the bin's value."""
+    width = TWO_PI / ENVELOPE_BINS
+    if len(starts) == 0:
+        return np.full(groups * ENVELOPE_BINS, math.inf)
+    lo = np.maximum(np.floor(starts / width).astype(np.int64) + 1, 0)
+    hi = np.minimum(np.floor(ends / width).astype(np.int64) - 1, ENVELOPE_BINS - 1)
+    many = hi - lo + 1
+    many[(many < 0) | (many > ENVELOPE_SPAN)] = 0
+    total = int(many.sum())
+    at = np.repeat(group * ENVELOPE_BINS + lo, many) + np.arange(total) - np.repeat(np.cumsum(many) - many, many)
+    env = np.full(groups * ENVELOPE_BINS, math.inf)
+    np.minimum.at(env, at, np.repeat(distance, many))
+    return env
+
+
+def _envelope_blocks(env: np.ndarray, group: np.ndarray, theta: np.ndarray, far: np.ndarray) -> np.ndarray:
+    """``(K,)`` booleans: a departure at angle ``theta[k]`` (radians, in ``[0, 2 pi)``) of group
+    ``group[k]`` arriving ``far[k]`` metres from its circle's centre is blocked by the
+    envelope `env` (`_envelope`): farther, by `REACH_MARGIN` and `COVER_MARGIN`, than the
+    larger value of the bins of ``theta +- REACH_ANGLE`` (the angle may be off by rounding)."""
+    width = TWO_PI / ENVELOPE_BINS
+    base = group * ENVELOPE_BINS
+    q0 = np.minimum(np.floor(np.mod(theta - REACH_ANGLE, TWO_PI) / width).astype(np.int64), ENVELOPE_BINS - 1)
+    q1 = np.minimum(np.floor(np.mod(theta + REACH_ANGLE, TWO_PI) / width).astype(np.int64), ENVELOPE_BINS - 1)
+    bound = np.maximum(env[base + q0], env[base + q1])
+    return far - REACH_MARGIN > bound + COVER_MARGIN
 
 
 WINDOW_BINS = 256

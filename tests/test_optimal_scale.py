@@ -225,3 +225,87 @@ def test_goal_rows_give_the_per_circle_goal_departures(field):
         dropped += sum(rows._goal_rows()[-1])
         assert rows.stats["edges_checked"] < single.stats["edges_checked"]
     assert dropped > 0
+
+
+@pytest.mark.parametrize("field", ["uniform", "clusters", "depot"])
+def test_envelope_changes_no_departure(field, monkeypatch):
+    """`envelope` on and off give every circle the same departures, array by array, alone
+    (`visible_departures`) and in batches (`batch_departures`); on, fewer segments reach the
+    exact test."""
+    if field == "depot":
+        problem = depot_problem()
+    else:
+        problem = generate_scenarios(1, 400, clusters=5 if field == "clusters" else 0, seed=29)[0].problem()
+    tested = {"sectors": 0, "cells": 0}
+    sectors, cells_test = optimal_module._segments_free_sectors, optimal_module._segments_free_cells
+
+    def count_sectors(ci, a, b, nc, nr):
+        tested["sectors"] += len(a)
+        return sectors(ci, a, b, nc, nr)
+
+    def count_cells(cover, a, b, centres, radii):
+        tested["cells"] += len(a)
+        return cells_test(cover, a, b, centres, radii)
+
+    monkeypatch.setattr(optimal_module, "_segments_free_sectors", count_sectors)
+    monkeypatch.setattr(optimal_module, "_segments_free_cells", count_cells)
+    counts = {}
+    made = {}
+    for envelope in (True, False):
+        tested.update(sectors=0, cells=0)
+        alone = optimal_module._Search(
+            OptimalPlanner(batch=False, envelope=envelope),
+            Problem(world=World(problem.centres, problem.radii), query=problem.query),
+        )
+        batched = optimal_module._Search(
+            OptimalPlanner(envelope=envelope), Problem(world=World(problem.centres, problem.radii), query=problem.query)
+        )
+        cells = batched.prepared.cells()
+        for i in range(alone.n):
+            alone.prepared.departures[i] = alone.visible_departures(i)
+            if i not in batched.prepared.departures:
+                around = cells.square(int(cells.ix[i]), int(cells.iy[i]), optimal_module.BATCH_RING).tolist()
+                todo = [j for j in around if j != i and j not in batched.prepared.departures]
+                batched.batch_departures([i] + todo[: optimal_module.BATCH_MAX - 1])
+        made[envelope] = (alone.prepared.departures, batched.prepared.departures)
+        counts[envelope] = dict(tested)
+    for which in (0, 1):
+        on, off = made[True][which], made[False][which]
+        assert sorted(on) == sorted(off)
+        for i in off:
+            for orientation in (1, -1):
+                for a, b in zip(on[i][0][orientation], off[i][0][orientation]):
+                    assert a.dtype == b.dtype and np.array_equal(a, b), (which, i, orientation)
+    assert counts[True]["sectors"] < counts[False]["sectors"]
+    if field != "depot":  # the depot's large wall disks are tested by sectors (`CORRIDOR_PAIRS`)
+        assert counts[True]["cells"] < counts[False]["cells"]
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    ri=st.floats(0.0, 2.0),
+    disks=st.lists(st.tuples(st.floats(-8.0, 8.0), st.floats(-8.0, 8.0), st.floats(0.05, 1.5)), min_size=1, max_size=6),
+    theta=st.floats(0.0, 2 * math.pi, exclude_max=True),
+    s=st.sampled_from([1, -1]),
+)
+def test_envelope_holds_only_blocked_rays(ri, disks, theta, s):
+    """Where `_envelope` of the blockers' intervals (as `_cover_levels` collects them) gives a
+    finite distance at a departure angle, the tangent ray there, that long, enters a disk."""
+    ci = np.array([0.0, 0.0])
+    c = np.array([[x, y] for x, y, _ in disks])
+    r = np.array([radius for _, _, radius in disks])
+    pieces = {1: ([], []), -1: ([], [])}
+    blockers: dict = {1: ([], [], []), -1: ([], [], [])}
+    optimal_module._blocked_intervals(ci, ri, c, r, pieces, blockers)
+    group = 0 if s > 0 else 1
+    columns = [[np.concatenate(col) if col else np.zeros(0) for col in blockers[o]] for o in (1, -1)]
+    env = optimal_module._envelope(
+        *(np.concatenate([columns[0][q], columns[1][q]]) for q in range(3)),
+        2,
+        group=np.repeat([0, 1], [len(columns[0][0]), len(columns[1][0])]),
+    )
+    width = 2 * math.pi / optimal_module.ENVELOPE_BINS
+    bound = env[group * optimal_module.ENVELOPE_BINS + min(int(theta / width), optimal_module.ENVELOPE_BINS - 1)]
+    if math.isfinite(bound):
+        length = math.sqrt(max((bound + 1e-3) ** 2 - ri * ri, 0.0))  # arrives bound + 1 mm from the centre
+        assert any(tangent_ray_enters(ci, ri, theta, s, length, c[k], r[k]) for k in range(len(r)))
