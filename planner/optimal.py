@@ -83,6 +83,9 @@ REACH_MARGIN = 1e-7
 the one `directed_tangents` gives (rounding is below 1e-12 m on maps of kilometres)."""
 COVER_GROWTH = 1.25
 """A level of `_Search._cover_levels` beyond the sixth takes the rings from m to this times m."""
+COARSE_RINGS = 2.0
+"""With `OptimalPlanner.coarse_levels`, a level beyond the second takes the rings from m to
+this times m."""
 BATCH_RING = 1
 """`OptimalPlanner.batch`: a circle's departures are made together with those of the circles
 whose centre cell is within this many cells of its own (the search usually reaches them too),
@@ -131,6 +134,11 @@ class OptimalPlanner:
       per bin of departure angle the smallest distance within which one blocker of the bin
       stops the tangent ray) says that it is blocked, a tighter bound than the levels' reach;
       about half the segment tests go (measured on 10 000 disks); the same departures.
+    - `coarse_levels`: a single circle's levels (`_Search._cover_levels`) take the rings in
+      fewer, larger steps (`COARSE_RINGS`): fewer passes, a larger reach. Whether the levels
+      cover every angle does not depend on the steps (the union only grows), and a circle
+      they do not cover is redone with the usual steps (its untested departures depend on
+      them): the same departures.
     """
 
     name: ClassVar[str] = "optimal"
@@ -144,6 +152,7 @@ class OptimalPlanner:
     reach_windows: bool = True
     goal_rows: bool = True
     envelope: bool = True
+    coarse_levels: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -687,7 +696,11 @@ class _Search:
         ix, iy = cells.cell(self.cx[i], self.cy[i])
         use_envelope = self.planner.envelope
         blockers: dict | None = {s: ([], [], []) for s in (1, -1)} if use_envelope else None
-        levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i, blockers)
+        coarse = self.planner.coarse_levels
+        levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i, blockers, coarse)
+        if coarse and not covered:  # its untested departures depend on the usual levels
+            blockers = {s: ([], [], []) for s in (1, -1)} if use_envelope else None
+            levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i, blockers)
         if covered:
             near = self._near(i, reach + COVER_MARGIN + self.rmax)
         else:
@@ -893,7 +906,14 @@ class _Search:
             prepared.departures[ids[j]] = (columns, int(tested[j]))
 
     def _cover_levels(
-        self, centre: np.ndarray, radius: float, ix: int, iy: int, exclude: int, blockers: dict | None = None
+        self,
+        centre: np.ndarray,
+        radius: float,
+        ix: int,
+        iy: int,
+        exclude: int,
+        blockers: dict | None = None,
+        coarse: bool = False,
     ):
         """Levels ``(reach, {s: intervals})`` of blocked tangent-ray departure angles of the
         circle ``(centre, radius)`` (a point for radius 0) in cell ``(ix, iy)``, from rings of
@@ -901,7 +921,7 @@ class _Search:
         both orientations or the rings hold no more disks. Returns the levels, whether they
         cover every angle, and the last reach (m). `blockers` (``{s: (starts, ends, values)}``
         of lists): each blocker's own intervals are appended to it, with their distances
-        (`_blocked_intervals`)."""
+        (`_blocked_intervals`). `coarse`: the rings in the steps of `COARSE_RINGS`."""
         c, r = self.c, self.r
         cells = self.prepared.cells()
         top = cells.max_ring(ix, iy)
@@ -912,7 +932,10 @@ class _Search:
         m = 0
         while m <= top and not covered:
             # the rings m .. last in one batch, then one level
-            last = min(top, m if m < 6 else int(COVER_GROWTH * m))
+            if coarse:
+                last = min(top, m if m < 2 else int(COARSE_RINGS * m))
+            else:
+                last = min(top, m if m < 6 else int(COVER_GROWTH * m))
             ring = cells.rings(ix, iy, m, last)
             m = last + 1
             if exclude >= 0:

@@ -309,3 +309,30 @@ def test_envelope_holds_only_blocked_rays(ri, disks, theta, s):
     if math.isfinite(bound):
         length = math.sqrt(max((bound + 1e-3) ** 2 - ri * ri, 0.0))  # arrives bound + 1 mm from the centre
         assert any(tangent_ray_enters(ci, ri, theta, s, length, c[k], r[k]) for k in range(len(r)))
+
+
+@pytest.mark.parametrize("field", [(80, 0), (120, 3), "depot"])
+def test_coarse_levels_change_no_departure(field):
+    """`coarse_levels` on and off give every circle the same departures (`visible_departures`),
+    array by array, the circles the levels do not cover (sparse fields: many) among them."""
+    if field == "depot":
+        problem = depot_problem()
+    else:
+        problem = generate_scenarios(1, field[0], clusters=field[1], seed=31)[0].problem()
+    searches = [
+        optimal_module._Search(
+            OptimalPlanner(batch=False, coarse_levels=coarse),
+            Problem(world=World(problem.centres, problem.radii), query=problem.query),
+        )
+        for coarse in (True, False)
+    ]
+    uncovered = 0
+    for i in range(searches[0].n):
+        (on, _), (off, _) = (search.visible_departures(i) for search in searches)
+        for orientation in (1, -1):
+            for a, b in zip(on[orientation], off[orientation]):
+                assert a.dtype == b.dtype and np.array_equal(a, b), (i, orientation)
+        search = searches[1]
+        cells = search.prepared.cells()
+        uncovered += not search._cover_levels(search.c[i], search.rl[i], *cells.cell(search.cx[i], search.cy[i]), i)[1]
+    assert uncovered > 0 or field == "depot"
