@@ -139,6 +139,10 @@ class OptimalPlanner:
       cover every angle does not depend on the steps (the union only grows), and a circle
       they do not cover is redone with the usual steps (its untested departures depend on
       them): the same departures.
+    - `angular_reach`: with `envelope`, a batch takes the disks to make tangents to within
+      the largest, over the departure angles, of the smaller of the levels' step and the
+      envelope (`_angular_reach`) instead of within the levels' last reach: every tangent
+      ray is blocked within it, so no circle farther is visible; the same departures.
     """
 
     name: ClassVar[str] = "optimal"
@@ -153,6 +157,7 @@ class OptimalPlanner:
     goal_rows: bool = True
     envelope: bool = True
     coarse_levels: bool = True
+    angular_reach: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -834,8 +839,16 @@ class _Search:
         if len(done_slots) == 0:
             return
         points, value = _reach_steps(levels, 2 * k)
+        env = None
+        if self.planner.envelope and own:
+            a, b, g, v = (np.concatenate([part[q] for part in own]) for q in range(4))
+            env = _envelope(a, b, v, 2 * k, group=g)
+        bins = _reach_bins(points, value, 2 * k)
         # candidates: the disks within the last reach of each covered circle, by index
-        span = np.floor((reach[done_slots] + COVER_MARGIN + self.rmax) / cells.h).astype(np.int64) + 1
+        far_reach = reach[done_slots] + COVER_MARGIN
+        if self.planner.angular_reach and env is not None:
+            far_reach = np.minimum(far_reach, _angular_reach(bins, env, 2 * k)[done_slots])
+        span = np.floor((far_reach + self.rmax) / cells.h).astype(np.int64) + 1
         slot, disk = cells.blocks(ix[done_slots], iy[done_slots], 0, span)
         slot = done_slots[slot]
         order = np.argsort(slot * self.n + disk, kind="stable")
@@ -844,14 +857,9 @@ class _Search:
         slot, disk = slot[keep], disk[keep]
         near_slots, near_disks = slot, disk
         if self.planner.reach_windows:
-            bins = _reach_bins(points, value, 2 * k)
             ahead = _window_reach(ci[slot], ri[slot], c[disk], r[disk], 2 * slot, bins)
             pick = np.flatnonzero(ahead.any(axis=0))
             slot, disk, ahead = slot[pick], disk[pick], ahead[:, pick]
-        env = None
-        if self.planner.envelope and own:
-            a, b, g, v = (np.concatenate([part[q] for part in own]) for q in range(4))
-            env = _envelope(a, b, v, 2 * k, group=g)
         bases = (GROUP * (2 * slot), GROUP * (2 * slot + 1))
         near = _within_reach_rows(ci[slot], ri[slot], c[disk], r[disk], *bases, points, value, env, 2 * slot)
         if self.planner.reach_windows:
@@ -1614,6 +1622,19 @@ def _reach_bins(points: np.ndarray, value: np.ndarray, groups: int) -> np.ndarra
     np.maximum.at(bins, at, np.repeat(val, many))
     bins = bins.reshape(groups, WINDOW_BINS)
     return np.concatenate([bins, bins], axis=1).ravel()
+
+
+def _angular_reach(bins: np.ndarray, env: np.ndarray, groups: int) -> np.ndarray:
+    """Per circle of a batch (groups ``2 j``, ``2 j + 1``), a distance (m) within which every
+    tangent ray is blocked: the largest over the bins of `_reach_bins` (the levels' step,
+    margin included, largest over each closed bin) of the smaller of it and the envelope's
+    largest value over the bin (`_envelope`, plus `COVER_MARGIN`). At an angle where the
+    step breaks, the ray is blocked within the value of either side (the intervals are
+    shrunk by `COVER_ANGLE`, so their end points are blocked too)."""
+    step = bins.reshape(groups, 2 * WINDOW_BINS)[:, :WINDOW_BINS]
+    bound = env.reshape(groups, WINDOW_BINS, ENVELOPE_BINS // WINDOW_BINS).max(axis=2) + COVER_MARGIN
+    per_group = np.minimum(step, bound).max(axis=1)
+    return per_group.reshape(-1, 2).max(axis=1)
 
 
 def _window_reach(ci, ri, c, r, group1, bins: np.ndarray) -> np.ndarray:

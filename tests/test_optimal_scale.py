@@ -336,3 +336,39 @@ def test_coarse_levels_change_no_departure(field):
         cells = search.prepared.cells()
         uncovered += not search._cover_levels(search.c[i], search.rl[i], *cells.cell(search.cx[i], search.cy[i]), i)[1]
     assert uncovered > 0 or field == "depot"
+
+
+def batched_departures(planner: OptimalPlanner, problem: Problem) -> dict:
+    """Every circle's departures made by `batch_departures`, in the batches `make_circle` forms."""
+    search = optimal_module._Search(planner, Problem(world=World(problem.centres, problem.radii), query=problem.query))
+    cells = search.prepared.cells()
+    for i in range(search.n):
+        if i not in search.prepared.departures:
+            around = cells.square(int(cells.ix[i]), int(cells.iy[i]), optimal_module.BATCH_RING).tolist()
+            todo = [j for j in around if j != i and j not in search.prepared.departures]
+            search.batch_departures([i] + todo[: optimal_module.BATCH_MAX - 1])
+    return search.prepared.departures
+
+
+@pytest.mark.parametrize("clusters", [0, 5])
+def test_angular_reach_changes_no_departure(clusters, monkeypatch):
+    """`angular_reach` on and off give every circle the same departures in batches, array by
+    array; on, fewer disks are candidates (pairs given to `_window_reach`)."""
+    problem = generate_scenarios(1, 500, clusters=clusters, seed=37)[0].problem()
+    pairs = {True: 0, False: 0}
+    window = optimal_module._window_reach
+    made = {}
+    for on in (True, False):
+
+        def counted(ci, ri, c, r, group1, bins, on=on):
+            pairs[on] += len(ci)
+            return window(ci, ri, c, r, group1, bins)
+
+        monkeypatch.setattr(optimal_module, "_window_reach", counted)
+        made[on] = batched_departures(OptimalPlanner(angular_reach=on), problem)
+    assert sorted(made[True]) == sorted(made[False])
+    for i in made[False]:
+        for orientation in (1, -1):
+            for a, b in zip(made[True][i][0][orientation], made[False][i][0][orientation]):
+                assert a.dtype == b.dtype and np.array_equal(a, b), (i, orientation)
+    assert pairs[True] < pairs[False]
