@@ -644,39 +644,36 @@ class _Search:
         angles, arrive = np.mod(phi1, TWO_PI).tolist(), np.mod(phi2, TWO_PI).tolist()
         p1l, p2l = p1.tolist(), p2.tolist()
         nb = self.neighbours(i)[0].tolist()
-        cx, cy, rl = self.cx, self.cy, self.rl
         out = {}
         for row, ok in enumerate(valid.tolist()):
             if not ok:
                 continue
             (x1, y1), (x2, y2) = p1l[row], p2l[row]
-            inside = False
-            for k in nb:  # departures inside a disk that circle i enters are dropped
-                dx, dy, limit = x1 - cx[k], y1 - cy[k], rl[k] - TOL
-                if dx * dx + dy * dy < limit * limit:
-                    inside = True
-                    break
+            inside = self._inside_any(x1, y1, nb)  # departures inside a disk circle i enters are dropped
             if inside or not self.segment_free((x1, y1), (x2, y2), (i,)):
                 continue
             out[1 if row == 0 else -1] = (angles[row], -1, 1, x1, y1, x2, y2, arrive[row], seglen[row], True)
         return out
 
+    def _inside_any(self, x: float, y: float, disks) -> bool:
+        """Whether ``(x, y)`` lies strictly inside one of `disks` (indices), shrunk by TOL."""
+        cx, cy, rl = self.cx, self.cy, self.rl
+        for k in disks:
+            dx, dy, limit = x - cx[k], y - cy[k], rl[k] - TOL
+            if dx * dx + dy * dy < limit * limit:
+                return True
+        return False
+
     def _goal_departures_rows(self, i: int) -> dict:
         """`_goal_departures` from `_goal_rows`: the same rows."""
         valid, angles, arrive, p1l, p2l, seglen, blocked = self._goal_rows()
         nb = self.neighbours(i)[0].tolist()
-        cx, cy, rl = self.cx, self.cy, self.rl
         out = {}
         for row in (2 * i, 2 * i + 1):
             if not valid[row]:
                 continue
             (x1, y1), (x2, y2) = p1l[row], p2l[row]
-            inside = False
-            for k in nb:  # departures inside a disk that circle i enters are dropped
-                dx, dy, limit = x1 - cx[k], y1 - cy[k], rl[k] - TOL
-                if dx * dx + dy * dy < limit * limit:
-                    inside = True
-                    break
+            inside = self._inside_any(x1, y1, nb)  # departures inside a disk circle i enters are dropped
             if inside or blocked[row] or not self.segment_free((x1, y1), (x2, y2), (i,)):
                 continue
             out[1 if row == 2 * i else -1] = (angles[row], -1, 1, x1, y1, x2, y2, arrive[row], seglen[row], True)
