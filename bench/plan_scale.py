@@ -9,7 +9,11 @@ shares: for `optimal` the reduction, the grid and the cells; for `bintree-plus` 
 the grid and the cluster finder), then `--queries` queries are planned on it: the map's own
 start -> goal, its reverse and the other diagonal (corner to corner, where both ends are
 free). Each query is timed twice: *first* (it may fill per-world caches, e.g. `optimal`'s
-visible departures of the circles it reaches) and *again* (everything cached). Each size runs
+visible departures of the circles it reaches) and *again* (everything cached); *cold* is the
+first of them alone (the first query a fresh world serves). With ``--sweep K`` each world then
+serves K more queries, as a sweep of many queries on one map does: start and goal drawn at
+random (seeded) outside every disk and at least half the field's diagonal apart, each timed
+once in turn; *sweep* is their median. Each size runs
 in a subprocess, whose peak resident memory is printed. Times are wall-clock medians in
 milliseconds; the fitted exponent is the slope of log(median) against log(disks) from the
 smallest to the largest size. Quality of `bintree-plus` against `optimal` on the same queries
@@ -75,15 +79,33 @@ def queries_of(problem, count: int) -> list:
     return out[:count]
 
 
-def run_size(n: int, kind: str, maps: int, queries: int, planners: list) -> dict:
+def sweep_queries(problem, count: int, seed: int) -> list:
+    """`count` random queries on `problem`'s world: start and goal uniform over the disks'
+    bounding box, outside every disk, at least half its diagonal apart (seeded)."""
+    rng = np.random.default_rng(seed)
+    low, high = problem.centres.min(axis=0), problem.centres.max(axis=0)
+    diagonal = float(np.hypot(*(high - low)))
+    out: list = []
+    while len(out) < count:
+        start, goal = rng.uniform(low, high), rng.uniform(low, high)
+        if np.hypot(*(goal - start)) < diagonal / 2:
+            continue
+        if not problem.world.inside(start) and not problem.world.inside(goal):
+            out.append((start, goal))
+    return out
+
+
+def run_size(n: int, kind: str, maps: int, queries: int, planners: list, sweep: int = 0) -> dict:
     """Time `planners` on `maps` generated fields of `n` disks (`kind` uniform or clusters)."""
     from archie_sim.scenario.generate import generate_scenarios
 
     scenarios = generate_scenarios(maps, n, clusters=5 if kind == "clusters" else 0, seed=7)
     worlds = []
-    for scenario in scenarios:
+    for index, scenario in enumerate(scenarios):
         problem = scenario.problem()
-        worlds.append((problem.centres, problem.radii, queries_of(problem, queries)))
+        worlds.append(
+            (problem.centres, problem.radii, queries_of(problem, queries), sweep_queries(problem, sweep, index))
+        )
     return time_worlds(worlds, planners)
 
 
@@ -96,21 +118,37 @@ def run_map(folder: str, queries: int, planners: list) -> dict:
     if not problems:
         raise SystemExit(f"error: {folder}: no scenarios")
     pairs = [(np.array(p.start), np.array(p.goal)) for p in problems]
-    rows = time_worlds([(problems[0].centres, problems[0].radii, pairs)], planners)
+    rows = time_worlds([(problems[0].centres, problems[0].radii, pairs, [])], planners)
     rows["circles"] = len(problems[0].radii)
     return rows
 
 
 def time_worlds(worlds: list, planners: list) -> dict:
-    """For each world ``(centres, radii, [(start, goal), ...])`` and planner: a fresh `World`
-    prepared, then each query planned twice (first, again); times, plans and peak memory."""
+    """For each world ``(centres, radii, [(start, goal), ...], [(start, goal), ...])`` and
+    planner: a fresh `World` prepared, then each query of the first list planned twice (first,
+    again; the world's first call also counted as cold), then each of the second once (sweep);
+    times, plans and peak memory."""
     from planner import registry
     from planner.check import polyline_clearance
     from planner.problem import Problem, Query, World
 
     made = {name: registry.make(name) for name in planners}
-    rows: dict = {name: {"prepare": [], "first": [], "again": [], "plans": []} for name in planners}
-    for centres, radii, pairs in worlds:
+    rows: dict = {
+        name: {"prepare": [], "cold": [], "first": [], "again": [], "sweep": [], "plans": []} for name in planners
+    }
+
+    def record(name: str, plan, centres, radii) -> None:
+        collides = bool(plan.solved and polyline_clearance(plan.waypoints, centres, radii).collides)
+        rows[name]["plans"].append(
+            {
+                "status": str(plan.status),
+                "length": plan.length,
+                "collides": collides,
+                "fallback": int(plan.stats.get("fallback", 0)),
+            }
+        )
+
+    for centres, radii, pairs, more in worlds:
         for name in planners:
             world = World(centres, radii)
             t0 = CLOCK()
@@ -124,17 +162,20 @@ def time_worlds(worlds: list, planners: list) -> dict:
                 t0 = CLOCK()
                 made[name].plan(query)
                 rows[name]["again"].append(CLOCK() - t0)
-                collides = bool(plan.solved and polyline_clearance(plan.waypoints, centres, radii).collides)
-                rows[name]["plans"].append(
-                    {
-                        "status": str(plan.status),
-                        "length": plan.length,
-                        "collides": collides,
-                        "fallback": int(plan.stats.get("fallback", 0)),
-                    }
-                )
+                record(name, plan, centres, radii)
+            if pairs:
+                rows[name]["cold"].append(rows[name]["first"][-len(pairs)])
+            for start, goal in more:
+                t0 = CLOCK()
+                plan = made[name].plan(Problem(world=world, query=Query(start, goal)))
+                rows[name]["sweep"].append(CLOCK() - t0)
+                record(name, plan, centres, radii)
     rows["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return rows
+
+
+def median(values: list) -> float:
+    return statistics.median(values) if values else math.nan
 
 
 def quantile(values: list, q: float) -> float:
@@ -147,6 +188,9 @@ def main(argv=None) -> int:
     parser.add_argument("--maps", type=int, default=3)
     parser.add_argument("--queries", type=int, default=3)
     parser.add_argument("--kinds", default="uniform,clusters")
+    parser.add_argument(
+        "--sweep", type=int, default=0, help="random queries more per world after the fixed ones (timed once each)"
+    )
     parser.add_argument("--planners", default="optimal,bintree-plus")
     parser.add_argument("--wall", action="store_true", help="time with the wall clock instead of CPU time")
     parser.add_argument(
@@ -163,16 +207,23 @@ def main(argv=None) -> int:
         if what == "map":
             print(json.dumps(run_map(arg, args.queries, planners)))
         else:
-            print(json.dumps(run_size(int(what), arg, args.maps, args.queries, planners)))
+            print(json.dumps(run_size(int(what), arg, args.maps, args.queries, planners, args.sweep)))
         return 0
     sizes = [int(v) for v in args.sizes.split(",") if v.strip()]
     ros_maps = [v for v in args.ros_maps.split(",") if v.strip()]
-    report(sizes, args.kinds.split(","), planners, args.maps, args.queries, args.wall, ros_maps)
+    report(sizes, args.kinds.split(","), planners, args.maps, args.queries, args.wall, ros_maps, args.sweep)
     return 0
 
 
 def report(
-    sizes: list, kinds: list, planners: list, maps: int, queries: int, wall: bool = False, ros_maps: tuple = ()
+    sizes: list,
+    kinds: list,
+    planners: list,
+    maps: int,
+    queries: int,
+    wall: bool = False,
+    ros_maps: tuple = (),
+    sweep: int = 0,
 ) -> None:
     """Run every (kind, size) in a subprocess of its own and print the tables: times per
     planner with the fitted exponents, peak memory, and bintree-plus's quality against optimal
@@ -186,16 +237,18 @@ def report(
     jobs += [("map", folder, f"map,{folder}") for folder in ros_maps]
     for kind, n, one in jobs:
         cmd = [sys.executable, __file__, "--one", one, "--maps", str(maps)]
-        cmd += ["--queries", str(queries), "--planners", ",".join(planners)] + (["--wall"] if wall else [])
+        cmd += ["--queries", str(queries), "--planners", ",".join(planners), "--sweep", str(sweep)]
+        cmd += ["--wall"] if wall else []
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         results[(kind, n)] = json.loads(out.splitlines()[-1])
         print(f"# done {kind} {n}", file=sys.stderr, flush=True)
     print(f"times: medians in ms of {'wall-clock' if wall else 'CPU'} time")
     print("prepare: per world (built once, shared by its queries); first: per query on that world, filling its")
-    print("caches; again: the same query repeated (every cache filled)")
+    print("caches; again: the same query repeated (every cache filled); cold: a fresh world's first query;")
+    print(f"sweep: {sweep} random queries more per world, each once, after those (a sweep on one map)")
     head = (
-        f"{'planner':<13} {'kind':<9} {'disks':>6} {'queries':>7} {'prepare ms':>10} {'first ms':>9} "
-        f"{'again ms':>9} {'max first':>9} {'peak MB':>8}"
+        f"{'planner':<13} {'kind':<9} {'disks':>6} {'queries':>7} {'prepare ms':>10} {'cold ms':>8} {'first ms':>9} "
+        f"{'again ms':>9} {'max first':>9} {'sweep ms':>9} {'max sweep':>9} {'peak MB':>8}"
     )
     print(head)
     print("-" * len(head))
@@ -204,18 +257,19 @@ def report(
             for n in sizes:
                 row = results[(kind, n)][name]
                 print(
-                    f"{name:<13} {kind:<9} {n:>6} {len(row['first']):>7} "
-                    f"{1000 * statistics.median(row['prepare']):>10.1f} "
+                    f"{name:<13} {kind:<9} {n:>6} {len(row['first']) + len(row['sweep']):>7} "
+                    f"{1000 * statistics.median(row['prepare']):>10.1f} {1000 * median(row['cold']):>8.1f} "
                     f"{1000 * statistics.median(row['first']):>9.1f} {1000 * statistics.median(row['again']):>9.1f} "
-                    f"{1000 * max(row['first']):>9.1f} {results[(kind, n)]['peak_mb']:>8.0f}"
+                    f"{1000 * max(row['first']):>9.1f} {1000 * median(row['sweep']):>9.1f} "
+                    f"{1000 * max(row['sweep'], default=math.nan):>9.1f} {results[(kind, n)]['peak_mb']:>8.0f}"
                 )
             peak = max(results[(kind, n)]["peak_mb"] for n in sizes)
             print(f"  {name} {kind}: peak memory {peak:.0f} MB (largest size {sizes[-1]}; one process per size)")
             if len(sizes) > 1:
                 lo, hi = sizes[0], sizes[-1]
-                for what in ("first", "again"):
-                    a = statistics.median(results[(kind, lo)][name][what])
-                    b = statistics.median(results[(kind, hi)][name][what])
+                for what in ("cold", "first", "again", "sweep")[: 4 if sweep else 3]:
+                    a = median(results[(kind, lo)][name][what])
+                    b = median(results[(kind, hi)][name][what])
                     slope = math.log(b / a) / math.log(hi / lo)
                     nlogn = math.log((hi * math.log(hi)) / (lo * math.log(lo))) / math.log(hi / lo)
                     print(

@@ -2,15 +2,17 @@
 
     python bench/plan_time.py [--repeats 5] [--cases 8] [--sizes 10,30,60,120,250,1000]
                               [--planners optimal,bintree] [--seed 0] [--budget 15] [--warm]
-                              [--maps 3] [--queries 3] [--kinds uniform,clusters]
+                              [--maps 3] [--queries 3] [--kinds uniform,clusters] [--sweep 0]
 
 Sizes from `SCALE_FROM` disks up are building scale (``--sizes 1000,5000,10000``): they are
 timed by `bench/plan_scale.py` for `optimal` and `bintree-plus` (those of `--planners`), with
 the world and the query apart (per-world preparation, first query, repeated query, in CPU
 time), on `--maps` generated fields per kind (uniform, ``--clusters 5``) and `--queries`
 queries each, with fitted exponents, peak memory and bintree-plus's quality; the options
-`--maps`, `--queries`, `--kinds` and `--ros-maps` (folders of `archie-sim import ros-map`
-scenarios: each map's circle model one world, its scenarios' queries) are theirs. The
+`--maps`, `--queries`, `--kinds`, `--sweep` (random queries more per field, timed once each
+in turn, as a sweep of many queries on one map serves them) and `--ros-maps` (folders of
+`archie-sim import ros-map` scenarios: each map's circle model one world, its scenarios'
+queries) are theirs. The
 smaller sizes and the seed maps make the table below (left out when every size is building
 scale).
 
@@ -102,6 +104,9 @@ def main(argv=None) -> int:
     parser.add_argument("--queries", type=int, default=3, help="building scale: queries per field")
     parser.add_argument("--kinds", default="uniform,clusters", help="building scale: uniform and/or clusters")
     parser.add_argument(
+        "--sweep", type=int, default=0, help="building scale: random queries more per field (a sweep on one map)"
+    )
+    parser.add_argument(
         "--ros-maps", default="", help="building scale: comma-separated folders of imported map scenarios"
     )
     args = parser.parse_args(argv)
@@ -129,7 +134,9 @@ def main(argv=None) -> int:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import plan_scale
 
-        plan_scale.report(large, args.kinds.split(","), scale, args.maps, args.queries, ros_maps=ros_maps)
+        plan_scale.report(
+            large, args.kinds.split(","), scale, args.maps, args.queries, ros_maps=ros_maps, sweep=args.sweep
+        )
     return 0
 
 
