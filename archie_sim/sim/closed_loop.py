@@ -64,7 +64,7 @@ from archie_sim.sim.checker import PhysicsChecker
 from archie_sim.sim.follower import DEFAULT_FOLLOWER, follower_params, make_follower
 from archie_sim.sim.map_truth import seen_points, wall_map_error
 from archie_sim.sim.scene import DEFAULT_TIMESTEP, BaseDrive, Scene
-from archie_sim.sim.sensor import RangeSensor, Scan, Sensing
+from archie_sim.sim.sensor import OnFailure, RangeSensor, Scan, Sensing
 from archie_sim.sim.simulate import (
     STALL_S,
     SimOutcome,
@@ -332,7 +332,7 @@ class _Loop:
             self.to_goal = True
             return
         self.to_goal = False
-        if self.on_failure == "stop":  # stop where it is: no follower, the base commanded to zero
+        if self.on_failure is OnFailure.STOP:  # stop where it is: no follower, the base commanded to zero
             self.follower, self.beyond = None, rest[1:]
             return
         free, beyond = free_prefix(rest, disks[:, :2], disks[:, 2] - BLOCK_SLACK_M, disks[:, 2])

@@ -24,6 +24,7 @@ Units: metres, radians (counter-clockwise from +x), seconds, hertz.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import asdict, dataclass, field, fields
 from typing import NamedTuple
@@ -173,16 +174,26 @@ def parse_known(value) -> str | float:
     return float(value)
 
 
-ON_FAILURE_CHOICES = ("walk", "stop")
-"""What the robot does after a failed planning call (`archie_sim.sim.closed_loop`): ``walk``
-on along the free part of the route it had and wait at its end, or ``stop`` where it is."""
+class OnFailure(str, enum.Enum):
+    """What the robot does after a failed planning call (`archie_sim.sim.closed_loop`): walk
+    on along the free part of the route it had and wait at its end, or stop where it is. The
+    string values are the outward contract (the ``on_failure`` key, ``--on-failure``)."""
+
+    WALK = "walk"
+    STOP = "stop"
+
+    def __str__(self) -> str:
+        return self.value
 
 
-def parse_on_failure(value) -> str:
-    """``walk`` or ``stop`` (any case, surrounding blanks ignored); SimError with one line
-    otherwise."""
+ON_FAILURE_CHOICES = tuple(choice.value for choice in OnFailure)
+
+
+def parse_on_failure(value) -> OnFailure:
+    """`OnFailure` from ``walk`` or ``stop`` (any case, surrounding blanks ignored) or an
+    `OnFailure`; SimError with one line otherwise."""
     if isinstance(value, str) and value.strip().lower() in ON_FAILURE_CHOICES:
-        return value.strip().lower()
+        return OnFailure(value.strip().lower())
     raise SimError(f"on_failure: must be {' or '.join(ON_FAILURE_CHOICES)}, got {value!r}")
 
 
@@ -196,14 +207,14 @@ class Sensing:
 
     sensor: SensorConfig = field(default_factory=SensorConfig)
     known: str | float = "none"
-    on_failure: str = "walk"
+    on_failure: OnFailure = OnFailure.WALK
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "known", parse_known(self.known))
         object.__setattr__(self, "on_failure", parse_on_failure(self.on_failure))
 
     def to_dict(self) -> dict:
-        return {**self.sensor.to_dict(), "known": self.known, "on_failure": self.on_failure}
+        return {**self.sensor.to_dict(), "known": self.known, "on_failure": self.on_failure.value}
 
     def known_indices(self, n: int) -> np.ndarray:
         """Indices (sorted) of the obstacles known at the start, out of `n`."""
@@ -346,6 +357,7 @@ class RangeSensor:
 __all__ = [
     "ON_FAILURE_CHOICES",
     "SENSOR_KEYS",
+    "OnFailure",
     "RangeSensor",
     "Scan",
     "Sensing",
