@@ -91,10 +91,16 @@ class _Pillar:
     def add(self, points: np.ndarray) -> None:
         p = points - self.ref
         x, y = p[:, 0], p[:, 1]
-        xx, xy, yy = x * x, x * y, y * y
-        z = xx + yy
+        terms = np.empty((8, len(p)))  # x, y, xx, xy, yy, xz, yz, z: each row summed alone
+        terms[0], terms[1] = x, y
+        np.multiply(x, x, out=terms[2])
+        np.multiply(x, y, out=terms[3])
+        np.multiply(y, y, out=terms[4])
+        np.add(terms[2], terms[4], out=terms[7])
+        np.multiply(x, terms[7], out=terms[5])
+        np.multiply(y, terms[7], out=terms[6])
         self.sums[0] += len(p)
-        self.sums[1:] += np.stack([x, y, xx, xy, yy, x * z, y * z, z]).sum(axis=1)
+        self.sums[1:] += terms.sum(axis=1)
 
     def circle(self) -> tuple[float, float, float] | None:
         return _solve_kasa(self.sums, self.ref)
@@ -232,16 +238,16 @@ class OnlineMapper:
         spread = float(np.max(np.hypot(pts[:, 0] - mid[0], pts[:, 1] - mid[1])))
         reach = np.hypot(xyr[:, 0] - mid[0], xyr[:, 1] - mid[1]) - xyr[:, 2]
         near = np.flatnonzero(np.abs(reach) <= spread + tol)
-        for i in near.tolist():
-            if self._kind[i] != PILLAR:
-                continue
-            cx, cy, cr = self._xyr[i]
-            d = np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - cr
-            on = np.abs(d) <= tol
-            explained |= on
-            if on.sum() < 3:  # too few to refit with, but they are this pillar's points
-                continue
-            self._refit(i, pts[on], scan, updated)
+        pillars = [i for i in near.tolist() if self._kind[i] == PILLAR]
+        if not pillars:
+            return explained
+        # every point against every near pillar at once (a refit changes only its own circle)
+        circles = xyr[pillars]
+        d = np.hypot(pts[:, 0, None] - circles[None, :, 0], pts[:, 1, None] - circles[None, :, 1]) - circles[None, :, 2]
+        on = np.abs(d) <= tol
+        explained = on.any(axis=1)
+        for column in np.flatnonzero(on.sum(axis=0) >= 3).tolist():  # fewer: its points, no refit
+            self._refit(pillars[column], pts[on[:, column]], scan, updated)
         return explained
 
     def _covered(self, pts: np.ndarray) -> np.ndarray:
@@ -354,13 +360,13 @@ def _clusters(idx: np.ndarray, pts: np.ndarray, ranges: np.ndarray, n_rays: int,
     d = np.hypot(np.diff(pts[:, 0]), np.diff(pts[:, 1]))
     limit = np.maximum(gap, 3.0 * step * np.maximum(ranges[:-1], ranges[1:]))
     joined = (np.diff(idx) == 1) & (d <= limit)
-    cuts = np.flatnonzero(~joined) + 1
-    groups = [list(g) for g in np.split(np.arange(len(idx)), cuts)]
+    bounds = [0, *(np.flatnonzero(~joined) + 1).tolist(), len(idx)]
+    groups = [np.arange(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
     if len(groups) > 1 and idx[0] == 0 and idx[-1] == n_rays - 1:
         wrap = math.hypot(*(pts[0] - pts[-1]))
         if wrap <= max(gap, 3.0 * step * max(ranges[0], ranges[-1])):
-            groups[0] = groups.pop() + groups[0]
-    return [np.array(g) for g in groups]
+            groups[0] = np.concatenate([groups.pop(), groups[0]])
+    return groups
 
 
 def _runs(mask: np.ndarray):
@@ -368,8 +374,8 @@ def _runs(mask: np.ndarray):
     where = np.flatnonzero(mask)
     if len(where) == 0:
         return []
-    cuts = np.flatnonzero(np.diff(where) > 1) + 1
-    return np.split(where, cuts)
+    bounds = [0, *(np.flatnonzero(np.diff(where) > 1) + 1).tolist(), len(where)]
+    return [where[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 def _seen_through(circle, scan: _Scan, tol: float) -> bool:
