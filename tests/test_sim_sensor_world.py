@@ -157,3 +157,45 @@ def test_the_sensor_world_agrees_with_bullets_ray_test_on_the_scene():
                 assert seen - agree.sum() <= 0.05 * seen
                 checked += int(agree.sum())
     assert checked > 300
+
+
+@pytest.fixture(scope="module")
+def cylinders_and_boxes():
+    """A sensor world of 40 cylinders and 20 boxes scattered over 20 x 20 m."""
+    rng = np.random.default_rng(21)
+    outlines = [cylinder_outline(*rng.uniform(0.0, 20.0, 2), rng.uniform(0.05, 1.0)) for _ in range(40)]
+    for _ in range(20):
+        x0, y0 = rng.uniform(0.0, 20.0, 2)
+        outlines.append(box_outline(x0, y0, x0 + rng.uniform(0.05, 3.0), y0 + rng.uniform(0.05, 3.0)))
+    with SensorWorld(outlines, OBSTACLE_HEIGHT) as world:
+        yield world
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    x=st.floats(-3.0, 23.0),
+    y=st.floats(-3.0, 23.0),
+    yaw=st.floats(-10.0, 10.0),
+    rays=st.sampled_from([1, 7, 90, 360, 1000]),
+    reach=st.floats(0.3, 12.0),
+)
+def test_the_fan_rays_are_every_ray_that_meets_an_obstacle(cylinders_and_boxes, x, y, yaw, rays, reach):
+    """Casting only `SensorWorld.fan_rays` gives the ranges casting every ray of the fan gives
+    (a ray left out meets nothing), and leaves some out where obstacles are sparse."""
+    world = cylinders_and_boxes
+    angles = yaw + 2.0 * math.pi * np.arange(rays) / rays
+    c, s = np.cos(angles), np.sin(angles)
+    starts = np.column_stack([x + 0.2 * c, y + 0.2 * s, np.full(rays, 0.5)])
+    ends = np.column_stack([x + reach * c, y + reach * s, np.full(rays, 0.5)])
+    every = world.cast(starts, ends)
+    chosen = world.fan_rays(x, y, yaw, rays, reach)
+    assert np.all(np.diff(chosen) > 0)
+    some = np.full(rays, np.inf)
+    some[chosen] = world.cast(starts[chosen], ends[chosen])
+    assert np.array_equal(every, some)
+
+
+def test_the_fan_rays_leave_out_directions_with_nothing_in_reach(cylinders_and_boxes):
+    world = cylinders_and_boxes
+    assert len(world.fan_rays(10.0, 10.0, 0.0, 360, 4.0)) < 360
+    assert len(world.fan_rays(-30.0, -30.0, 0.0, 360, 4.0)) == 0  # everything out of reach

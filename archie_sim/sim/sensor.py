@@ -294,10 +294,10 @@ class RangeSensor:
         starts = np.column_stack([x + self.start_m * c, y + self.start_m * s, np.full(len(c), h)])
         ends = np.column_stack([x + cfg.range_m * c, y + cfg.range_m * s, np.full(len(c), h)])
         span = cfg.range_m - self.start_m
-        if self._world is not None:
-            ranges = self.start_m + self._world.cast(starts, ends) * span  # inf stays inf
-        else:
-            ranges = np.full(len(angles), np.inf)
+        ranges = np.full(len(angles), np.inf)
+        if self._world is not None:  # only the rays that can meet an obstacle; inf stays inf
+            rays = self._world.fan_rays(x, y, yaw, cfg.rays, cfg.range_m)
+            ranges[rays] = self.start_m + self._world.cast(starts[rays], ends[rays]) * span
         if self._must_cast():
             raw = self._calls.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=1, collisionFilterMask=self._mask)
             robot = self.robot_id

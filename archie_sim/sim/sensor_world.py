@@ -30,6 +30,9 @@ MIN_SIDES = 16
 MAX_SIDES = 1024
 MAX_VERTICES_PER_BODY = 60_000
 """Vertices of one mesh body (PyBullet refuses meshes above 131 072); more make more bodies."""
+CULL_MARGIN_M = 1e-4
+"""Metres added to the circle around each outline (`SensorWorld.fan_rays`): a ray whose line
+passes farther than that from every outline's circle meets nothing."""
 
 
 def polygon_sides(radius: float, tol: float = MESH_TOL_M) -> int:
@@ -83,8 +86,10 @@ class SensorWorld:
     def __init__(self, outlines, height: float) -> None:
         self._client = bullet.connect()
         self.bodies: list[int] = []
+        outlines = [np.asarray(outline, dtype=float) for outline in outlines]
+        self._around = _circles_around(outlines)
         try:
-            self._build(list(outlines), float(height))
+            self._build(outlines, float(height))
         except BaseException:
             self.close()
             raise
@@ -144,6 +149,37 @@ class SensorWorld:
                 out[k] = hit[2]
         return out
 
+    def fan_rays(self, x: float, y: float, yaw: float, rays: int, reach: float) -> np.ndarray:
+        """Indices ``k`` (sorted) of the rays of a fan from ``(x, y)`` at angles ``yaw + 2 pi k /
+        rays`` (radians) that can meet an obstacle within `reach` (m): those whose direction
+        lies, with one ray to spare on each side, within the angle that the circle around an
+        outline (`CULL_MARGIN_M` added) subtends from ``(x, y)``. The others meet nothing, and
+        `cast` need not be asked about them."""
+        centres, radii = self._around
+        every = np.arange(rays)
+        if not len(radii) or rays < 1:
+            return every[:0]
+        d = np.hypot(centres[:, 0] - x, centres[:, 1] - y)
+        near = np.flatnonzero(d - radii < reach)
+        if not len(near):
+            return every[:0]
+        d, r = d[near], radii[near]
+        if np.any(d <= r):  # inside a circle: any direction may meet it
+            return every
+        step = 2.0 * math.pi / rays
+        bearing = np.arctan2(centres[near, 1] - y, centres[near, 0] - x)
+        half = np.arcsin(r / d)
+        first = np.floor((bearing - half - yaw) / step).astype(np.int64) - 1
+        last = np.ceil((bearing + half - yaw) / step).astype(np.int64) + 1
+        if np.any(last - first + 1 >= rays):
+            return every
+        marks = np.zeros(2 * rays + 1, dtype=np.int64)  # +1 at a window's start, -1 past its end
+        start = np.mod(first, rays)
+        np.add.at(marks, start, 1)
+        np.add.at(marks, start + (last - first + 1), -1)
+        inside = np.cumsum(marks[:-1])
+        return np.flatnonzero((inside[:rays] + inside[rays:]) > 0)
+
     def close(self) -> None:
         if self._client is not None:
             try:
@@ -160,6 +196,16 @@ class SensorWorld:
 
     def __del__(self) -> None:  # a forgotten close() must not leak the physics server
         self.close()
+
+
+def _circles_around(outlines: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Per outline a circle holding it: centred on its bounding box, through its farthest
+    vertex, `CULL_MARGIN_M` added (``(n, 2)`` centres, ``(n,)`` radii, metres)."""
+    if not outlines:
+        return np.zeros((0, 2)), np.zeros(0)
+    centres = np.array([(outline.min(axis=0) + outline.max(axis=0)) / 2.0 for outline in outlines])
+    radii = np.array([np.max(np.hypot(*(outline - centre).T)) for outline, centre in zip(outlines, centres)])
+    return centres, radii + CULL_MARGIN_M
 
 
 __all__ = ["MESH_TOL_M", "SensorWorld", "box_outline", "cylinder_outline", "polygon_sides", "prism_walls"]
