@@ -13,10 +13,10 @@ visible departures of the circles it reaches) and *again* (everything cached); *
 first of them alone (the first query a fresh world serves). With ``--sweep K`` each world then
 serves K more queries, as a sweep of many queries on one map does: start and goal drawn at
 random (seeded) outside every disk and at least half the field's diagonal apart, each timed
-once in turn; *sweep* is their median. Each size runs
-in a subprocess, whose peak resident memory is printed. Times are wall-clock medians in
-milliseconds; the fitted exponent is the slope of log(median) against log(disks) from the
-smallest to the largest size. Quality of `bintree-plus` against `optimal` on the same queries
+once in turn; *sweep* is their median. Each size runs in a subprocess, whose peak resident
+memory is printed. Times are medians in milliseconds of CPU time (``--wall``: of wall-clock
+time); the fitted exponent is the slope of log(median) against log(disks) from the smallest to
+the largest size. Quality of `bintree-plus` against `optimal` on the same queries
 is printed with and without the queries where it fell back to `optimal`.
 
 Runs against whatever `planner` is on the path (also an older checkout: preparation then
