@@ -696,12 +696,15 @@ class _Search:
         ci, ri = c[i], float(r[i])
         cells = self.prepared.cells()
         ix, iy = cells.cell(self.cx[i], self.cy[i])
-        use_envelope = self.planner.envelope
-        blockers: dict | None = {s: ([], [], []) for s in (1, -1)} if use_envelope else None
+
+        def no_blockers() -> dict | None:  # each blocker's intervals, for the envelope
+            return {s: ([], [], []) for s in (1, -1)} if self.planner.envelope else None
+
+        blockers = no_blockers()
         coarse = self.planner.coarse_levels
         levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i, blockers, coarse)
         if coarse and not covered:  # its untested departures depend on the usual levels
-            blockers = {s: ([], [], []) for s in (1, -1)} if use_envelope else None
+            blockers = no_blockers()
             levels, covered, reach = self._cover_levels(ci, ri, ix, iy, i, blockers)
         if covered:
             near = self._near(i, reach + COVER_MARGIN + self.rmax)

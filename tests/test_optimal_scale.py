@@ -157,6 +157,18 @@ def depot_problem():
     return load_scenarios([REPO / "scenarios" / "maps" / "depot" / "depot-q000.yaml"])[0].problem()
 
 
+def batched_departures(planner: OptimalPlanner, problem: Problem) -> dict:
+    """Every circle's departures made by `batch_departures`, in the batches `make_circle` forms."""
+    search = optimal_module._Search(planner, Problem(world=World(problem.centres, problem.radii), query=problem.query))
+    cells = search.prepared.cells()
+    for i in range(search.n):
+        if i not in search.prepared.departures:
+            around = cells.square(int(cells.ix[i]), int(cells.iy[i]), optimal_module.BATCH_RING).tolist()
+            todo = [j for j in around if j != i and j not in search.prepared.departures]
+            search.batch_departures([i] + todo[: optimal_module.BATCH_MAX - 1])
+    return search.prepared.departures
+
+
 @pytest.mark.parametrize("field", ["uniform", "clusters", "depot"])
 def test_batched_departures_are_the_single_circle_ones(field):
     """`batch_departures` (every circle of a map, in the batches `make_circle` forms) gives
@@ -170,16 +182,10 @@ def test_batched_departures_are_the_single_circle_ones(field):
     single = optimal_module._Search(
         OptimalPlanner(batch=False), Problem(world=World(problem.centres, problem.radii), query=problem.query)
     )
-    batched = optimal_module._Search(FAST, Problem(world=World(problem.centres, problem.radii), query=problem.query))
-    cells = batched.prepared.cells()
-    for i in range(batched.n):
-        if i not in batched.prepared.departures:
-            around = cells.square(int(cells.ix[i]), int(cells.iy[i]), optimal_module.BATCH_RING).tolist()
-            todo = [j for j in around if j != i and j not in batched.prepared.departures]
-            batched.batch_departures([i] + todo[: optimal_module.BATCH_MAX - 1])
+    made = batched_departures(FAST, problem)
     for i in range(single.n):
         alone, _ = single.visible_departures(i)
-        together, _ = batched.prepared.departures[i]
+        together, _ = made[i]
         for orientation in (1, -1):
             for a, b in zip(alone[orientation], together[orientation]):
                 assert a.dtype == b.dtype and np.array_equal(a, b), (i, orientation)
@@ -336,18 +342,6 @@ def test_coarse_levels_change_no_departure(field):
         cells = search.prepared.cells()
         uncovered += not search._cover_levels(search.c[i], search.rl[i], *cells.cell(search.cx[i], search.cy[i]), i)[1]
     assert uncovered > 0 or field == "depot"
-
-
-def batched_departures(planner: OptimalPlanner, problem: Problem) -> dict:
-    """Every circle's departures made by `batch_departures`, in the batches `make_circle` forms."""
-    search = optimal_module._Search(planner, Problem(world=World(problem.centres, problem.radii), query=problem.query))
-    cells = search.prepared.cells()
-    for i in range(search.n):
-        if i not in search.prepared.departures:
-            around = cells.square(int(cells.ix[i]), int(cells.iy[i]), optimal_module.BATCH_RING).tolist()
-            todo = [j for j in around if j != i and j not in search.prepared.departures]
-            search.batch_departures([i] + todo[: optimal_module.BATCH_MAX - 1])
-    return search.prepared.departures
 
 
 @pytest.mark.parametrize("clusters", [0, 5])

@@ -238,7 +238,7 @@ class DiskSet:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
         walked from a (the cells of `DiskGrid.walk`, in its order); once a blocker is found, the
         walk ends at the cell holding its entry point, since a disk entered earlier is
-        registered in a cell crossed before it. The walk (`DiskGrid.traversal`) and the entry
+        registered in a cell crossed before it. The walk (from `DiskGrid.traversal`) and the entry
         test (`_entry`) are written out in one loop over the cells' rows (`DiskArrays.cell_rows`):
         this is the planner's innermost loop. A disk whose centre lies farther from the
         segment's line than its limit (with a relative margin of `LINE_MARGIN` on the squared
@@ -254,18 +254,7 @@ class DiskSet:
         rows = self.rows
         h = grid.cell
         ox, oy = grid.origin
-        # DiskGrid.traversal(ax, ay, bx, by), inlined
-        gx, gy = (ax - ox) / h, (ay - oy) / h
-        hx, hy = (bx - ox) / h, (by - oy) / h
-        ix, iy = math.floor(gx), math.floor(gy)
-        jx, jy = math.floor(hx), math.floor(hy)
-        ux, uy = hx - gx, hy - gy
-        step_x = 1 if ux > 0 else -1
-        step_y = 1 if uy > 0 else -1
-        t_max_x = ((ix + (ux > 0)) - gx) / ux if ux != 0 else math.inf
-        t_max_y = ((iy + (uy > 0)) - gy) / uy if uy != 0 else math.inf
-        t_dx = abs(1.0 / ux) if ux != 0 else math.inf
-        t_dy = abs(1.0 / uy) if uy != 0 else math.inf
+        ix, iy, jx, jy, step_x, step_y, t_max_x, t_max_y, t_dx, t_dy = grid.traversal(ax, ay, bx, by)
         seen: set = set()
         walked: set = set()
         best, best_entry, stop = -1, math.inf, None

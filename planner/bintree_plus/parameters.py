@@ -86,11 +86,11 @@ class BintreePlusPlanner:
             world.derived("bintree_plus.grid", disks._grid)
             arrays.cell_rows()
         arrays.by_x()
-        world.derived("bintree_plus.clusters", call._clusters)
+        clusters = world.derived("bintree_plus.clusters", call._clusters)
         if arrays.n >= disks.GRID_AROUND:
             cache = call.polygon_cache(world, self.polygon_sides, self.clusters)
             if cache.fill(arrays) and self.clusters:
-                cache.fill_groups(arrays, world.derived("bintree_plus.clusters", call._clusters))
+                cache.fill_groups(arrays, clusters)
 
     def plan(self, problem: Problem) -> Plan:
         """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""

@@ -165,9 +165,8 @@ class PolygonCache:
 
     def _set_vertices(self, label: int, vertex_set: tuple) -> None:
         """Keep a cluster's vertex set ``(points, owners, indices)`` and its plain lists."""
-        pts, owners, idx = vertex_set
         self.cluster_vertices[label] = vertex_set
-        self.cluster_lists[label] = (pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist())
+        self.cluster_lists[label] = _vertex_lists(vertex_set)
 
 
 class Polygons:
@@ -311,9 +310,7 @@ class Polygons:
         label = self.group_label(disk)
         out = self._cluster_lists.get(label)
         if out is None:
-            pts, owners, idx = self.group_vertices(disk)
-            out = (pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist())
-            self._cluster_lists[label] = out
+            out = self._cluster_lists[label] = _vertex_lists(self.group_vertices(disk))
         return out
 
     def _prepare(self, members: list) -> None:
@@ -363,3 +360,9 @@ def _vertex_set(members: list, vertices: dict, valid: dict, use_valid: bool, m: 
     if pts:
         return (np.vstack(pts), np.concatenate(owners), np.concatenate(idx))
     return (np.zeros((0, 2)), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+
+
+def _vertex_lists(vertex_set: tuple) -> tuple[list, list, list, list]:
+    """A vertex set ``(points (K, 2), owners, indices)`` as plain lists: x, y, owner, index."""
+    pts, owners, idx = vertex_set
+    return pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist()
