@@ -1,12 +1,14 @@
 """`optimal` and `bintree-plus` at building scale: per-world preparation and per-query time.
 
     python bench/plan_scale.py [--sizes 1000,5000,10000] [--maps 3] [--queries 3]
-                               [--kinds uniform,clusters] [--planners optimal,bintree-plus]
+                               [--kinds uniform,clusters] [--planners optimal,bintree-plus] [--lazy]
 
 Maps come from `archie_sim.scenario.generate` (``archie-sim generate --count MAPS --obstacles N
 [--clusters 5] --seed 7``). For each map a fresh `World` is *prepared* (what every query on it
-shares: for `optimal` the reduction, the grid and the cells; for `bintree-plus` the disk arrays,
-the grid and the cluster finder), then `--queries` queries are planned on it: the map's own
+shares: for `optimal` the reduction, the grid, the cells and the world's visibility graph, every
+circle's departures (`OptimalPlanner.prepare`; with ``--lazy`` without the graph, which the
+queries then make for the circles they reach); for `bintree-plus` the disk arrays, the grid and
+the cluster finder), then `--queries` queries are planned on it: the map's own
 start -> goal, its reverse and the other diagonal (corner to corner, where both ends are
 free). Each query is timed twice: *first* (it may fill per-world caches, e.g. `optimal`'s
 visible departures of the circles it reaches) and *again* (everything cached); *cold* is the
@@ -37,6 +39,10 @@ import time
 
 import numpy as np
 
+LAZY = False
+"""`--lazy`: `optimal`'s preparation leaves out the world's visibility graph (each query makes
+the departures of the circles it reaches, as one query on a fresh world does)."""
+
 CLOCK = time.process_time
 """Seconds of CPU time of this process: on a shared machine wall-clock time measures the load
 (`--wall` switches to it)."""
@@ -47,6 +53,9 @@ def prepare(name: str, world) -> None:
     if name == "optimal":
         from planner import optimal
 
+        if hasattr(optimal.OptimalPlanner, "prepare"):
+            optimal.OptimalPlanner().prepare(world, departures=not LAZY)
+            return
         prepared = optimal._Prepared.of(world)
         if prepared.n > OptimalEager():
             prepared.grid()
@@ -194,14 +203,18 @@ def main(argv=None) -> int:
     parser.add_argument("--planners", default="optimal,bintree-plus")
     parser.add_argument("--wall", action="store_true", help="time with the wall clock instead of CPU time")
     parser.add_argument(
+        "--lazy", action="store_true", help="prepare optimal's worlds without their visibility graph (queries make it)"
+    )
+    parser.add_argument(
         "--ros-maps", default="", help="comma-separated folders of imported map scenarios (one world each)"
     )
     parser.add_argument("--one", default=None, help=argparse.SUPPRESS)  # internal: "n,kind" in this process
     args = parser.parse_args(argv)
     planners = args.planners.split(",")
+    global CLOCK, LAZY
     if args.wall:
-        global CLOCK
         CLOCK = time.perf_counter
+    LAZY = args.lazy
     if args.one:
         what, _, arg = args.one.partition(",")
         if what == "map":
@@ -211,7 +224,7 @@ def main(argv=None) -> int:
         return 0
     sizes = [int(v) for v in args.sizes.split(",") if v.strip()]
     ros_maps = [v for v in args.ros_maps.split(",") if v.strip()]
-    report(sizes, args.kinds.split(","), planners, args.maps, args.queries, args.wall, ros_maps, args.sweep)
+    report(sizes, args.kinds.split(","), planners, args.maps, args.queries, args.wall, ros_maps, args.sweep, args.lazy)
     return 0
 
 
@@ -224,6 +237,7 @@ def report(
     wall: bool = False,
     ros_maps: tuple = (),
     sweep: int = 0,
+    lazy: bool = False,
 ) -> None:
     """Run every (kind, size) in a subprocess of its own and print the tables: times per
     planner with the fitted exponents, peak memory, and bintree-plus's quality against optimal
@@ -239,10 +253,15 @@ def report(
         cmd = [sys.executable, __file__, "--one", one, "--maps", str(maps)]
         cmd += ["--queries", str(queries), "--planners", ",".join(planners), "--sweep", str(sweep)]
         cmd += ["--wall"] if wall else []
+        cmd += ["--lazy"] if lazy else []
         out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
         results[(kind, n)] = json.loads(out.splitlines()[-1])
         print(f"# done {kind} {n}", file=sys.stderr, flush=True)
     print(f"times: medians in ms of {'wall-clock' if wall else 'CPU'} time")
+    if lazy:
+        print("optimal prepared without its visibility graph (--lazy): each query makes the departures it needs")
+    else:
+        print("optimal prepared with its visibility graph (every circle's departures; --lazy leaves it out)")
     print("prepare: per world (built once, shared by its queries); first: per query on that world, filling its")
     print("caches; again: the same query repeated (every cache filled); cold: a fresh world's first query;")
     print(f"sweep: {sweep} random queries more per world, each once, after those (a sweep on one map)")

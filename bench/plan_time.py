@@ -2,7 +2,7 @@
 
     python bench/plan_time.py [--repeats 5] [--cases 8] [--sizes 10,30,60,120,250,1000]
                               [--planners optimal,bintree] [--seed 0] [--budget 15] [--warm]
-                              [--maps 3] [--queries 3] [--kinds uniform,clusters] [--sweep 0]
+                              [--maps 3] [--queries 3] [--kinds uniform,clusters] [--sweep 0] [--lazy]
 
 Sizes from `SCALE_FROM` disks up are building scale (``--sizes 1000,5000,10000``): they are
 timed by `bench/plan_scale.py` for `optimal` and `bintree-plus` (those of `--planners`), with
@@ -10,9 +10,10 @@ the world and the query apart (per-world preparation, first query, repeated quer
 time), on `--maps` generated fields per kind (uniform, ``--clusters 5``) and `--queries`
 queries each, with fitted exponents, peak memory and bintree-plus's quality; the options
 `--maps`, `--queries`, `--kinds`, `--sweep` (random queries more per field, timed once each
-in turn, as a sweep of many queries on one map serves them) and `--ros-maps` (folders of
+in turn, as a sweep of many queries on one map serves them), `--ros-maps` (folders of
 `archie-sim import ros-map` scenarios: each map's circle model one world, its scenarios'
-queries) are theirs. The
+queries) and `--lazy` (`optimal`'s worlds prepared without their visibility graph, which
+the queries then make) are theirs. The
 smaller sizes and the seed maps make the table below (left out when every size is building
 scale).
 
@@ -109,6 +110,9 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--ros-maps", default="", help="building scale: comma-separated folders of imported map scenarios"
     )
+    parser.add_argument(
+        "--lazy", action="store_true", help="building scale: prepare optimal's worlds without their visibility graph"
+    )
     args = parser.parse_args(argv)
     try:
         sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
@@ -135,7 +139,14 @@ def main(argv=None) -> int:
         import plan_scale
 
         plan_scale.report(
-            large, args.kinds.split(","), scale, args.maps, args.queries, ros_maps=ros_maps, sweep=args.sweep
+            large,
+            args.kinds.split(","),
+            scale,
+            args.maps,
+            args.queries,
+            ros_maps=ros_maps,
+            sweep=args.sweep,
+            lazy=args.lazy,
         )
     return 0
 

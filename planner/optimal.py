@@ -62,6 +62,7 @@ from planner.problem import (
     Plan,
     PlanStatus,
     Problem,
+    Query,
     Segment,
     World,
     in_local_frame,
@@ -96,6 +97,13 @@ CORRIDOR_PAIRS = 64
 JOIN_MARGIN = 1e-9
 """Radians: in a batch two blocked intervals count as one only if they overlap by more, so
 that a batch finds a circle covered only where the single-circle levels do too."""
+INFORMED_MARGIN = 1e-7
+"""`OptimalPlanner.informed`: the informed set's length is the bintree-plus path's times one
+plus this (far above rounding; a path the disks block by less than `TOL` is not shorter)."""
+PREPARE_BATCH = 64
+"""Circles whose departures `OptimalPlanner.prepare` makes in one `_Search.batch_departures`."""
+ELLIPSE_SAMPLES = 128
+"""Points per circle from which `_ellipse_exit_rows` finds the outside of the informed set."""
 GROUP = 10.0
 """Radians between the bases of two (circle, orientation) groups of intervals in a batch (an
 interval lies in ``[-1, 2 pi + 1]`` from its base)."""
@@ -143,6 +151,16 @@ class OptimalPlanner:
       the largest, over the departure angles, of the smaller of the levels' step and the
       envelope (`_angular_reach`) instead of within the levels' last reach: every tangent
       ray is blocked within it, so no circle farther is visible; the same departures.
+    - `informed`: with `visibility` above `eager_disks`, the search is first confined to the
+      query's informed set, the ellipse of points x with ``|start - x| + |x - goal| <= U``,
+      U the length of `bintree-plus`'s path (its own fallback off) times ``1 +
+      INFORMED_MARGIN``: a tangent segment with ``|start - p1| + length + |p2 - goal| > U``
+      is dropped untested, and the ellipse's outside blocks tangent rays in the levels as the
+      map's box does (`_ellipse_exit_rows`). Departures are then the query's, not the world's.
+      Every path no longer than U lies in the ellipse, so a path the confined search finds no
+      longer than U is the optimum; otherwise (no bintree-plus path, or one the disks block)
+      the search is run again without the ellipse. ``stats["informed"]`` is 1 when the
+      confined search's answer is returned.
     """
 
     name: ClassVar[str] = "optimal"
@@ -158,6 +176,7 @@ class OptimalPlanner:
     envelope: bool = True
     coarse_levels: bool = True
     angular_reach: bool = True
+    informed: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 < self.max_arc_step <= math.pi / 2):
@@ -173,14 +192,61 @@ class OptimalPlanner:
         """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""
         return in_local_frame(problem, self._plan)
 
+    def prepare(self, world: World, departures: bool = True, progress=None) -> None:
+        """Build what every query on `world` shares, once (OMPL's space information): the
+        reduced disks, the grid and the cells and, with `departures` and `visibility` above
+        `eager_disks`, the world's tangent visibility graph, every circle's visible departures
+        (seconds on 10 000 disks; without it each is made when a query first reaches the
+        circle, and a query on a fresh world pays for those). Planning works without it; the
+        answers are the same. `progress(done, total)`, if given, is called after each batch of
+        circles. Prepares the world's local frame, where planning happens."""
+        local = world.local
+        prepared = _Prepared.of(local, self.spatial_index)
+        if prepared.n <= self.eager_disks:
+            return
+        prepared.grid()
+        prepared.cells()
+        if not (departures and self.visibility):
+            return
+        origin = np.zeros(2)
+        search = _Search(self, Problem(world=local, query=Query(origin, origin)))
+        cells = prepared.cells()
+        order = np.lexsort((cells.iy, cells.ix)).tolist()  # neighbours in one batch
+        todo = [i for i in order if i not in prepared.departures]
+        for first in range(0, len(todo), PREPARE_BATCH):
+            search.batch_departures(todo[first : first + PREPARE_BATCH])
+            if progress is not None:
+                progress(min(first + PREPARE_BATCH, len(todo)), len(todo))
+        prepared.complete = True
+
     def _plan(self, problem: Problem) -> Plan:
         status = problem.endpoint_status()
         if status is not None:
             return Plan.failed(status)
         try:
+            bound = self._informed_bound(problem)
+            if bound is not None:
+                plan = _Search(self, problem, bound=bound).run()
+                if plan.solved and plan.length is not None and plan.length <= bound:
+                    return plan
             return _Search(self, problem).run()
         except Exception as exc:  # noqa: BLE001 - a bug: report it as a status, never raise
             return Plan.failed(PlanStatus.ERROR, f"{type(exc).__name__}: {exc}")
+
+    def _informed_bound(self, problem: Problem) -> float | None:
+        """The length U (m) of the informed set (`informed`), or None: off, a small map, or no
+        `bintree-plus` path."""
+        if not (self.informed and self.visibility):
+            return None
+        prepared = _Prepared.of(problem.world, self.spatial_index)
+        if prepared.n <= self.eager_disks or prepared.complete:  # complete: nothing to save
+            return None
+        from planner.bintree_plus import BintreePlusPlanner
+
+        plan = BintreePlusPlanner(fallback=False).plan(problem)
+        if not plan.solved or plan.length is None or not math.isfinite(plan.length):
+            return None
+        return plan.length * (1.0 + INFORMED_MARGIN)
 
 
 def reduce_disks(centres: np.ndarray, radii: np.ndarray, *, windowed: bool = True) -> np.ndarray:
@@ -261,6 +327,7 @@ class _Prepared:
         self.rl = self.r.tolist()
         self.neighbours: dict[int, tuple] = {}
         self.departures: dict[int, tuple] = {}
+        self.complete = False  # every circle's departures are made (`OptimalPlanner.prepare`)
         self._grid: DiskGrid | None = None
         self._cells: _Cells | None = None
         self._cover: _Cover | None = None
@@ -449,9 +516,12 @@ class _Search:
     """One planning call (mutable working state over the world's `_Prepared` disks; a
     backward search shares them with its forward search)."""
 
-    def __init__(self, planner: OptimalPlanner, problem: Problem, shared: _Search | None = None) -> None:
+    def __init__(
+        self, planner: OptimalPlanner, problem: Problem, shared: _Search | None = None, bound: float | None = None
+    ) -> None:
         """A search from `problem.start` to `problem.goal`; with `shared`, the search from the
-        goal back to the start over the same prepared disks (for early `no_path`)."""
+        goal back to the start over the same prepared disks (for early `no_path`). `bound`: the
+        length (m) of the informed set the search is confined to (`OptimalPlanner.informed`)."""
         self.planner = planner
         self.problem = problem
         ends = (problem.start, problem.goal) if shared is None else (problem.goal, problem.start)
@@ -477,9 +547,20 @@ class _Search:
         self.grid = None if self.eager else prepared.grid()
         self.circles: dict[tuple[int, int], _Circle] = {}
         self.made: set[int] = set()
+        self.bound = bound
+        # departures: the world's, or the query's within the informed set
+        self.store: dict[int, tuple] = prepared.departures if bound is None else {}
+        self._useful: np.ndarray | None = None
         self._target_arrays = None
         self._goal_cache: tuple | None = None
-        self.stats = {"disks_used": self.n, "nodes": 2, "expanded": 0, "edges_checked": 0, "circles": 0}
+        self.stats = {
+            "disks_used": self.n,
+            "nodes": 2,
+            "expanded": 0,
+            "edges_checked": 0,
+            "circles": 0,
+            "informed": int(bound is not None),
+        }
 
     # ----------------------------------------------------------------- geometry helpers
 
@@ -556,19 +637,24 @@ class _Search:
         if self.eager or not self.planner.visibility:
             self._make_circle_plain(i)
             return
-        base = self.prepared.departures.get(i)
+        base = self.prepared.departures.get(i)  # the world's hold the query's
+        if base is None:
+            base = self.store.get(i)
         if base is None:
             if self.planner.batch and self.n > self.planner.batch_disks:
                 cells = self.prepared.cells()
                 around = cells.square(int(cells.ix[i]), int(cells.iy[i]), BATCH_RING)
-                around = around[(around != i) & ~np.isin(around, list(self.prepared.departures))]
+                keep = (around != i) & ~np.isin(around, list(self.prepared.departures))
+                if self.bound is not None:
+                    keep &= self.useful()[around] & ~np.isin(around, list(self.store))
+                around = around[keep]
                 if len(around) >= BATCH_MAX:  # the nearest ones
                     gap = np.hypot(self.c[around, 0] - self.cx[i], self.c[around, 1] - self.cy[i])
                     around = around[np.sort(np.argsort(gap, kind="stable")[: BATCH_MAX - 1])]
                 self.batch_departures([i] + around.tolist())
             else:
-                self.prepared.departures[i] = self.visible_departures(i)
-            base = self.prepared.departures[i]
+                self.store[i] = self.visible_departures(i)
+            base = self.store[i]
         columns, checked = base
         self.stats["edges_checked"] += checked
         goal = self._goal_departures(i)
@@ -586,6 +672,42 @@ class _Search:
         (and possibly a few more), from the cells."""
         cells = self.prepared.cells()
         return cells.square(*cells.cell(self.cx[i], self.cy[i]), int(reach / cells.h) + 1)
+
+    def useful(self) -> np.ndarray:
+        """``(n,)`` booleans: the circle has a point in the informed set (``|start - c| + |c -
+        goal| - 2 R <= U`` is necessary); all True without a bound."""
+        if self._useful is None:
+            if self.bound is None:
+                self._useful = np.ones(self.n, dtype=bool)
+            else:
+                lower = self._through(self.c) - 2.0 * self.r
+                self._useful = lower <= self.bound
+        return self._useful
+
+    def _through(self, points: np.ndarray) -> np.ndarray:
+        """``|start - x| + |x - goal|`` (m) for points ``(K, 2)``: the shortest path through x."""
+        s, g = self.start, self.goal
+        return np.hypot(points[:, 0] - s[0], points[:, 1] - s[1]) + np.hypot(points[:, 0] - g[0], points[:, 1] - g[1])
+
+    def _beyond_bound(self, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+        """``(K,)`` booleans: the tangent segments p1 -> p2 lie on no path from start to goal
+        no longer than the bound (``|start - p1| + |p1 - p2| + |p2 - goal| > U``); all False
+        without a bound."""
+        if self.bound is None:
+            return np.zeros(len(p1), dtype=bool)
+        s, g = self.start, self.goal
+        total = (
+            np.hypot(p1[:, 0] - s[0], p1[:, 1] - s[1])
+            + np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
+            + np.hypot(p2[:, 0] - g[0], p2[:, 1] - g[1])
+        )
+        return total > self.bound
+
+    def _ellipse_exits(self, ci: np.ndarray, ri: np.ndarray, reach: np.ndarray) -> dict:
+        """`_ellipse_exit_rows` of the informed set of this search (it has a bound)."""
+        assert self.bound is not None
+        s, g = self.start, self.goal
+        return _ellipse_exit_rows(ci, ri, reach, (float(s[0]), float(s[1]), float(g[0]), float(g[1])), self.bound)
 
     def _goal_rows(self) -> tuple:
         """The goal's tangents from every circle (`goal_rows`), made at the first call of the
@@ -613,7 +735,7 @@ class _Search:
             levels, _covered, _reach = self._cover_levels(self.goal, 0.0, *cells.cell(gx, gy), -1)
             angle = np.mod(np.arctan2(p1[:, 1] - gy, p1[:, 0] - gx) - 0.5 * math.pi, TWO_PI)
             far = np.hypot(p1[:, 0] - gx, p1[:, 1] - gy)
-            blocked = np.zeros(2 * n, dtype=bool)
+            blocked = self._beyond_bound(p1, p2)
             for level_reach, merged in levels:
                 sel = np.flatnonzero(valid & (far > level_reach) & ~blocked)
                 if len(sel):
@@ -710,7 +832,7 @@ class _Search:
             near = self._near(i, reach + COVER_MARGIN + self.rmax)
         else:
             near = np.arange(self.n)
-        cand = near[near != i]
+        cand = near[(near != i) & self.useful()[near]]
         k = len(cand)
         tc = np.tile(c[cand], (4, 1))
         tr = np.tile(r[cand], 4)
@@ -718,6 +840,7 @@ class _Search:
         s1 = np.repeat([1, 1, -1, -1], k)
         s2 = np.repeat([1, -1, 1, -1], k)
         valid, phi1, phi2, p1, p2 = directed_tangents(ci, ri, s1, tc, tr, s2)
+        valid &= ~self._beyond_bound(p1, p2)
         nb = self.neighbours(i)[0]
         if len(nb):
             # departures inside a disk that circle i enters are dropped
@@ -810,6 +933,9 @@ class _Search:
             if len(slot):
                 np.maximum.at(reach, slot, distance)
             exits = _exit_rows(ci[active], ri[active], reach[active], cells.box)
+            if self.bound is not None:
+                more = self._ellipse_exits(ci[active], ri[active], reach[active])
+                exits = {s: tuple(np.concatenate([exits[s][q], more[s][q]]) for q in range(3)) for s in (1, -1)}
             starts, ends, group = [merged[0]], [merged[1]], [merged[2]]
             for s, odd in ((1, 0), (-1, 1)):
                 a, b, who = pieces[s]
@@ -834,7 +960,7 @@ class _Search:
                 merged = (merged[0][live], merged[1][live], merged[2][live])
             active = active[~done]
         for slot in np.flatnonzero(~covered).tolist():
-            prepared.departures[ids[slot]] = self.visible_departures(ids[slot])
+            self.store[ids[slot]] = self.visible_departures(ids[slot])
         done_slots = np.flatnonzero(covered)
         if len(done_slots) == 0:
             return
@@ -855,7 +981,10 @@ class _Search:
         slot, disk = slot[order], disk[order]
         keep = disk != ids_a[slot]
         slot, disk = slot[keep], disk[keep]
-        near_slots, near_disks = slot, disk
+        near_slots, near_disks = slot, disk  # blockers of the exact test: every disk near
+        if self.bound is not None:
+            keep = self.useful()[disk]
+            slot, disk = slot[keep], disk[keep]
         if self.planner.reach_windows:
             ahead = _window_reach(ci[slot], ri[slot], c[disk], r[disk], 2 * slot, bins)
             pick = np.flatnonzero(ahead.any(axis=0))
@@ -872,6 +1001,7 @@ class _Search:
         s1 = np.where(block < 2, 1, -1)
         s2 = np.where(block % 2 == 0, 1, -1)
         valid, phi1, phi2, p1, p2 = directed_tangents(ci[rslot], ri[rslot], s1, c[target], r[target], s2)
+        valid &= ~self._beyond_bound(p1, p2)
         # departures inside a disk that their circle enters are dropped
         nbs = [self.neighbours(int(ids_a[j]))[0] for j in range(k)]
         count = np.array([len(nb) for nb in nbs])
@@ -911,7 +1041,7 @@ class _Search:
             for orientation, odd in ((1, 0), (-1, 1)):
                 a, b = bounds[2 * j + odd], bounds[2 * j + odd + 1]
                 columns[orientation] = tuple(col[a:b] for col in cols) + (np.ones(b - a, dtype=bool),)
-            prepared.departures[ids[j]] = (columns, int(tested[j]))
+            self.store[ids[j]] = (columns, int(tested[j]))
 
     def _cover_levels(
         self,
@@ -953,6 +1083,11 @@ class _Search:
             pieces: dict[int, tuple[list, list]] = {s: ([merged[s][0]], [merged[s][1]]) for s in (1, -1)}
             reach = max(reach, _blocked_intervals(centre, radius, c[ring], r[ring], pieces, blockers))
             _exit_intervals(centre, radius, reach, cells.box, pieces)
+            if self.bound is not None:
+                exits = self._ellipse_exits(centre[None, :], np.array([radius]), np.array([reach]))
+                for s in (1, -1):
+                    pieces[s][0].append(exits[s][0])
+                    pieces[s][1].append(exits[s][1])
             merged = {s: _merge(*pieces[s]) for s in (1, -1)}
             levels.append((reach + COVER_MARGIN, merged))
             covered = all(_full(*merged[s]) for s in (1, -1))
@@ -1047,7 +1182,7 @@ class _Search:
             except StopIteration as stop:
                 return stop.value
             pops += 1
-            if pops == REVERSE_AFTER:
+            if pops == REVERSE_AFTER and self.bound is None:  # a bound comes with a path
                 backward_search = _Search(self.planner, self.problem, shared=self)
                 backward_search.stats = self.stats  # one set of counters
                 backward = backward_search.steps()
@@ -1085,6 +1220,7 @@ class _Search:
                     starts, ends = merged[1]
                     blocked[sel] = _inside(starts, ends, angle[sel])
             rows = rows[~blocked]
+        rows = rows[~self._beyond_bound(np.tile(start, (len(rows), 1)), p2[rows])]
         # eager blocking test against the disks near the start (all disks on small maps)
         if self.eager:
             local = np.arange(self.n)
@@ -1475,6 +1611,36 @@ def _exit_rows(ci: np.ndarray, ri: np.ndarray, reach: np.ndarray, box: tuple):
     out = {}
     for s in (1, -1):
         a, b, wrap = _wrapped(lo - s * alpha[who], hi - s * alpha[who])
+        out[s] = (a, b, np.concatenate([who, who[wrap]]))
+    return out
+
+
+def _ellipse_exit_rows(ci: np.ndarray, ri: np.ndarray, reach: np.ndarray, foci: tuple, length: float):
+    """Like `_exit_rows` for the outside of the ellipse ``|x - a| + |x - b| <= length`` (foci
+    ``(ax, ay, bx, by)``, metres) instead of the box: per orientation ``(starts, ends,
+    circle)``, the departure angles of circles ``ci (K, 2), ri (K,)`` whose tangent ray is
+    outside the ellipse at distance ``reach[k]`` from ``ci[k]``. A segment along such a ray
+    that arrives farther passes through that point, so every path along it is longer than
+    `length`. The outside arcs of the circle ``(ci, reach)`` are found from `ELLIPSE_SAMPLES`
+    points on it: where a point is outside by e (m), so is every point within ``e / (2
+    reach)`` radians of it (each of the two distances changes by at most `reach` per
+    radian), less `COVER_ANGLE`; the arcs are a part of the outside, never more."""
+    ax, ay, bx, by = foci
+    far = np.flatnonzero(reach > ri)
+    rho = reach[far]
+    alpha = np.arccos(ri[far] / rho)  # the ray's point at distance rho is at angle theta + s alpha
+    phi = np.arange(ELLIPSE_SAMPLES) * (TWO_PI / ELLIPSE_SAMPLES)
+    x = ci[far, 0, None] + rho[:, None] * np.cos(phi)[None, :]
+    y = ci[far, 1, None] + rho[:, None] * np.sin(phi)[None, :]
+    excess = np.hypot(x - ax, y - ay) + np.hypot(x - bx, y - by) - length
+    half = excess / (2.0 * rho[:, None]) - COVER_ANGLE
+    row, col = np.nonzero(half > 0.0)
+    half = np.minimum(half[row, col], math.pi)
+    who = far[row]
+    out = {}
+    for s in (1, -1):
+        lo = phi[col] - half - s * alpha[row]
+        a, b, wrap = _wrapped(lo, lo + 2.0 * half)
         out[s] = (a, b, np.concatenate([who, who[wrap]]))
     return out
 

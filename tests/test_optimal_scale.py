@@ -19,7 +19,7 @@ from archie_sim.scenario.generate import generate_scenarios
 from planner import optimal as optimal_module
 from planner.geometry import segments_enter_disks
 from planner.optimal import OptimalPlanner, reduce_disks
-from planner.problem import TOL, Problem, Query, World
+from planner.problem import TOL, Arc, Problem, Query, World
 
 REPO = Path(__file__).resolve().parents[1]
 FAST = OptimalPlanner()
@@ -366,3 +366,153 @@ def test_angular_reach_changes_no_departure(clusters, monkeypatch):
             for a, b in zip(made[True][i][0][orientation], made[False][i][0][orientation]):
                 assert a.dtype == b.dtype and np.array_equal(a, b), (i, orientation)
     assert pairs[True] < pairs[False]
+
+
+def field_queries(n_disks: int, seed: int, count: int = 2):
+    """(world centres, radii, [(start, goal), ...]) of `count` generated fields per kind."""
+    out = []
+    for clusters in (0, 5):
+        for scenario in generate_scenarios(count, n_disks, clusters=clusters, seed=seed):
+            problem = scenario.problem()
+            pairs = [(problem.start, problem.goal), (problem.goal, problem.start)]
+            out.append((scenario.name, problem.centres, problem.radii, pairs))
+    return out
+
+
+@pytest.mark.parametrize("batch_disks", [0, 1500])
+def test_informed_search_gives_the_plain_answers(batch_disks):
+    """`informed` (the search confined to the ellipse of bintree-plus's path length) plans what
+    the search without it plans, and the confined search's own answer is the one returned
+    (``stats["informed"] == 1``: not the rerun without the ellipse), with batches
+    (`batch_disks=0`) and single circles."""
+    informed = OptimalPlanner(batch_disks=batch_disks)
+    plain = OptimalPlanner(batch_disks=batch_disks, informed=False)
+    confined = 0
+    for name, centres, radii, pairs in field_queries(300, seed=41):
+        for start, goal in pairs:
+            a = informed.plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+            b = plain.plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+            assert a.status is b.status, name
+            if b.solved:
+                assert abs(a.length - b.length) <= 1e-9 * b.length, (name, a.length, b.length)
+                assert a.stats["informed"] == 1, name
+                confined += 1
+    assert confined >= 6
+
+
+def test_informed_search_with_the_optimum_as_bound(monkeypatch):
+    """The ellipse at its tightest (the optimum's own length times 1 + 1e-9 as the bound) still
+    holds the optimum: every query is answered by the confined search, the same length; a
+    bound below the optimum is caught and the search without it answers."""
+    plain = OptimalPlanner(informed=False)
+    cases = []
+    for name, centres, radii, pairs in field_queries(300, seed=43):
+        for start, goal in pairs:
+            reference = plain.plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+            if reference.solved:
+                cases.append((name, centres, radii, start, goal, reference.length))
+    assert len(cases) >= 6
+    for factor, expect in ((1.0 + 1e-9, 1), (0.999, 0)):
+        for batch_disks in (0, 1500):
+            planner = OptimalPlanner(batch_disks=batch_disks)
+            for name, centres, radii, start, goal, length in cases:
+                monkeypatch.setattr(OptimalPlanner, "_informed_bound", lambda self, problem, b=length * factor: b)
+                plan = planner.plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+                assert plan.solved and abs(plan.length - length) <= 1e-9 * length, (name, factor)
+                assert plan.stats["informed"] == expect, (name, factor)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    cx=st.floats(-6.0, 6.0),
+    cy=st.floats(-6.0, 6.0),
+    ri=st.floats(0.0, 1.0),
+    reach=st.floats(0.05, 20.0),
+    foci=st.tuples(*[st.floats(-10.0, 10.0)] * 4),
+    extra=st.floats(0.0, 10.0),
+    fractions=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8),
+)
+def test_ellipse_exits_hold_only_rays_out_of_the_ellipse(cx, cy, ri, reach, foci, extra, fractions):
+    """Where `_ellipse_exit_rows` says a tangent ray is out of the ellipse at distance `reach`
+    from the circle's centre, its point there is outside (``|x - a| + |x - b| > length``)."""
+    ax, ay, bx, by = foci
+    length = math.hypot(bx - ax, by - ay) + extra
+    rows = optimal_module._ellipse_exit_rows(np.array([[cx, cy]]), np.array([ri]), np.array([ri + reach]), foci, length)
+    t = math.sqrt((ri + reach) ** 2 - ri * ri)
+    for s in (1, -1):
+        starts, ends, who = rows[s]
+        assert set(who.tolist()) <= {0}
+        merged = optimal_module._merge([starts], [ends])
+        for a, b in zip(*(part.tolist() for part in merged)):
+            for f in fractions:
+                theta = a + f * (b - a)
+                if not (a < theta < b) or not (0.0 <= theta <= 2 * math.pi):
+                    continue  # pieces reach past [0, 2 pi]: departure angles never do
+                x = cx + ri * math.cos(theta) + t * math.cos(theta + s * math.pi / 2)
+                y = cy + ri * math.sin(theta) + t * math.sin(theta + s * math.pi / 2)
+                assert math.hypot(x - ax, y - ay) + math.hypot(x - bx, y - by) > length
+
+
+def test_ellipse_exits_cover_most_of_the_outside():
+    """A circle on the ellipse's major axis with a reach past its minor semi-axis: the rays out
+    of the ellipse at that distance are found, all but a few of them (checked on 2 000 angles)."""
+    foci, length = (-10.0, 0.0, 10.0, 0.0), 20.5  # minor semi-axis about 2.25 m
+    ci, ri, reach = np.array([[0.0, 0.0]]), np.array([0.5]), np.array([6.0])
+    rows = optimal_module._ellipse_exit_rows(ci, ri, reach, foci, length)
+    t = math.sqrt(reach[0] ** 2 - ri[0] ** 2)
+    for s in (1, -1):
+        starts, ends = optimal_module._merge([rows[s][0]], [rows[s][1]])
+        theta = np.linspace(0.0, 2 * math.pi, 2000, endpoint=False)
+        x = ri[0] * np.cos(theta) + t * np.cos(theta + s * math.pi / 2)
+        y = ri[0] * np.sin(theta) + t * np.sin(theta + s * math.pi / 2)
+        outside = np.hypot(x + 10.0, y) + np.hypot(x - 10.0, y) > length
+        found = optimal_module._inside(starts, ends, theta)
+        assert not (found & ~outside).any()
+        assert found.sum() >= 0.9 * outside.sum() and outside.sum() > 500
+
+
+def test_prepared_world_gives_the_lazy_answers():
+    """`OptimalPlanner.prepare` makes every circle's departures (in its own batches), each the
+    one `visible_departures` makes alone; queries on the prepared world plan the lazily
+    planned waypoints, and skip the informed set (nothing left to save)."""
+    problem = generate_scenarios(1, 300, clusters=5, seed=47)[0].problem()
+    world = World(problem.centres, problem.radii)
+    seen = []
+    FAST.prepare(world, progress=lambda done, total: seen.append((done, total)))
+    prepared = optimal_module._Prepared.of(world.local)
+    assert prepared.complete and sorted(prepared.departures) == list(range(prepared.n))
+    assert seen and seen[-1][0] == seen[-1][1] == prepared.n
+    single = optimal_module._Search(
+        OptimalPlanner(batch=False), Problem(world=World(problem.centres, problem.radii), query=problem.query)
+    )
+    for i in range(prepared.n):
+        alone, _ = single.visible_departures(i)
+        for orientation in (1, -1):
+            for a, b in zip(alone[orientation], prepared.departures[i][0][orientation]):
+                assert a.dtype == b.dtype and np.array_equal(a, b), (i, orientation)
+    for start, goal in ((problem.start, problem.goal), (problem.goal, problem.start)):
+        a = FAST.plan(Problem(world=world, query=Query(start, goal)))
+        b = FAST.plan(Problem(world=World(problem.centres, problem.radii), query=Query(start, goal)))
+        assert a.status is b.status and a.stats["informed"] == 0
+        assert np.allclose(np.asarray(a.waypoints), np.asarray(b.waypoints), rtol=0.0, atol=1e-9)
+
+
+def test_informed_keeps_a_circle_whose_centre_is_outside_the_ellipse(monkeypatch):
+    """Worked example: the path from (0, 0) to (10, 0) passes over disk A, then under disk B,
+    whose centre (6.7, 0.9) lies outside the ellipse of the path's own length (10.1807 against
+    10.0637 m): B is still a target of the confined search (a circle counts if any of its
+    points can be inside), with bintree-plus's bound and with the tightest one."""
+    rng = np.random.default_rng(0)
+    far = np.column_stack([rng.uniform(0, 10, 50), rng.uniform(30, 40, 50)])  # above `eager_disks`
+    centres = np.vstack([[[3.3, -0.6], [6.7, 0.9]], far])
+    radii = np.concatenate([[1.0, 1.0], np.full(50, 0.2)])
+    query = Query((0.0, 0.0), (10.0, 0.0))
+    plain = OptimalPlanner(informed=False).plan(Problem(world=World(centres, radii), query=query))
+    assert plain.length == pytest.approx(10.063650724, abs=1e-9)
+    assert math.hypot(6.7, 0.9) + math.hypot(3.3, 0.9) > plain.length
+    assert sum(isinstance(piece, Arc) for piece in plain.pieces) == 2
+    for tight in (False, True):
+        if tight:
+            monkeypatch.setattr(OptimalPlanner, "_informed_bound", lambda self, problem: plain.length * (1 + 1e-9))
+        plan = OptimalPlanner().plan(Problem(world=World(centres, radii), query=query))
+        assert plan.stats["informed"] == 1 and abs(plan.length - plain.length) <= 1e-9, tight

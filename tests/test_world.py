@@ -82,8 +82,8 @@ def test_queries_on_one_world_build_each_structure_once(counted, name):
     if name == "bintree-plus":
         assert all(plan.stats["fallback"] == 0 for plan in plans)
         expected = {"disk_arrays": 1, "clusters": 1, "polygon_cache": 1, "grid": 1, "reduce_disks": 0}
-    else:
-        expected = {"reduce_disks": 1, "grid": 1, "disk_arrays": 0, "clusters": 0, "polygon_cache": 0}
+    else:  # and bintree-plus's, once, for the informed set's bound (`OptimalPlanner.informed`)
+        expected = {"reduce_disks": 1, "grid": 2, "disk_arrays": 1, "clusters": 1, "polygon_cache": 1}
     assert {key: counter.calls for key, counter in counted.items()} == expected
     # the same queries, each on a fresh world, give the same plans (and the same counters)
     for (start, goal), plan in zip(QUERIES, plans):
