@@ -160,7 +160,9 @@ class OptimalPlanner:
       Every path no longer than U lies in the ellipse, so a path the confined search finds no
       longer than U is the optimum; otherwise (no bintree-plus path, or one the disks block)
       the search is run again without the ellipse. ``stats["informed"]`` is 1 when the
-      confined search's answer is returned.
+      confined search's answer is returned. Only a world's first query is confined: the
+      departures of a world that serves more queries are made for the world instead, and
+      every later query reuses them (a sweep on one map).
     """
 
     name: ClassVar[str] = "optimal"
@@ -239,8 +241,9 @@ class OptimalPlanner:
         if not (self.informed and self.visibility):
             return None
         prepared = _Prepared.of(problem.world, self.spatial_index)
-        if prepared.n <= self.eager_disks or prepared.complete:  # complete: nothing to save
-            return None
+        prepared.queries += 1
+        if prepared.n <= self.eager_disks or prepared.complete or prepared.queries > 1:
+            return None  # complete: nothing to save; served before: fill the world's departures
         from planner.bintree_plus import BintreePlusPlanner
 
         plan = BintreePlusPlanner(fallback=False).plan(problem)
@@ -328,6 +331,7 @@ class _Prepared:
         self.neighbours: dict[int, tuple] = {}
         self.departures: dict[int, tuple] = {}
         self.complete = False  # every circle's departures are made (`OptimalPlanner.prepare`)
+        self.queries = 0  # queries planned on this world (`OptimalPlanner.informed`: the first)
         self._grid: DiskGrid | None = None
         self._cells: _Cells | None = None
         self._cover: _Cover | None = None

@@ -516,3 +516,19 @@ def test_informed_keeps_a_circle_whose_centre_is_outside_the_ellipse(monkeypatch
             monkeypatch.setattr(OptimalPlanner, "_informed_bound", lambda self, problem: plain.length * (1 + 1e-9))
         plan = OptimalPlanner().plan(Problem(world=World(centres, radii), query=query))
         assert plan.stats["informed"] == 1 and abs(plan.length - plain.length) <= 1e-9, tight
+
+
+def test_only_a_worlds_first_query_is_confined():
+    """A world's first query is confined to its informed set and leaves the world's departures
+    empty; the next query on the same world makes them for the world (a sweep on one map
+    reuses them) and is not confined; both answers are the plain search's."""
+    _name, centres, radii, pairs = field_queries(300, seed=53, count=1)[0]
+    world = World(centres, radii)
+    plain = OptimalPlanner(informed=False)
+    for k, (start, goal) in enumerate(pairs):
+        plan = FAST.plan(Problem(world=world, query=Query(start, goal)))
+        reference = plain.plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+        assert plan.solved and abs(plan.length - reference.length) <= 1e-9 * reference.length
+        assert plan.stats["informed"] == (1 if k == 0 else 0)
+        made = len(optimal_module._Prepared.of(world.local).departures)
+        assert (made == 0) if k == 0 else (made > 0)

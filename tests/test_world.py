@@ -33,11 +33,12 @@ def field_disks(n: int = 60, seed: int = 3) -> np.ndarray:
 QUERIES = [((0.0, 0.0), (14.0, 13.0)), ((14.0, 0.0), (0.0, 13.5)), ((0.0, 7.0), (14.5, 6.0))]
 
 
-def same_plan(a, b) -> None:
+def same_plan(a, b, stats: bool = True) -> None:
     assert a.status is b.status
     assert np.array_equal(a.waypoints, b.waypoints)
     assert a.length == b.length
-    assert a.stats == b.stats
+    if stats:
+        assert a.stats == b.stats
 
 
 class Counter:
@@ -85,10 +86,12 @@ def test_queries_on_one_world_build_each_structure_once(counted, name):
     else:  # and bintree-plus's, once, for the informed set's bound (`OptimalPlanner.informed`)
         expected = {"reduce_disks": 1, "grid": 2, "disk_arrays": 1, "clusters": 1, "polygon_cache": 1}
     assert {key: counter.calls for key, counter in counted.items()} == expected
-    # the same queries, each on a fresh world, give the same plans (and the same counters)
+    # the same queries, each on a fresh world, give the same plans (and, but for optimal, the
+    # same counters: it confines only a world's first query to its informed set, and searches
+    # the later ones of a shared world without it, to the same path)
     for (start, goal), plan in zip(QUERIES, plans):
         fresh = World(disks[:, :2], disks[:, 2])
-        same_plan(planner.plan(Problem(world=fresh, query=Query(start, goal))), plan)
+        same_plan(planner.plan(Problem(world=fresh, query=Query(start, goal))), plan, stats=name != "optimal")
 
 
 @pytest.mark.parametrize("name", ["bintree", "grid-astar"])
