@@ -32,6 +32,12 @@ with A* (Euclidean heuristic), built lazily:
   depend on the query; the goal's two tangents are added per query). The blocked intervals
   are shrunk by a margin far above rounding, so they drop only segments the exact test
   blocks: the answers are those of the plain search.
+- The world's visibility graph (`OptimalPlanner.prepare`): every circle's visible departures
+  made once for the world, so that a query only links its start and goal to them and runs A*.
+- The informed set (`OptimalPlanner.informed`): a world's first query is searched within the
+  ellipse ``|start - x| + |x - goal| <= U`` of an upper bound U (bintree-plus's path length),
+  whose outside blocks tangent rays like the map's box; a path found no longer than U is the
+  optimum, else the search runs again without the ellipse.
 
 Disks of radius at most `TOL` block nothing and disks inside another disk change nothing, so
 both are dropped first. `waypoints` replaces each arc by a circumscribed polygon (every piece
