@@ -47,6 +47,8 @@ tangent to the circle), refined where it would enter a neighbouring disk.
 from __future__ import annotations
 
 import bisect
+import contextlib
+import gc
 import heapq
 import math
 from dataclasses import dataclass
@@ -106,6 +108,9 @@ that a batch finds a circle covered only where the single-circle levels do too."
 INFORMED_MARGIN = 1e-7
 """`OptimalPlanner.informed`: the informed set's length is the bintree-plus path's times one
 plus this (far above rounding; a path the disks block by less than `TOL` is not shorter)."""
+GOAL_BLOCK = 3
+"""`_Search._goal_rows`: the goal's tangents are made for the circles whose centre cell is within
+this many cells of a circle the search reaches (about 50 circles, a cell holding about one)."""
 PREPARE_BATCH = 64
 """Circles whose departures `OptimalPlanner.prepare` makes in one `_Search.batch_departures`."""
 ELLIPSE_SAMPLES = 128
@@ -198,7 +203,8 @@ class OptimalPlanner:
 
     def plan(self, problem: Problem) -> Plan:
         """Plan in the world's local frame, report in the user's (`planner.problem.in_local_frame`)."""
-        return in_local_frame(problem, self._plan)
+        with cyclic_gc_paused():
+            return in_local_frame(problem, self._plan)
 
     def prepare(self, world: World, departures: bool = True, progress=None) -> None:
         """Build what every query on `world` shares, once (OMPL's space information): the
@@ -256,6 +262,21 @@ class OptimalPlanner:
         if not plan.solved or plan.length is None or not math.isfinite(plan.length):
             return None
         return plan.length * (1.0 + INFORMED_MARGIN)
+
+
+@contextlib.contextmanager
+def cyclic_gc_paused():
+    """Python's cyclic garbage collector paused for the block (restored after, if it was on).
+    A search keeps hundreds of thousands of tuples alive in its queue; each collection of the
+    oldest generation would walk all of them and the world's caches, and reference counting
+    frees them anyway (a search makes no reference cycles)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def reduce_disks(centres: np.ndarray, radii: np.ndarray, *, windowed: bool = True) -> np.ndarray:
@@ -562,7 +583,9 @@ class _Search:
         self.store: dict[int, tuple] = prepared.departures if bound is None else {}
         self._useful: np.ndarray | None = None
         self._target_arrays = None
-        self._goal_cache: tuple | None = None
+        self._goal_cache: tuple | None = None  # `_goal_rows`
+        self._goal_levels: list = []
+        self._goal_made = np.zeros(0, dtype=bool)
         self.stats = {
             "disks_used": self.n,
             "nodes": 2,
@@ -719,47 +742,66 @@ class _Search:
         s, g = self.start, self.goal
         return _ellipse_exit_rows(ci, ri, reach, (float(s[0]), float(s[1]), float(g[0]), float(g[1])), self.bound)
 
-    def _goal_rows(self) -> tuple:
-        """The goal's tangents from every circle (`goal_rows`), made at the first call of the
-        query: rows ``2 i`` (s = +1) and ``2 i + 1`` (s = -1) of circle i, as lists ``(valid,
-        departure angle in [0, 2 pi), arrival angle in [0, 2 pi), p1, p2, length (m), blocked)``.
-        Each row is the arithmetic `directed_tangents` does for circle i alone, element by
-        element. `blocked`: the segment's direction from the goal is in an interval of
-        `_cover_levels` of the goal (a circle of radius 0: direction = departure angle + pi / 2)
-        whose reach (m) it exceeds, so a disk enters it (the segment is tangent to circle i at
-        p1: circle i blocks none of its directions)."""
+    def _goal_rows(self, i: int | None = None) -> tuple:
+        """The goal's tangents from the circles (`goal_rows`): rows ``2 k`` (s = +1) and ``2 k +
+        1`` (s = -1) of circle k, as lists ``(valid, departure angle in [0, 2 pi), arrival angle
+        in [0, 2 pi), p1, p2, length (m), blocked)``, None where not made yet. Circle i's rows
+        are made on the first call naming it, with those of the circles whose centre cell is
+        within `GOAL_BLOCK` cells of its own (vectorised, so that a query makes the rows of the
+        area its search explores, not of every circle); ``i=None`` makes every circle's. Each
+        row is the arithmetic `directed_tangents` does for circle k alone, element by element.
+        `blocked`: the segment's direction from the goal is in an interval of `_cover_levels`
+        of the goal (a circle of radius 0: direction = departure angle + pi / 2) whose reach
+        (m) it exceeds, so a disk enters it (the segment is tangent to circle k at p1: circle k
+        blocks none of its directions); or the segment is beyond the search's bound."""
+        gx, gy = float(self.goal[0]), float(self.goal[1])
+        cells = self.prepared.cells()
         if self._goal_cache is None:
-            n = self.n
-            twice = np.repeat(np.arange(n), 2)
-            valid, phi1, phi2, p1, p2 = directed_tangents(
-                self.c[twice],
-                self.r[twice],
-                np.tile([1, -1], n),
-                np.tile(self.goal, (2 * n, 1)),
-                np.zeros(2 * n),
-                np.ones(2 * n, dtype=np.int64),
-            )
-            seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
-            gx, gy = float(self.goal[0]), float(self.goal[1])
-            cells = self.prepared.cells()
-            levels, _covered, _reach = self._cover_levels(self.goal, 0.0, *cells.cell(gx, gy), -1)
-            angle = np.mod(np.arctan2(p1[:, 1] - gy, p1[:, 0] - gx) - 0.5 * math.pi, TWO_PI)
-            far = np.hypot(p1[:, 0] - gx, p1[:, 1] - gy)
-            blocked = self._beyond_bound(p1, p2)
-            for level_reach, merged in levels:
-                sel = np.flatnonzero(valid & (far > level_reach) & ~blocked)
-                if len(sel):
-                    starts, ends = merged[1]
-                    blocked[sel] = _inside(starts, ends, angle[sel])
-            self._goal_cache = (
-                valid.tolist(),
-                np.mod(phi1, TWO_PI).tolist(),
-                np.mod(phi2, TWO_PI).tolist(),
-                p1.tolist(),
-                p2.tolist(),
-                seglen.tolist(),
-                blocked.tolist(),
-            )
+            self._goal_levels = self._cover_levels(self.goal, 0.0, *cells.cell(gx, gy), -1)[0]
+            self._goal_made = np.zeros(self.n, dtype=bool)
+            self._goal_cache = tuple([None] * (2 * self.n) for _ in range(7))
+        if i is None:
+            ids = np.flatnonzero(~self._goal_made)
+        elif self._goal_made[i]:
+            return self._goal_cache
+        else:
+            ids = cells.square(int(cells.ix[i]), int(cells.iy[i]), GOAL_BLOCK)
+            ids = ids[~self._goal_made[ids]]
+        if len(ids) == 0:
+            return self._goal_cache
+        self._goal_made[ids] = True
+        k = len(ids)
+        twice = np.repeat(ids, 2)
+        valid, phi1, phi2, p1, p2 = directed_tangents(
+            self.c[twice],
+            self.r[twice],
+            np.tile([1, -1], k),
+            np.tile(self.goal, (2 * k, 1)),
+            np.zeros(2 * k),
+            np.ones(2 * k, dtype=np.int64),
+        )
+        seglen = np.hypot(p2[:, 0] - p1[:, 0], p2[:, 1] - p1[:, 1])
+        angle = np.mod(np.arctan2(p1[:, 1] - gy, p1[:, 0] - gx) - 0.5 * math.pi, TWO_PI)
+        far = np.hypot(p1[:, 0] - gx, p1[:, 1] - gy)
+        blocked = self._beyond_bound(p1, p2)
+        for level_reach, merged in self._goal_levels:
+            sel = np.flatnonzero(valid & (far > level_reach) & ~blocked)
+            if len(sel):
+                starts, ends = merged[1]
+                blocked[sel] = _inside(starts, ends, angle[sel])
+        rows = (2 * twice + np.tile([0, 1], k)).tolist()
+        made = (
+            valid.tolist(),
+            np.mod(phi1, TWO_PI).tolist(),
+            np.mod(phi2, TWO_PI).tolist(),
+            p1.tolist(),
+            p2.tolist(),
+            seglen.tolist(),
+            blocked.tolist(),
+        )
+        for column, values in zip(self._goal_cache, made):
+            for row, value in zip(rows, values):
+                column[row] = value
         return self._goal_cache
 
     def _goal_departures(self, i: int) -> dict:
@@ -798,7 +840,7 @@ class _Search:
 
     def _goal_departures_rows(self, i: int) -> dict:
         """`_goal_departures` from `_goal_rows`: the same rows."""
-        valid, angles, arrive, p1l, p2l, seglen, blocked = self._goal_rows()
+        valid, angles, arrive, p1l, p2l, seglen, blocked = self._goal_rows(i)
         nb = self.neighbours(i)[0].tolist()
         out = {}
         for row in (2 * i, 2 * i + 1):

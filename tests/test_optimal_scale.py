@@ -228,7 +228,7 @@ def test_goal_rows_give_the_per_circle_goal_departures(field):
         single = optimal_module._Search(OptimalPlanner(goal_rows=False), Problem(world=world, query=Query(start, goal)))
         for i in range(rows.n):
             assert rows._goal_departures(i) == single._goal_departures(i), i
-        dropped += sum(rows._goal_rows()[-1])
+        dropped += sum(rows._goal_rows(None)[-1])
         assert rows.stats["edges_checked"] < single.stats["edges_checked"]
     assert dropped > 0
 
@@ -532,3 +532,33 @@ def test_only_a_worlds_first_query_is_confined():
         assert plan.stats["informed"] == (1 if k == 0 else 0)
         made = len(optimal_module._Prepared.of(world.local).departures)
         assert (made == 0) if k == 0 else (made > 0)
+
+
+def test_the_cyclic_gc_is_paused_during_a_search_and_restored(monkeypatch):
+    """`OptimalPlanner.plan` runs its search with the cyclic garbage collector paused and
+    leaves it as it found it, on or off, also when the search fails with an error."""
+    import gc
+
+    seen = []
+    run = optimal_module._Search.run
+
+    def recording(self):
+        seen.append(gc.isenabled())
+        return run(self)
+
+    monkeypatch.setattr(optimal_module._Search, "run", recording)
+    _name, centres, radii, pairs = field_queries(100, seed=59, count=1)[0]
+    start, goal = pairs[0]
+    assert gc.isenabled()
+    try:
+        for before in (True, False):
+            (gc.enable if before else gc.disable)()
+            plan = OptimalPlanner(informed=False).plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+            assert plan.solved and gc.isenabled() is before
+        monkeypatch.setattr(optimal_module._Search, "steps", lambda self: 1 / 0)
+        gc.enable()
+        plan = OptimalPlanner(informed=False).plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+        assert plan.status.value == "error" and gc.isenabled()
+    finally:
+        gc.enable()
+    assert seen and not any(seen)
