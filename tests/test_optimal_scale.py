@@ -89,6 +89,21 @@ def tangent_ray_enters(ci, ri, theta: float, s: int, length: float, centre, radi
     )
 
 
+def ray_points(starts, ends, fractions, cx: float, cy: float, ri: float, t: float, s: int):
+    """Points ``(x, y)`` at tangent distance t (m) along the tangent rays (orientation s) of the
+    circle ``((cx, cy), ri)`` whose departure angles lie at `fractions` of each open interval
+    ``(starts[k], ends[k])``, departure angles in ``[0, 2 pi]`` only (pieces reach past it)."""
+    for a, b in zip(starts.tolist(), ends.tolist()):
+        for f in fractions:
+            theta = a + f * (b - a)
+            if not (a < theta < b) or not (0.0 <= theta <= 2 * math.pi):
+                continue
+            yield (
+                cx + ri * math.cos(theta) + t * math.cos(theta + s * math.pi / 2),
+                cy + ri * math.sin(theta) + t * math.sin(theta + s * math.pi / 2),
+            )
+
+
 coord = st.floats(-5.0, 5.0, allow_nan=False)
 
 
@@ -132,14 +147,8 @@ def test_exit_intervals_hold_only_rays_out_of_the_box(cx, cy, ri, reach, fractio
     t = math.sqrt(max(reach * reach - ri * ri, 0.0))
     for s in (1, -1):
         starts, ends = optimal_module._merge(*pieces[s])
-        for a, b in zip(starts.tolist(), ends.tolist()):
-            for f in fractions:
-                theta = a + f * (b - a)
-                if not (a < theta < b) or not (0.0 <= theta <= 2 * math.pi):
-                    continue  # pieces reach past [0, 2 pi]: departure angles never do
-                x = cx + ri * math.cos(theta) + t * math.cos(theta + s * math.pi / 2)
-                y = cy + ri * math.sin(theta) + t * math.sin(theta + s * math.pi / 2)
-                assert not (0.0 <= x <= 10.0 and 0.0 <= y <= 10.0)
+        for x, y in ray_points(starts, ends, fractions, cx, cy, ri, t, s):
+            assert not (0.0 <= x <= 10.0 and 0.0 <= y <= 10.0)
 
 
 def test_merge_and_inside_open_intervals():
@@ -443,14 +452,8 @@ def test_ellipse_exits_hold_only_rays_out_of_the_ellipse(cx, cy, ri, reach, foci
         starts, ends, who = rows[s]
         assert set(who.tolist()) <= {0}
         merged = optimal_module._merge([starts], [ends])
-        for a, b in zip(*(part.tolist() for part in merged)):
-            for f in fractions:
-                theta = a + f * (b - a)
-                if not (a < theta < b) or not (0.0 <= theta <= 2 * math.pi):
-                    continue  # pieces reach past [0, 2 pi]: departure angles never do
-                x = cx + ri * math.cos(theta) + t * math.cos(theta + s * math.pi / 2)
-                y = cy + ri * math.sin(theta) + t * math.sin(theta + s * math.pi / 2)
-                assert math.hypot(x - ax, y - ay) + math.hypot(x - bx, y - by) > length
+        for x, y in ray_points(*merged, fractions, cx, cy, ri, t, s):
+            assert math.hypot(x - ax, y - ay) + math.hypot(x - bx, y - by) > length
 
 
 def test_ellipse_exits_cover_most_of_the_outside():
