@@ -107,7 +107,8 @@ JOIN_MARGIN = 1e-9
 that a batch finds a circle covered only where the single-circle levels do too."""
 INFORMED_MARGIN = 1e-7
 """`OptimalPlanner.informed`: the informed set's length is the bintree-plus path's times one
-plus this (far above rounding; a path the disks block by less than `TOL` is not shorter)."""
+plus this, far above rounding, so that an optimum as long as that path still lies inside (the
+answer's certificate, a length no longer than the bound, does not rely on it)."""
 GOAL_BLOCK = 3
 """`_Search._goal_rows`: the goal's tangents are made for the circles whose centre cell is within
 this many cells of a circle the search reaches (about 50 circles, a cell holding about one)."""
