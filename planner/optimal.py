@@ -254,9 +254,13 @@ class OptimalPlanner:
         if not (self.informed and self.visibility):
             return None
         prepared = _Prepared.of(problem.world, self.spatial_index)
+        if prepared.n <= self.eager_disks or prepared.complete:
+            return None  # complete: nothing to save
+        if prepared.grid().segment_blocker(problem.start, problem.goal)[0] < 0:
+            return None  # the straight line: nothing to search
         prepared.queries += 1
-        if prepared.n <= self.eager_disks or prepared.complete or prepared.queries > 1:
-            return None  # complete: nothing to save; served before: fill the world's departures
+        if prepared.queries > 1:
+            return None  # served before: fill the world's departures
         from planner.bintree_plus import BintreePlusPlanner
 
         plan = BintreePlusPlanner(fallback=False).plan(problem)
@@ -270,7 +274,9 @@ def cyclic_gc_paused():
     """Python's cyclic garbage collector paused for the block (restored after, if it was on).
     A search keeps hundreds of thousands of tuples alive in its queue; each collection of the
     oldest generation would walk all of them and the world's caches, and reference counting
-    frees them anyway (a search makes no reference cycles)."""
+    frees them anyway (a search makes no reference cycles). The switch is the process's: with
+    planning calls in several threads at once, one may switch it back on while another
+    searches (slower, not wrong)."""
     enabled = gc.isenabled()
     gc.disable()
     try:
@@ -359,7 +365,7 @@ class _Prepared:
         self.neighbours: dict[int, tuple] = {}
         self.departures: dict[int, tuple] = {}
         self.complete = False  # every circle's departures are made (`OptimalPlanner.prepare`)
-        self.queries = 0  # queries planned on this world (`OptimalPlanner.informed`: the first)
+        self.queries = 0  # queries that asked for an informed set (`OptimalPlanner.informed`)
         self._grid: DiskGrid | None = None
         self._cells: _Cells | None = None
         self._cover: _Cover | None = None
@@ -580,7 +586,10 @@ class _Search:
         self.circles: dict[tuple[int, int], _Circle] = {}
         self.made: set[int] = set()
         self.bound = bound
-        # departures: the world's, or the query's within the informed set
+        # departures: the world's, or the query's within the informed set. The query's may
+        # keep a segment that a disk blocks, where only paths longer than the bound use it
+        # (the answer is accepted only no longer than the bound): never copy them into the
+        # world's
         self.store: dict[int, tuple] = prepared.departures if bound is None else {}
         self._useful: np.ndarray | None = None
         self._target_arrays = None
@@ -665,7 +674,8 @@ class _Search:
     def make_circle(self, i: int) -> None:
         """Departures of circle i for both orientations (towards every other circle, with
         both arrival orientations, and towards the goal). With `visibility` (above
-        `eager_disks`), the world's `visible_departures` of circle i and the goal's two."""
+        `eager_disks`), the `visible_departures` of circle i (the world's, or with a bound the
+        query's unless the world's exist) and the goal's two."""
         self.made.add(i)
         self.stats["circles"] += 1
         if self.eager or not self.planner.visibility:
@@ -856,8 +866,9 @@ class _Search:
 
     def visible_departures(self, i: int):
         """The departures of circle i towards the circles that can be visible from it (query
-        independent, kept for the world): per orientation the `_Circle` columns as arrays,
-        sorted by angle, and the number of segments tested.
+        independent, kept for the world; with a bound, those within the query's informed set,
+        kept for the query): per orientation the `_Circle` columns as arrays, sorted by angle,
+        and the number of segments tested.
 
         Rings of cells around circle i give blockers whose blocked tangent-ray intervals
         (`_blocked_intervals`) accumulate into levels ``(reach, intervals)``: a segment
@@ -955,7 +966,7 @@ class _Search:
         return columns, len(rows) + int(blocked.sum())
 
     def batch_departures(self, ids: list) -> None:
-        """`visible_departures` of the circles `ids` at once, kept for the world: vectorised
+        """`visible_departures` of the circles `ids` at once, kept in `store`: vectorised
         over the circles, every level of `_cover_levels` for all of them together. A circle
         whose levels do not cover every angle (or not with `JOIN_MARGIN` to spare) gets
         `visible_departures` of its own. The departures of a covered circle are every tangent
@@ -1112,7 +1123,9 @@ class _Search:
         both orientations or the rings hold no more disks. Returns the levels, whether they
         cover every angle, and the last reach (m). `blockers` (``{s: (starts, ends, values)}``
         of lists): each blocker's own intervals are appended to it, with their distances
-        (`_blocked_intervals`). `coarse`: the rings in the steps of `COARSE_RINGS`."""
+        (`_blocked_intervals`). `coarse`: the rings in the steps of `COARSE_RINGS`. With a
+        bound, the outside of the informed set blocks too (`_ellipse_exit_rows`), so "covered"
+        and the reach are the query's."""
         c, r = self.c, self.r
         cells = self.prepared.cells()
         top = cells.max_ring(ix, iy)

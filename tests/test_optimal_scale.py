@@ -565,3 +565,21 @@ def test_the_cyclic_gc_is_paused_during_a_search_and_restored(monkeypatch):
     finally:
         gc.enable()
     assert seen and not any(seen)
+
+
+def test_a_free_straight_line_asks_bintree_plus_nothing(monkeypatch):
+    """A query whose straight line is free plans it without a bintree-plus run and leaves the
+    world's first informed query to the next one."""
+    from planner.bintree_plus import BintreePlusPlanner
+
+    calls = []
+    bp_plan = BintreePlusPlanner.plan
+    monkeypatch.setattr(BintreePlusPlanner, "plan", lambda self, problem: calls.append(1) or bp_plan(self, problem))
+    _name, centres, radii, pairs = field_queries(300, seed=61, count=1)[0]
+    world = World(centres, radii)
+    low = centres.min(axis=0) - radii.max() - 1.0
+    straight = FAST.plan(Problem(world=world, query=Query(low, low + np.array([0.0, 0.5]))))
+    assert straight.solved and len(straight.waypoints) == 2 and calls == []
+    start, goal = pairs[0]
+    plan = FAST.plan(Problem(world=world, query=Query(start, goal)))
+    assert plan.solved and plan.stats["informed"] == 1 and calls == [1]
