@@ -360,8 +360,7 @@ def _clusters(idx: np.ndarray, pts: np.ndarray, ranges: np.ndarray, n_rays: int,
     d = np.hypot(np.diff(pts[:, 0]), np.diff(pts[:, 1]))
     limit = np.maximum(gap, 3.0 * step * np.maximum(ranges[:-1], ranges[1:]))
     joined = (np.diff(idx) == 1) & (d <= limit)
-    bounds = [0, *(np.flatnonzero(~joined) + 1).tolist(), len(idx)]
-    groups = [np.arange(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+    groups = _split_at(np.arange(len(idx)), np.flatnonzero(~joined) + 1)
     if len(groups) > 1 and idx[0] == 0 and idx[-1] == n_rays - 1:
         wrap = math.hypot(*(pts[0] - pts[-1]))
         if wrap <= max(gap, 3.0 * step * max(ranges[0], ranges[-1])):
@@ -374,8 +373,14 @@ def _runs(mask: np.ndarray):
     where = np.flatnonzero(mask)
     if len(where) == 0:
         return []
-    bounds = [0, *(np.flatnonzero(np.diff(where) > 1) + 1).tolist(), len(where)]
-    return [where[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+    return _split_at(where, np.flatnonzero(np.diff(where) > 1) + 1)
+
+
+def _split_at(values: np.ndarray, cuts: np.ndarray) -> list:
+    """`values` cut before each index of `cuts` (sorted), as views: ``np.split`` without its
+    per-piece overhead."""
+    bounds = [0, *cuts.tolist(), len(values)]
+    return [values[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 def _seen_through(circle, scan: _Scan, tol: float) -> bool:

@@ -220,12 +220,11 @@ class OptimalPlanner:
         if prepared.n <= self.eager_disks:
             return
         prepared.grid()
-        prepared.cells()
+        cells = prepared.cells()
         if not (departures and self.visibility):
             return
-        origin = np.zeros(2)
+        origin = np.zeros(2)  # departures do not depend on the query: any will do
         search = _Search(self, Problem(world=local, query=Query(origin, origin)))
-        cells = prepared.cells()
         order = np.lexsort((cells.iy, cells.ix)).tolist()  # neighbours in one batch
         todo = [i for i in order if i not in prepared.departures]
         for first in range(0, len(todo), PREPARE_BATCH):
@@ -688,10 +687,9 @@ class _Search:
             if self.planner.batch and self.n > self.planner.batch_disks:
                 cells = self.prepared.cells()
                 around = cells.square(int(cells.ix[i]), int(cells.iy[i]), BATCH_RING)
-                keep = (around != i) & ~np.isin(around, list(self.prepared.departures))
-                if self.bound is not None:
-                    keep &= self.useful()[around] & ~np.isin(around, list(self.store))
-                around = around[keep]
+                world, store = self.prepared.departures, self.store
+                fresh = [j != i and j not in world and j not in store for j in around.tolist()]
+                around = around[np.array(fresh, dtype=bool) & self.useful()[around]]
                 if len(around) >= BATCH_MAX:  # the nearest ones
                     gap = np.hypot(self.c[around, 0] - self.cx[i], self.c[around, 1] - self.cy[i])
                     around = around[np.sort(np.argsort(gap, kind="stable")[: BATCH_MAX - 1])]
@@ -724,14 +722,14 @@ class _Search:
             if self.bound is None:
                 self._useful = np.ones(self.n, dtype=bool)
             else:
-                lower = self._through(self.c) - 2.0 * self.r
+                lower = _focal_sum(self.c[:, 0], self.c[:, 1], self._foci()) - 2.0 * self.r
                 self._useful = lower <= self.bound
         return self._useful
 
-    def _through(self, points: np.ndarray) -> np.ndarray:
-        """``|start - x| + |x - goal|`` (m) for points ``(K, 2)``: the shortest path through x."""
+    def _foci(self) -> tuple[float, float, float, float]:
+        """The start and the goal as ``(ax, ay, bx, by)`` (metres), the informed set's foci."""
         s, g = self.start, self.goal
-        return np.hypot(points[:, 0] - s[0], points[:, 1] - s[1]) + np.hypot(points[:, 0] - g[0], points[:, 1] - g[1])
+        return float(s[0]), float(s[1]), float(g[0]), float(g[1])
 
     def _beyond_bound(self, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
         """``(K,)`` booleans: the tangent segments p1 -> p2 lie on no path from start to goal
@@ -750,8 +748,7 @@ class _Search:
     def _ellipse_exits(self, ci: np.ndarray, ri: np.ndarray, reach: np.ndarray) -> dict:
         """`_ellipse_exit_rows` of the informed set of this search (it has a bound)."""
         assert self.bound is not None
-        s, g = self.start, self.goal
-        return _ellipse_exit_rows(ci, ri, reach, (float(s[0]), float(s[1]), float(g[0]), float(g[1])), self.bound)
+        return _ellipse_exit_rows(ci, ri, reach, self._foci(), self.bound)
 
     def _goal_rows(self, i: int | None = None) -> tuple:
         """The goal's tangents from the circles (`goal_rows`): rows ``2 k`` (s = +1) and ``2 k +
@@ -1691,14 +1688,13 @@ def _ellipse_exit_rows(ci: np.ndarray, ri: np.ndarray, reach: np.ndarray, foci: 
     points on it: where a point is outside by e (m), so is every point within ``e / (2
     reach)`` radians of it (each of the two distances changes by at most `reach` per
     radian), less `COVER_ANGLE`; the arcs are a part of the outside, never more."""
-    ax, ay, bx, by = foci
     far = np.flatnonzero(reach > ri)
     rho = reach[far]
     alpha = np.arccos(ri[far] / rho)  # the ray's point at distance rho is at angle theta + s alpha
     phi = np.arange(ELLIPSE_SAMPLES) * (TWO_PI / ELLIPSE_SAMPLES)
     x = ci[far, 0, None] + rho[:, None] * np.cos(phi)[None, :]
     y = ci[far, 1, None] + rho[:, None] * np.sin(phi)[None, :]
-    excess = np.hypot(x - ax, y - ay) + np.hypot(x - bx, y - by) - length
+    excess = _focal_sum(x, y, foci) - length
     half = excess / (2.0 * rho[:, None]) - COVER_ANGLE
     row, col = np.nonzero(half > 0.0)
     half = np.minimum(half[row, col], math.pi)
@@ -1709,6 +1705,13 @@ def _ellipse_exit_rows(ci: np.ndarray, ri: np.ndarray, reach: np.ndarray, foci: 
         a, b, wrap = _wrapped(lo, lo + 2.0 * half)
         out[s] = (a, b, np.concatenate([who, who[wrap]]))
     return out
+
+
+def _focal_sum(x: np.ndarray, y: np.ndarray, foci: tuple) -> np.ndarray:
+    """``|p - a| + |p - b|`` (m) for the points ``p = (x, y)`` and foci ``(ax, ay, bx, by)``:
+    the length of the shortest path from a through p to b."""
+    ax, ay, bx, by = foci
+    return np.hypot(x - ax, y - ay) + np.hypot(x - bx, y - by)
 
 
 def _merge_groups(starts: np.ndarray, ends: np.ndarray, group: np.ndarray):
