@@ -381,7 +381,8 @@ def leg_length(x, points) -> float:
     sums pairwise) in the last bits."""
     px, py = float(x[0]), float(x[1])
     total = 0.0
-    for qx, qy in np.asarray(points, dtype=float).tolist():
+    rows = points.tolist() if isinstance(points, np.ndarray) else np.asarray(points, dtype=float).tolist()
+    for qx, qy in rows:
         total += math.hypot(qx - px, qy - py)
         px, py = qx, qy
     return total

@@ -1,8 +1,14 @@
 """bintree-plus's quick paths for the extreme vertices of a cluster seen from a point
-(`Avoidance._cluster_extremes`, plain Python) pick the vertices the general numpy way picks."""
+(`Avoidance._cluster_extremes`, plain Python, and from outside the cluster's hull
+`_hull_extremes` over the hull of `Polygons.group_hull_lists`) pick the vertices the general
+numpy way picks."""
+
+import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from archie_sim.scenario.generate import generate_scenarios
 from planner.bintree_plus import BintreePlusPlanner
@@ -10,7 +16,7 @@ from planner.bintree_plus import avoidance as bp_avoidance
 from planner.bintree_plus import call as bp_call
 from planner.bintree_plus.avoidance import LEFT, RIGHT, SAME_POINT, Avoidance
 from planner.bintree_plus.disks import DiskSet
-from planner.bintree_plus.polygons import Polygons
+from planner.bintree_plus.polygons import Polygons, _hull_lists
 from planner.clusters import TWO_PI
 from planner.problem import Problem, World
 
@@ -55,7 +61,10 @@ def viewpoints(problem: Problem, polygons: Polygons, group, rng) -> list:
 
 @pytest.mark.parametrize("seed", [3, 4])
 @pytest.mark.parametrize("python_below", [10**9, 0], ids=["python", "numpy"])
-def test_cluster_extremes_equal_the_general_way(seed, python_below, monkeypatch):
+@pytest.mark.parametrize("way", ["cluster", "extremes"])
+def test_cluster_extremes_equal_the_general_way(seed, python_below, way, monkeypatch):
+    """`_cluster_extremes` itself, and `extremes` (which takes the hull's way from outside
+    the hull's box)."""
     monkeypatch.setattr(bp_avoidance, "PYTHON_VERTICES", python_below)
     problem = generate_scenarios(1, 400, clusters=5, seed=seed)[0].problem()
     world = World(problem.centres, problem.radii)
@@ -67,17 +76,72 @@ def test_cluster_extremes_equal_the_general_way(seed, python_below, monkeypatch)
     polygons = Polygons(disks, clusters, params.polygon_sides, True, cache)
     avoid = Avoidance(params, Problem(world=world, query=problem.query), disks, polygons)
     rng = np.random.default_rng(seed)
-    compared = tied = 0
+    compared = tied = hulled = 0
     for group in {id(g): g for g in cache.labelled.values() if len(g.member_list) > 1}.values():
         blocker = group.member_list[0]
+        lo_x, lo_y, hi_x, hi_y = polygons.group_hull_lists(blocker)[4]
         for x in viewpoints(problem, polygons, group, rng):
             x = np.asarray(x, dtype=float)
             extent = bp_avoidance._group_extent(x, group)
             if extent is None or problem.world.inside(x):
                 continue
             expected, ties = general_extremes(polygons, x, blocker, extent)
-            assert avoid._cluster_extremes(x, blocker, extent) == expected, (x.tolist(), group.label)
+            if way == "cluster":
+                got = avoid._cluster_extremes(x, blocker, extent)
+            else:
+                got = avoid.extremes(x, x, blocker)
+                hulled += not (lo_x <= x[0] <= hi_x and lo_y <= x[1] <= hi_y)
+            assert got == expected, (x.tolist(), group.label)
             compared += 1
             tied += ties
     assert compared > 1000 and tied > 20, (compared, tied)
+    assert way == "cluster" or hulled > 500, hulled
     assert RIGHT != LEFT
+
+
+grid_coordinate = st.integers(-4, 4).map(float)  # a coarse grid: many exactly collinear points, ties
+
+
+@settings(max_examples=300)
+@given(
+    points=st.lists(st.tuples(grid_coordinate, grid_coordinate), min_size=1, max_size=40, unique=True),
+    side=st.integers(0, 3),
+    along=grid_coordinate,
+    out=st.integers(1, 5).map(float),
+)
+def test_hull_extremes_equal_a_scan_of_every_vertex(points, side, along, out):
+    """Seen from a point outside the box of the vertices, the extremes of the hull are the
+    extremes of all the vertices (`_scan_extremes`, cut away from the box); on a grid, so
+    that the point often lines up with two vertices (a tie, the farther wins)."""
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    lists = (xs, ys, list(range(len(xs))), [10 * k for k in range(len(xs))])
+    hx, hy, owners, idx, box = _hull_lists(lists)
+    assert set(zip(hx, hy)) <= set(points) and [10 * k for k in owners] == idx
+    assert box == (min(xs), min(ys), max(xs), max(ys))
+    lo_x, lo_y, hi_x, hi_y = box
+    x0, x1 = [(lo_x - out, along), (hi_x + out, along), (along, lo_y - out), (along, hi_y + out)][side]
+    cut = math.atan2(x1 - 0.5 * (lo_y + hi_y), x0 - 0.5 * (lo_x + hi_x))
+    assert bp_avoidance._hull_extremes(x0, x1, (hx, hy, owners, idx)) == bp_avoidance._scan_extremes(x0, x1, cut, lists)
+
+
+def test_hull_lists_worked_example():
+    """A square with a point inside and one on an edge (kept: points on edges stay)."""
+    xs, ys = [0.0, 2.0, 2.0, 0.0, 1.0, 1.0], [0.0, 0.0, 2.0, 2.0, 1.0, 0.0]
+    hx, hy, owners, _idx, box = _hull_lists((xs, ys, list(range(6)), list(range(6))))
+    assert list(zip(hx, hy)) == [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)]
+    assert 4 not in owners and box == (0.0, 0.0, 2.0, 2.0)
+
+
+@pytest.mark.parametrize(
+    "points, expected",
+    [
+        ([(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)], [(LEFT, 2, 2), (RIGHT, 1, 1)]),  # tie on the right
+        ([(0.0, 0.0), (1.0, 0.0), (0.0, -1.0)], [(LEFT, 1, 1), (RIGHT, 2, 2)]),  # tie on the left
+    ],
+)
+def test_hull_extremes_worked_examples(points, expected):
+    """Seen from (-1, 0): (0, 0) and (1, 0) line up with it, and the farther, (1, 0), is the
+    extreme on that side."""
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    hull = _hull_lists((xs, ys, [0, 1, 2], [0, 1, 2]))
+    assert bp_avoidance._hull_extremes(-1.0, 0.0, hull[:4]) == expected

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from planner.bintree_plus import disks as disks_module
 from planner.bintree_plus.disks import DiskSet
-from planner.problem import TOL, Problem
+from planner.problem import TOL, Problem, World
 from planner.spatial import DiskGrid
 
 MARGIN = 1e-7  # metres: brute-force answers closer than this to a boundary are not judged
@@ -163,10 +163,17 @@ def test_segment_blocker_worked_example():
 
 # ---------------------------------------------------------------- DiskSet.first_blocker
 def disk_set(disks, path: str) -> DiskSet:
-    """A `DiskSet` whose `first_blocker` takes `path`: "python", "numpy" or "grid"."""
+    """A `DiskSet` whose `first_blocker` takes `path`: "python", "numpy", "grid" or
+    "fine-grid" (the grid with cells of 0.3 m, so that walks cross many cells and end early)."""
     problem = Problem.from_disks([0.0, 0.0], [1.0, 0.0], np.array(disks, dtype=float).reshape(-1, 3))
-    result = DiskSet(problem, first_entered=True, grid_from=1 if path == "grid" else 10**9)
-    assert (result.grid is not None) == (path == "grid" and len(disks) > 0)
+    if path == "fine-grid" and len(disks):  # a world of its own (`World.of` shares one per disks)
+        problem = Problem(world=World(problem.centres, problem.radii), query=problem.query)
+        arrays = disks_module.DiskArrays.of(problem.world)
+        arrays._grid = DiskGrid.build(arrays.centres, arrays.radii, cell=0.3)
+    gridded = path in ("grid", "fine-grid")
+    result = DiskSet(problem, first_entered=True, grid_from=1 if gridded else 10**9)
+    assert (result.grid is not None) == (gridded and len(disks) > 0)
+    assert path != "fine-grid" or result.grid is None or result.grid.cell == 0.3
     return result
 
 
@@ -175,7 +182,7 @@ def first_blocker(disks, path: str, a, b) -> int:
         return disk_set(disks, path).first_blocker(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
 
-PATHS = ["python", "numpy", "grid"]
+PATHS = ["python", "numpy", "grid", "fine-grid"]
 
 
 @pytest.mark.parametrize("path", PATHS)
@@ -203,6 +210,11 @@ def test_first_blocker_worked_example(path):
     # a big disk entered before a small one whose centre lies nearer the start
     overlap = [(2.0, 0.5, 0.6), (2.5, 3.0, 3.2)]
     assert first_blocker(overlap, path, (-2.0, 0.0), (6.0, 0.0)) == 1
+    # a big disk met in the walk's first cells but entered late, and a small disk entered
+    # before it, met later: the walk must go on to the cell of the big disk's entry point
+    late = [(5.0, 2.9, 3.0), (3.5, 0.0, 0.3)]
+    assert first_blocker(late, path, (0.0, 0.0), (10.0, 0.0)) == 1
+    assert first_blocker([(y, x, r) for x, y, r in late], path, (0.0, 0.0), (0.0, 10.0)) == 1
     # radius-zero disks (and radii below TOL) block nothing
     points = [(1.0, 0.0, 0.0), (2.0, 0.0, TOL / 2), (3.0, 0.0, 0.5)]
     assert first_blocker(points, path, (0.0, 0.0), (4.0, 0.0)) == 2

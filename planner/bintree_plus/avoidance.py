@@ -30,6 +30,11 @@ RIGHT = 1
 ORIENTATION = {LEFT: -1, RIGHT: +1}
 """Travel orientation around the disk for each side: +1 counter-clockwise, -1 clockwise."""
 SAME_POINT = 1e-9
+TIE = 1e-9
+"""Directions (radians) closer than this seen from a point are one: the farther vertex is the extreme."""
+HULL_MARGIN = 1e-9
+"""From a point farther than this (metres) outside the bounding box of a cluster's hull, its
+extreme vertices are found among the hull's (`Polygons.group_hull_lists`)."""
 PYTHON_VERTICES = 56
 """`Avoidance._cluster_extremes` runs in plain Python below this many cluster vertices (where
 numpy's per-call overhead dominates), with numpy from it on."""
@@ -45,6 +50,7 @@ class Avoidance:
         self.polygons = polygons
         self.clusters = polygons.clusters
         self._gaps: dict[int, list] = {} if gaps is None else gaps  # shared by a world's calls
+        self._chains: dict = {}  # (side, disk, j, target, hug) -> `chain`'s walk, this call's
 
     def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False, alone: bool = False):
         """The left and right avoidance waypoints of the obstacle `blocker` (with its
@@ -53,13 +59,22 @@ class Avoidance:
 
         The extreme vertices are free of the group's disks when x lies outside every
         polygon of the group. Where x is surrounded, or (`visible`) where x lies in the thin
-        band between a disk and its polygon, only the vertices x can see are considered."""
+        band between a disk and its polygon, only the vertices x can see are considered.
+        Quick ways give the same vertices: a disk alone in closed form (`_single_extremes`),
+        a cluster seen from outside its hull's box over the hull only (`_hull_extremes`), else
+        over its vertex lists (`_cluster_extremes`)."""
         if not visible and not alone:
             quick = self._single_extremes(x, blocker)
             if quick is not None:
                 return quick
             group = self.polygons.group_of(blocker)
             if len(group.member_list) > 1:
+                hull = self.polygons.group_hull_lists(blocker)
+                x0, x1 = float(x[0]), float(x[1])
+                lo_x, lo_y, hi_x, hi_y = hull[4]
+                margin = HULL_MARGIN
+                if x0 < lo_x - margin or x0 > hi_x + margin or x1 < lo_y - margin or x1 > hi_y + margin:
+                    return _hull_extremes(x0, x1, hull[:4])
                 extent = _group_extent(x, group)
                 if extent is not None:
                     return self._cluster_extremes(x, blocker, extent)
@@ -128,31 +143,12 @@ class Avoidance:
         cluster's vertex lists (`Polygons.group_vertex_lists`; the same arithmetic as numpy's
         ``arctan2`` and ``mod``, which agree with `math` bit for bit), or with numpy for
         clusters of `PYTHON_VERTICES` vertices or more."""
-        xs, ys, owners, idx = self.polygons.group_vertex_lists(blocker)
-        if len(xs) >= PYTHON_VERTICES:
+        lists = self.polygons.group_vertex_lists(blocker)
+        if len(lists[0]) >= PYTHON_VERTICES:
             return self._cluster_extremes_numpy(x, blocker, extent)
-        x0, x1 = float(x[0]), float(x[1])
         right, left = extent
         cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
-        atan2, hypot = math.atan2, math.hypot
-        keys: list[float] = []
-        rows: list[int] = []
-        for k in range(len(xs)):
-            rx, ry = xs[k] - x0, ys[k] - x1
-            if hypot(rx, ry) > SAME_POINT:
-                keys.append((atan2(ry, rx) - cut) % TWO_PI)
-                rows.append(k)
-        if not keys:
-            return []
-        out = []
-        for side, value in ((LEFT, max(keys)), (RIGHT, min(keys))):
-            k = keys.index(value)
-            ties = [t for t, v in enumerate(keys) if abs(v - value) <= 1e-9]
-            if len(ties) > 1:
-                far = [(xs[rows[t]] - x0) ** 2 + (ys[rows[t]] - x1) ** 2 for t in ties]
-                k = ties[far.index(max(far))]
-            out.append((side, owners[rows[k]], idx[rows[k]]))
-        return out
+        return _scan_extremes(float(x[0]), float(x[1]), cut, lists)
 
     def _cluster_extremes_numpy(self, x, blocker: int, extent: tuple[float, float]):
         """`_cluster_extremes` with numpy (quicker for `PYTHON_VERTICES` vertices or more)."""
@@ -240,7 +236,8 @@ class Avoidance:
         group = self.polygons.group_set(blocker)
         first_blocker = self.disks.first_blocker
         for side, disk, j in self.extremes(x, target, blocker):
-            point = self.polygons.vertices(disk)[j]
+            vx, vy = self.polygons.vertex_lists(disk)
+            point = (vx[j], vy[j])
             hit = first_blocker(x, point) if self.p.check_legs else -1
             if hit >= 0 and hit in group:
                 # x lies between a disk of the group and its polygon: enter that disk's
@@ -284,7 +281,17 @@ class Avoidance:
         point = c + (r / math.cos(delta / 2)) * np.array([math.cos(mid), math.sin(mid)])
         return point, j
 
-    def chain(self, x, side: int, disk: int, j: int, target, hug: bool = False):
+    def chain(self, side: int, disk: int, j: int, target, hug: bool = False):
+        """`_chain` from vertex j of `disk`, made once per planning call for each starting
+        vertex, side, target and `hug` (the walk depends on nothing else; callers never modify
+        what it returns)."""
+        memo = (side, disk, j, float(target[0]), float(target[1]), hug)
+        out = self._chains.get(memo)
+        if out is None:
+            out = self._chains[memo] = self._chain(side, disk, j, target, hug)
+        return out
+
+    def _chain(self, side: int, disk: int, j: int, target, hug: bool = False):
         """Circumscribed waypoints from vertex j of `disk`, travelling in the direction of
         `side`: along the disk's polygon until `target` is in view of the disk, the next leg
         is blocked, or the next vertex lies inside a neighbour. Unless a leg was blocked,
@@ -589,6 +596,56 @@ class Avoidance:
             elif depth < self.p.max_leg_depth and hit != blocker:
                 out.extend(self.reach_apex(x, point, hit, depth + 1))
         return out
+
+
+def _hull_extremes(x0: float, x1: float, lists: tuple) -> list:
+    """`_scan_extremes` of the vertex lists ``(xs, ys, owners, indices)`` of a convex hull
+    seen from ``(x0, x1)`` outside it, by cross products: the most counter-clockwise vertex
+    (LEFT) and the most clockwise (RIGHT); of vertices within ``TIE`` radians of each other
+    the farther."""
+    xs, ys, owners, idx = lists
+    tie2 = TIE * TIE
+    li = ri = 0
+    lx = rx = xs[0] - x0
+    ly = ry = ys[0] - x1
+    ln = rn = lx * lx + ly * ly
+    for k in range(1, len(xs)):
+        vx, vy = xs[k] - x0, ys[k] - x1
+        vn = vx * vx + vy * vy
+        cross = lx * vy - ly * vx
+        if cross > 0.0 if cross * cross > tie2 * ln * vn else vn > ln:
+            li, lx, ly, ln = k, vx, vy, vn
+        cross = rx * vy - ry * vx
+        if cross < 0.0 if cross * cross > tie2 * rn * vn else vn > rn:
+            ri, rx, ry, rn = k, vx, vy, vn
+    return [(LEFT, owners[li], idx[li]), (RIGHT, owners[ri], idx[ri])]
+
+
+def _scan_extremes(x0: float, x1: float, cut: float, lists: tuple) -> list:
+    """The extreme vertices ``[(LEFT, disk, j), (RIGHT, disk, j)]`` among the vertex lists
+    ``(xs, ys, owners, indices)`` seen from ``(x0, x1)``, all of which lie within less than
+    half a turn that leaves out the direction `cut` (radians): the largest and the smallest
+    key ``(atan2 - cut) mod 2 pi`` (ties within 1e-9: the farthest), in plain Python."""
+    xs, ys, owners, idx = lists
+    atan2, hypot = math.atan2, math.hypot
+    keys: list[float] = []
+    rows: list[int] = []
+    for k in range(len(xs)):
+        rx, ry = xs[k] - x0, ys[k] - x1
+        if hypot(rx, ry) > SAME_POINT:
+            keys.append((atan2(ry, rx) - cut) % TWO_PI)
+            rows.append(k)
+    if not keys:
+        return []
+    out = []
+    for side, value in ((LEFT, max(keys)), (RIGHT, min(keys))):
+        k = keys.index(value)
+        ties = [t for t, v in enumerate(keys) if abs(v - value) <= 1e-9]
+        if len(ties) > 1:
+            far = [(xs[rows[t]] - x0) ** 2 + (ys[rows[t]] - x1) ** 2 for t in ties]
+            k = ties[far.index(max(far))]
+        out.append((side, owners[rows[k]], idx[rows[k]]))
+    return out
 
 
 def _group_extent(point, group) -> tuple[float, float] | None:

@@ -174,9 +174,10 @@ class DiskSet:
         self.checks = 0
 
     # ----------------------------------------------------------------- first blocker
-    def first_blocker(self, a: np.ndarray, b: np.ndarray) -> int:
+    def first_blocker(self, a: np.ndarray | tuple[float, float], b: np.ndarray | tuple[float, float]) -> int:
         """The disk segment a -> b enters (closer than ``R - TOL``) first, or -1. With
-        `first_entered` off, the seed's rule: the blocker whose centre is nearest to a."""
+        `first_entered` off, the seed's rule: the blocker whose centre is nearest to a. Points are
+        arrays or ``(x, y)`` tuples (metres)."""
         self.checks += 1
         if self.n == 0:
             return -1
@@ -184,6 +185,7 @@ class DiskSet:
             return self._grid_first_blocker(a, b)
         if self.n <= PYTHON_BELOW and self.first_entered:
             return self._py_first_blocker(float(a[0]), float(a[1]), float(b[0]), float(b[1]))
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         blocked = segments_enter_disks(a, b, self.centres, self.limits)[0]
         if not blocked.any():
             return -1
@@ -236,37 +238,49 @@ class DiskSet:
 
     def _grid_first_blocker(self, a: np.ndarray | tuple[float, float], b: np.ndarray | tuple[float, float]) -> int:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
-        walked from a (the cells of `DiskGrid.walk`, in its order); once a blocker is found, the
-        walk ends at the cell holding its entry point, since a disk entered earlier is
-        registered in a cell crossed before it. The walk (from `DiskGrid.traversal`) and the entry
-        test (`_entry`) are written out in one loop over the cells' rows (`DiskArrays.cell_rows`):
-        this is the planner's innermost loop. A disk whose centre lies farther from the
-        segment's line than its limit (with a relative margin of `LINE_MARGIN` on the squared
-        distance, far above rounding) is passed over before the exact test, which decides the rest."""
+        walked from a in the order of `DiskGrid.walk` (its traversal, `DiskGrid.traversal`, is
+        written out here with the entry test `_entry`, in one loop over the cells' rows of
+        `DiskArrays.cell_rows`: this is the planner's innermost loop). Once a blocker is found,
+        the walk ends with the cell whose far boundary lies beyond its entry point, since a
+        disk entered earlier is registered in a cell crossed before. A disk registered in
+        several cells is tested in each (quicker than remembering it; an equal entry never
+        replaces the first found). A disk whose centre lies farther from the segment's line
+        than its limit (with a relative margin of `LINE_MARGIN` on the squared distance, far
+        above rounding) is passed over before the exact test, which decides the rest."""
         grid = self.grid
         assert grid is not None  # called only when the grid is built
         ax, ay = float(a[0]), float(a[1])
         dx, dy = float(b[0]) - ax, float(b[1]) - ay
-        bx, by = ax + dx, ay + dy  # (the end as the walk always took it)
         dd = dx * dx + dy * dy
         length = math.sqrt(dd)
         line = dd * (1.0 + LINE_MARGIN) if dd > 0.0 else -1.0  # < 0: no line test (a point)
         rows = self.rows
+        # the traversal of `DiskGrid.traversal`, written out: cells (ix, iy) to (jx, jy),
+        # t_max_*: the segment parameter (0 at a, 1 at b) of the next cell boundary per axis
         h = grid.cell
         ox, oy = grid.origin
-        ix, iy, jx, jy, step_x, step_y, t_max_x, t_max_y, t_dx, t_dy = grid.traversal(ax, ay, bx, by)
-        seen: set = set()
-        walked: set = set()
-        best, best_entry, stop = -1, math.inf, None
+        gx, gy = (ax - ox) / h, (ay - oy) / h
+        hx, hy = (ax + dx - ox) / h, (ay + dy - oy) / h
+        ix, iy = math.floor(gx), math.floor(gy)
+        jx, jy = math.floor(hx), math.floor(hy)
+        ux, uy = hx - gx, hy - gy
+        if ux > 0:
+            step_x, t_max_x, t_dx = 1, (ix + 1 - gx) / ux, 1.0 / ux
+        elif ux < 0:
+            step_x, t_max_x, t_dx = -1, (ix - gx) / ux, -1.0 / ux
+        else:
+            step_x, t_max_x, t_dx = -1, math.inf, math.inf
+        if uy > 0:
+            step_y, t_max_y, t_dy = 1, (iy + 1 - gy) / uy, 1.0 / uy
+        elif uy < 0:
+            step_y, t_max_y, t_dy = -1, (iy - gy) / uy, -1.0 / uy
+        else:
+            step_y, t_max_y, t_dy = -1, math.inf, math.inf
+        best, best_entry, stop = -1, math.inf, 2.0
         for _ in range(abs(jx - ix) + abs(jy - iy) + 1):
-            key = (ix, iy)
-            walked.add(key)
-            cell = rows.get(key)
+            cell = rows.get((ix, iy))
             if cell:
                 for k, kx, ky, limit, limit2, radius in cell:
-                    if k in seen:
-                        continue
-                    seen.add(k)
                     px, py = kx - ax, ky - ay
                     cross = px * dy - py * dx
                     if cross * cross >= limit2 * line >= 0.0:
@@ -285,16 +299,16 @@ class DiskSet:
                         entry = along - math.sqrt(max(radius * radius - perp2, 0.0))
                     if entry < best_entry:
                         best, best_entry = k, entry
-                        s = min(max(entry / length, 0.0), 1.0) if length > 0.0 else 0.0
-                        stop = (math.floor((ax + s * dx - ox) / h), math.floor((ay + s * dy - oy) / h))
-            if stop is not None and stop in walked:
-                break
-            if ix == jx and iy == jy:
-                break
+                        stop = entry / length if length > 0.0 else 0.0
+            # the cell just walked reaches the segment parameter min(t_max_x, t_max_y)
             if t_max_x < t_max_y:
+                if t_max_x >= stop:
+                    break
                 ix += step_x
                 t_max_x += t_dx
             else:
+                if t_max_y >= stop or (ix == jx and iy == jy):
+                    break
                 iy += step_y
                 t_max_y += t_dy
         return best

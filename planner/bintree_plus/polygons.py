@@ -75,6 +75,7 @@ class PolygonCache:
         self.oklists: dict[int, list] = {}
         self.cluster_vertices: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.cluster_lists: dict[int, tuple[list, list, list, list]] = {}
+        self.cluster_hulls: dict[int, tuple] = {}
         self.groups: dict[int, Group] = {}  # by disk
         self.labelled: dict[int, Group] = {}  # by label
         self._matrices: tuple[np.ndarray, np.ndarray] | None = None  # (vertices, valid) of every disk, from `fill`
@@ -166,7 +167,8 @@ class PolygonCache:
     def _set_vertices(self, label: int, vertex_set: tuple) -> None:
         """Keep a cluster's vertex set ``(points, owners, indices)`` and its plain lists."""
         self.cluster_vertices[label] = vertex_set
-        self.cluster_lists[label] = _vertex_lists(vertex_set)
+        lists = self.cluster_lists[label] = _vertex_lists(vertex_set)
+        self.cluster_hulls[label] = _hull_lists(lists)
 
 
 class Polygons:
@@ -194,6 +196,7 @@ class Polygons:
         self._oklists = cache.oklists
         self._cluster_vertices = cache.cluster_vertices
         self._cluster_lists = cache.cluster_lists
+        self._cluster_hulls = cache.cluster_hulls
         self._groups = cache.groups
         self._labelled = cache.labelled
         self.touched: set[int] = set()
@@ -313,6 +316,17 @@ class Polygons:
             out = self._cluster_lists[label] = _vertex_lists(self.group_vertices(disk))
         return out
 
+    def group_hull_lists(self, disk: int) -> tuple:
+        """The convex hull of `group_vertex_lists` of `disk` (counter-clockwise, points on
+        its edges kept) as plain lists x, y, owner disk and index, and its bounding box
+        ``(x_lo, y_lo, x_hi, y_hi)`` (metres): seen from a point outside that box, the
+        extreme vertices of the group are vertices of the hull."""
+        label = self.group_label(disk)
+        out = self._cluster_hulls.get(label)
+        if out is None:
+            out = self._cluster_hulls[label] = _hull_lists(self.group_vertex_lists(disk))
+        return out
+
     def _prepare(self, members: list) -> None:
         """`near` and `valid` for several disks in two vectorised passes."""
         todo = [i for i in members if i not in self._valid]
@@ -366,3 +380,29 @@ def _vertex_lists(vertex_set: tuple) -> tuple[list, list, list, list]:
     """A vertex set ``(points (K, 2), owners, indices)`` as plain lists: x, y, owner, index."""
     pts, owners, idx = vertex_set
     return pts[:, 0].tolist(), pts[:, 1].tolist(), owners.tolist(), idx.tolist()
+
+
+def _hull_lists(lists: tuple[list, list, list, list]) -> tuple:
+    """`Polygons.group_hull_lists` of the vertex lists ``(xs, ys, owners, indices)``: the
+    rows of the convex hull (Andrew's monotone chain, collinear points kept) and its box."""
+    xs, ys, owners, idx = lists
+    if not xs:
+        return [], [], [], [], (-math.inf, -math.inf, math.inf, math.inf)  # (no point is outside)
+    order = sorted(range(len(xs)), key=lambda k: (xs[k], ys[k]))
+
+    def chain(rows: list) -> list:
+        out: list = []
+        for k in rows:
+            while len(out) >= 2:
+                a, b = out[-2], out[-1]
+                turn = (xs[b] - xs[a]) * (ys[k] - ys[a]) - (ys[b] - ys[a]) * (xs[k] - xs[a])
+                if turn >= 0.0:
+                    break
+                out.pop()
+            out.append(k)
+        return out
+
+    lower, upper = chain(order), chain(order[::-1])
+    rows = list(dict.fromkeys(lower[:-1] + upper[:-1])) or order[:1]
+    hx, hy = [xs[k] for k in rows], [ys[k] for k in rows]
+    return hx, hy, [owners[k] for k in rows], [idx[k] for k in rows], (min(hx), min(hy), max(hx), max(hy))

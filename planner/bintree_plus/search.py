@@ -62,7 +62,7 @@ class TreeSearch:
         turning back around that same group on the other side is not made (a shortest path
         never reverses around the obstacle it is wrapping). The same x and `came` give the same
         children (they depend on neither the length nor the path so far): computed once."""
-        memo = (np.asarray(x, dtype=float).tobytes(), came)
+        memo = (float(x[0]), float(x[1]), came)
         out = self._children.get(memo, False)
         if out is False:
             out = self._make_children(x, came)
@@ -98,7 +98,7 @@ class TreeSearch:
             # also along its boundary (the hull passes over the pocket)
             walked = None
             for hug in (False, True) if avoid.in_pocket(target, disk) else (False,):
-                pts, labels, key, notch = avoid.chain(x, side, disk, j, target, hug)
+                pts, labels, key, notch = avoid.chain(side, disk, j, target, hug)
                 if walked is not None and key == walked[1] and np.array_equal(pts, walked[0]):
                     continue  # the same walk
                 walked = (pts, key)
@@ -115,7 +115,7 @@ class TreeSearch:
                     continue
                 if self.disks.first_blocker(x, poly.vertices(disk)[j]) >= 0:
                     continue
-                self._walk(out, x, side, self.goal, avoid.chain(x, side, disk, j, self.goal, True), (group, side))
+                self._walk(out, x, side, self.goal, avoid.chain(side, disk, j, self.goal, True), (group, side))
         # straight from x through a narrow gap beside the blocker: around the blocker or
         # around its neighbour first, on either side
         for k in avoid.gap_neighbours(blocker):
@@ -160,6 +160,7 @@ class TreeSearch:
         complete paths are queued at their length, with no weight)."""
         # node: (points leading to it (K, 2), disk, parent, g); node 0 is the start
         nodes = [(self.start[None, :], -1, -1, 0.0)]
+        ends = [(float(self.start[0]), float(self.start[1]))]  # node -> its last point (x, y)
         came: dict = {}  # node -> (group, side) of the walk that reached it
         best_g: dict = {}
         gx, gy = float(self.goal[0]), float(self.goal[1])
@@ -175,10 +176,10 @@ class TreeSearch:
             if self.expanded >= self.p.max_nodes:
                 return SearchFailure.NODE_CAP
             self.expanded += 1
-            x = nodes[k][0][-1]
+            x = ends[k]
             kids = self.children(x, came.get(k))
             if kids is None:
-                total = g + math.hypot(gx - float(x[0]), gy - float(x[1]))
+                total = g + math.hypot(gx - x[0], gy - x[1])
                 if total < best_total:
                     best_total = total
                     heapq.heappush(heap, (total, total, k, True))
@@ -187,31 +188,32 @@ class TreeSearch:
             for pts, disk, key, arrival in kids:
                 parent, g2 = k, g + leg_length(x, pts)
                 if self.p.skip_corners and kp >= 0:
-                    pts, disk, parent, g2 = self.skip_corner(nodes, k, pts, disk, parent, g2)
+                    pts, disk, parent, g2 = self.skip_corner(nodes, ends, k, pts, disk, parent, g2)
                 prior = best_g.get(key)
                 if prior is not None and g2 >= prior - 1e-12:
                     continue
                 last = pts[-1]
-                f2 = g2 + w * math.hypot(gx - float(last[0]), gy - float(last[1]))
+                lx, ly = float(last[0]), float(last[1])
+                f2 = g2 + w * math.hypot(gx - lx, gy - ly)
                 if f2 >= best_total:
                     continue
                 best_g[key] = g2
                 nodes.append((pts, disk, parent, g2))
+                ends.append((lx, ly))
                 if arrival is not None:
                     came[len(nodes) - 1] = arrival
                 self.pushed += 1
                 heapq.heappush(heap, (f2, g2, len(nodes) - 1, False))
         return SearchFailure.NO_BRANCHES
 
-    def skip_corner(self, nodes, k, pts, labels, parent, g2, bend: float = 0.35):
+    def skip_corner(self, nodes, ends, k, pts, labels, parent, g2, bend: float = 0.35):
         """Any-angle repair (as in Theta*): a child of node k whose first leg turns back
         sharply (more than `bend` radians) at k's waypoint x is tried straight from the
         waypoint before x; if that leg is free the child skips x. Returns the child's
-        (points, labels, parent, g)."""
+        (points, labels, parent, g); `ends` holds each node's last point."""
         own, own_labels, kp, _g = nodes[k]
-        x = own[-1]
-        before = own[-2] if len(own) > 1 else nodes[kp][0][-1]
-        xx, xy = float(x[0]), float(x[1])
+        xx, xy = ends[k]
+        before = own[-2] if len(own) > 1 else ends[kp]
         first = pts[0]
         ax, ay = xx - float(before[0]), xy - float(before[1])
         bx, by = float(first[0]) - xx, float(first[1]) - xy
@@ -222,7 +224,7 @@ class TreeSearch:
             return pts, labels, parent, g2
         merged = np.vstack([own[:-1], pts]) if len(own) > 1 else pts
         merged_labels = list(own_labels[:-1]) + list(labels) if len(own) > 1 else list(labels)
-        g_new = nodes[kp][3] + leg_length(nodes[kp][0][-1], merged)
+        g_new = nodes[kp][3] + leg_length(ends[kp], merged)
         if g_new < g2:
             return merged, merged_labels, kp, g_new
         return pts, labels, parent, g2
