@@ -623,9 +623,9 @@ def _hull_extremes(x0: float, x1: float, lists: tuple) -> list:
 
 def _scan_extremes(x0: float, x1: float, cut: float, lists: tuple) -> list:
     """The extreme vertices ``[(LEFT, disk, j), (RIGHT, disk, j)]`` among the vertex lists
-    ``(xs, ys, owners, indices)`` seen from ``(x0, x1)``, all of which lie within less than
-    half a turn that leaves out the direction `cut` (radians): the largest and the smallest
-    key ``(atan2 - cut) mod 2 pi`` (ties within 1e-9: the farthest), in plain Python."""
+    ``(xs, ys, owners, indices)`` seen from ``(x0, x1)``, all of which it sees within an arc
+    that leaves out the direction `cut` (radians): the largest and the smallest key
+    ``(atan2 - cut) mod 2 pi`` (ties within 1e-9: the farthest), in plain Python."""
     xs, ys, owners, idx = lists
     atan2, hypot = math.atan2, math.hypot
     keys: list[float] = []
