@@ -59,7 +59,7 @@ def load(package: str, planner: str):
 
 def time_versions(versions: dict, scenarios: list, sweep: int, repeats: int) -> list:
     """For each query: ``{version: (seconds, length, expansions)}``."""
-    from plan_scale import queries_of, sweep_queries
+    from plan_scale import prepare, queries_of, sweep_queries
 
     out = []
     for index, scenario in enumerate(scenarios):
@@ -68,7 +68,7 @@ def time_versions(versions: dict, scenarios: list, sweep: int, repeats: int) -> 
         worlds = {}
         for name, (planner, problem_module) in versions.items():
             worlds[name] = problem_module.World(problem.centres, problem.radii)
-            planner.prepare(worlds[name])
+            prepare(planner, worlds[name])
         for start, goal in pairs:
             row = {}
             times: dict = {name: [] for name in versions}

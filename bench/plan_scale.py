@@ -48,35 +48,13 @@ CLOCK = time.process_time
 (`--wall` switches to it)."""
 
 
-def prepare(name: str, world) -> None:
-    """Build what `name` derives from `world` once (each piece if this checkout has it)."""
-    if name == "optimal":
-        from planner import optimal
-
-        if hasattr(optimal.OptimalPlanner, "prepare"):
-            optimal.OptimalPlanner().prepare(world, departures=not LAZY)
-            return
-        prepared = optimal._Prepared.of(world)
-        if prepared.n > OptimalEager():
-            prepared.grid()
-            if hasattr(prepared, "cells"):
-                prepared.cells()
-    else:
-        from planner.bintree_plus import BintreePlusPlanner, call, disks
-
-        if hasattr(BintreePlusPlanner, "prepare"):
-            BintreePlusPlanner().prepare(world)
-            return
-        arrays = disks.DiskArrays.of(world)
-        world.derived("bintree_plus.grid", disks._grid)
-        world.derived("bintree_plus.clusters", call._clusters)
-        del arrays
-
-
-def OptimalEager() -> int:
-    from planner.optimal import OptimalPlanner
-
-    return OptimalPlanner().eager_disks
+def prepare(planner, world) -> None:
+    """Build what `planner` derives from `world` once, if it has a `prepare` (`optimal` with
+    its visibility graph unless `LAZY`)."""
+    if planner.name == "optimal":
+        planner.prepare(world, departures=not LAZY)
+    elif hasattr(planner, "prepare"):
+        planner.prepare(world)
 
 
 def queries_of(problem, count: int) -> list:
@@ -161,7 +139,7 @@ def time_worlds(worlds: list, planners: list) -> dict:
         for name in planners:
             world = World(centres, radii)
             t0 = CLOCK()
-            prepare(name, world)
+            prepare(made[name], world)
             rows[name]["prepare"].append(CLOCK() - t0)
             for start, goal in pairs:
                 query = Problem(world=world, query=Query(start, goal))

@@ -745,10 +745,25 @@ class _Search:
         )
         return total > self.bound
 
-    def _ellipse_exits(self, ci: np.ndarray, ri: np.ndarray, reach: np.ndarray) -> dict:
-        """`_ellipse_exit_rows` of the informed set of this search (it has a bound)."""
-        assert self.bound is not None
-        return _ellipse_exit_rows(ci, ri, reach, self._foci(), self.bound)
+    def _exit_rows(self, ci: np.ndarray, ri: np.ndarray, reach: np.ndarray) -> dict:
+        """`_exit_rows` of circles ``ci (K, 2), ri (K,)`` at reaches ``reach (K,)`` out of the
+        region this search explores: the map's box, and with a bound the informed set too
+        (`_ellipse_exit_rows`, its rows after the box's)."""
+        exits = _exit_rows(ci, ri, reach, self.prepared.cells().box)
+        if self.bound is None:
+            return exits
+        more = _ellipse_exit_rows(ci, ri, reach, self._foci(), self.bound)
+        return {s: tuple(np.concatenate([exits[s][q], more[s][q]]) for q in range(3)) for s in (1, -1)}
+
+    def _exit_intervals(self, centre: np.ndarray, radius: float, reach: float, pieces: dict) -> None:
+        """`_exit_intervals` of one circle out of the region this search explores (as
+        `_exit_rows`), appended to `pieces`."""
+        _exit_intervals(centre, radius, reach, self.prepared.cells().box, pieces)
+        if self.bound is not None:
+            exits = _ellipse_exit_rows(centre[None, :], np.array([radius]), np.array([reach]), self._foci(), self.bound)
+            for s in (1, -1):
+                pieces[s][0].append(exits[s][0])
+                pieces[s][1].append(exits[s][1])
 
     def _goal_rows(self, i: int | None = None) -> tuple:
         """The goal's tangents from the circles (`goal_rows`): rows ``2 k`` (s = +1) and ``2 k +
@@ -993,10 +1008,7 @@ class _Search:
             pieces, distance = _blocked_rows(ci[slot], ri[slot], c[disk], r[disk])
             if len(slot):
                 np.maximum.at(reach, slot, distance)
-            exits = _exit_rows(ci[active], ri[active], reach[active], cells.box)
-            if self.bound is not None:
-                more = self._ellipse_exits(ci[active], ri[active], reach[active])
-                exits = {s: tuple(np.concatenate([exits[s][q], more[s][q]]) for q in range(3)) for s in (1, -1)}
+            exits = self._exit_rows(ci[active], ri[active], reach[active])
             starts, ends, group = [merged[0]], [merged[1]], [merged[2]]
             for s, odd in ((1, 0), (-1, 1)):
                 a, b, who = pieces[s]
@@ -1145,12 +1157,7 @@ class _Search:
                 continue
             pieces: dict[int, tuple[list, list]] = {s: ([merged[s][0]], [merged[s][1]]) for s in (1, -1)}
             reach = max(reach, _blocked_intervals(centre, radius, c[ring], r[ring], pieces, blockers))
-            _exit_intervals(centre, radius, reach, cells.box, pieces)
-            if self.bound is not None:
-                exits = self._ellipse_exits(centre[None, :], np.array([radius]), np.array([reach]))
-                for s in (1, -1):
-                    pieces[s][0].append(exits[s][0])
-                    pieces[s][1].append(exits[s][1])
+            self._exit_intervals(centre, radius, reach, pieces)
             merged = {s: _merge(*pieces[s]) for s in (1, -1)}
             levels.append((reach + COVER_MARGIN, merged))
             covered = all(_full(*merged[s]) for s in (1, -1))

@@ -474,6 +474,140 @@ def test_ellipse_exits_cover_most_of_the_outside():
         assert found.sum() >= 0.9 * outside.sum() and outside.sum() > 500
 
 
+@pytest.mark.parametrize("batch_disks", [0, 1500])
+def test_the_informed_sets_outside_blocks_rays_in_the_search(batch_disks, monkeypatch):
+    """The confined search uses the informed set's outside as it uses the map's box: with
+    `_ellipse_exit_rows` emptied, the same bound gives the same answers but tests more
+    segments, never fewer (in batches, `batch_disks=0`, and for single circles); the rows are
+    asked for by the batches' levels and the single circles' both."""
+    import sys
+
+    planner = OptimalPlanner(batch_disks=batch_disks)
+    callers = set()
+    original = optimal_module._ellipse_exit_rows
+
+    def real(*args):  # the rows, and which method asked for them
+        callers.add(sys._getframe(1).f_code.co_name)
+        return original(*args)
+
+    def none(ci, ri, reach, foci, length):
+        empty = (np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int64))
+        return {1: empty, -1: empty}
+
+    tested = {real: 0, none: 0}
+    for name, centres, radii, pairs in field_queries(300, seed=67, count=1):
+        start, goal = pairs[0]
+        plans = {}
+        for exits in (real, none):
+            monkeypatch.setattr(optimal_module, "_ellipse_exit_rows", exits)
+            plans[exits] = planner.plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+        a, b = plans[real], plans[none]
+        assert a.stats["informed"] == b.stats["informed"] == 1, name
+        assert abs(a.length - b.length) <= 1e-9 * b.length, name
+        assert a.stats["edges_checked"] <= b.stats["edges_checked"], name
+        tested[real] += a.stats["edges_checked"]
+        tested[none] += b.stats["edges_checked"]
+    assert tested[real] < tested[none]
+    assert callers == ({"_exit_rows", "_exit_intervals"} if batch_disks == 0 else {"_exit_intervals"}), callers
+
+
+@pytest.mark.parametrize("batch_disks", [0, 1500])
+def test_segments_beyond_the_bound_are_dropped_untested(batch_disks, monkeypatch):
+    """The confined search drops the tangent segments no path within the bound can use
+    (`_beyond_bound`) from the start's departures, the goal's, and the circles' (in batches
+    and alone): with nothing dropped the same bound gives the same answers but tests more
+    segments, never fewer."""
+    import sys
+
+    original = optimal_module._Search._beyond_bound
+    callers = set()
+
+    def recorded(self, p1, p2):
+        if self.bound is not None:
+            callers.add(sys._getframe(1).f_code.co_name)
+        return original(self, p1, p2)
+
+    def nothing(self, p1, p2):
+        return np.zeros(len(p1), dtype=bool)
+
+    planner = OptimalPlanner(batch_disks=batch_disks)
+    tested = {recorded: 0, nothing: 0}
+    for name, centres, radii, pairs in field_queries(300, seed=67, count=1):
+        start, goal = pairs[0]
+        plans = {}
+        for drop in (recorded, nothing):
+            monkeypatch.setattr(optimal_module._Search, "_beyond_bound", drop)
+            plans[drop] = planner.plan(Problem(world=World(centres, radii), query=Query(start, goal)))
+            tested[drop] += plans[drop].stats["edges_checked"]
+        a, b = plans[recorded], plans[nothing]
+        assert a.stats["informed"] == b.stats["informed"] == 1, name
+        assert abs(a.length - b.length) <= 1e-9 * b.length, name
+        assert a.stats["edges_checked"] <= b.stats["edges_checked"], name
+    assert tested[recorded] < tested[nothing]
+    circles = "batch_departures" if batch_disks == 0 else "visible_departures"
+    assert {"steps", "_goal_rows", circles} <= callers, callers
+
+
+def test_circles_outside_the_informed_set_are_no_targets(monkeypatch):
+    """`_Search.useful` keeps every circle with a point in the informed set (checked on 360
+    points of each) and leaves some out; the confined search asks for it where it picks the
+    circles to make departures to (in batches and alone), and with every circle kept the same
+    bound gives the same answers but makes more tangents."""
+    import sys
+
+    name, centres, radii, pairs = field_queries(300, seed=67, count=1)[1]
+    low, high = centres.min(axis=0), centres.max(axis=0)
+    for a, b in ((0.4, 0.6), (0.6, 0.4), (0.35, 0.5)):  # foci inside the field: circles all round
+        ends = (low + a * (high - low), low + b * (high - low))
+        bound = 1.3 * math.hypot(*(ends[1] - ends[0]))
+        query = Query(*ends)
+        search = optimal_module._Search(FAST, Problem(world=World(centres, radii), query=query), bound=bound)
+        useful = search.useful()
+        phi = np.linspace(0.0, 2 * math.pi, 360, endpoint=False)
+        x = search.c[:, 0, None] + search.r[:, None] * np.cos(phi)
+        y = search.c[:, 1, None] + search.r[:, None] * np.sin(phi)
+        focal = np.hypot(x - ends[0][0], y - ends[0][1]) + np.hypot(x - ends[1][0], y - ends[1][1])
+        inside = (focal <= bound).any(axis=1)
+        assert useful[inside].all() and inside.any() and not useful.all()
+    start, goal = pairs[0]
+
+    original = optimal_module._Search.useful
+    callers = set()
+
+    def recorded(self):
+        if self.bound is not None:
+            callers.add(sys._getframe(1).f_code.co_name)
+        return original(self)
+
+    def every(self):
+        return np.ones(self.n, dtype=bool)
+
+    tangents = optimal_module.directed_tangents
+    made = [0]
+
+    def counted(ci, ri, s1, tc, *rest):
+        made[0] += len(tc)
+        return tangents(ci, ri, s1, tc, *rest)
+
+    monkeypatch.setattr(optimal_module, "directed_tangents", counted)
+    tested = {}
+    for keep in (recorded, every):
+        monkeypatch.setattr(optimal_module._Search, "useful", keep)
+        plans, tested[keep] = [], []
+        for b in (0, 1500):
+            made[0] = 0
+            problem = Problem(world=World(centres, radii), query=Query(start, goal))
+            plans.append(OptimalPlanner(batch_disks=b).plan(problem))
+            tested[keep].append(made[0])
+        assert all(plan.stats["informed"] == 1 for plan in plans), name
+        lengths = [plan.length for plan in plans]
+        if keep is recorded:
+            reference = lengths
+        assert np.allclose(lengths, reference, rtol=1e-9, atol=0.0), name
+    assert all(a < b for a, b in zip(tested[recorded], tested[every])), tested
+    assert {"make_circle", "visible_departures", "batch_departures"} <= callers, callers
+
+
 def test_prepared_world_gives_the_lazy_answers():
     """`OptimalPlanner.prepare` makes every circle's departures (in its own batches), each the
     one `visible_departures` makes alone; queries on the prepared world plan the lazily

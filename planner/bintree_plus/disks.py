@@ -238,8 +238,8 @@ class DiskSet:
 
     def _grid_first_blocker(self, a: np.ndarray | tuple[float, float], b: np.ndarray | tuple[float, float]) -> int:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
-        walked from a in the order of `DiskGrid.walk` (its traversal, `DiskGrid.traversal`, is
-        written out here with the entry test `_entry`, in one loop over the cells' rows of
+        walked from a in the order of `DiskGrid.walk` (from `DiskGrid.traversal`, with the
+        entry test `_entry` written out in one loop over the cells' rows of
         `DiskArrays.cell_rows`: this is the planner's innermost loop). Once a blocker is found,
         the walk ends with the cell whose far boundary lies beyond its entry point, since a
         disk entered earlier is registered in a cell crossed before. A disk registered in
@@ -255,27 +255,9 @@ class DiskSet:
         length = math.sqrt(dd)
         line = dd * (1.0 + LINE_MARGIN) if dd > 0.0 else -1.0  # < 0: no line test (a point)
         rows = self.rows
-        # the traversal of `DiskGrid.traversal`, written out: cells (ix, iy) to (jx, jy),
-        # t_max_*: the segment parameter (0 at a, 1 at b) of the next cell boundary per axis
-        h = grid.cell
-        ox, oy = grid.origin
-        gx, gy = (ax - ox) / h, (ay - oy) / h
-        hx, hy = (ax + dx - ox) / h, (ay + dy - oy) / h
-        ix, iy = math.floor(gx), math.floor(gy)
-        jx, jy = math.floor(hx), math.floor(hy)
-        ux, uy = hx - gx, hy - gy
-        if ux > 0:
-            step_x, t_max_x, t_dx = 1, (ix + 1 - gx) / ux, 1.0 / ux
-        elif ux < 0:
-            step_x, t_max_x, t_dx = -1, (ix - gx) / ux, -1.0 / ux
-        else:
-            step_x, t_max_x, t_dx = -1, math.inf, math.inf
-        if uy > 0:
-            step_y, t_max_y, t_dy = 1, (iy + 1 - gy) / uy, 1.0 / uy
-        elif uy < 0:
-            step_y, t_max_y, t_dy = -1, (iy - gy) / uy, -1.0 / uy
-        else:
-            step_y, t_max_y, t_dy = -1, math.inf, math.inf
+        # cells (ix, iy) to (jx, jy); t_max_*: the segment parameter (0 at a, 1 at b) of the
+        # next cell boundary along each axis
+        ix, iy, jx, jy, step_x, step_y, t_max_x, t_max_y, t_dx, t_dy = grid.traversal(ax, ay, ax + dx, ay + dy)
         best, best_entry, stop = -1, math.inf, 2.0
         for _ in range(abs(jx - ix) + abs(jy - iy) + 1):
             cell = rows.get((ix, iy))
