@@ -29,6 +29,8 @@ then travels clockwise around the disk."""
 RIGHT = 1
 ORIENTATION = {LEFT: -1, RIGHT: +1}
 """Travel orientation around the disk for each side: +1 counter-clockwise, -1 clockwise."""
+Point = np.ndarray | tuple[float, float]
+"""A point ``(x, y)`` in metres: an array or a tuple of floats."""
 SAME_POINT = 1e-9
 TIE = 1e-9
 """Directions (radians) closer than this seen from a point are one: the farther vertex is the extreme."""
@@ -52,7 +54,7 @@ class Avoidance:
         self._gaps: dict[int, list] = {} if gaps is None else gaps  # shared by a world's calls
         self._chains: dict = {}  # (side, disk, j, target, hug) -> `chain`'s walk, this call's
 
-    def extremes(self, x: np.ndarray, target: np.ndarray, blocker: int, visible: bool = False, alone: bool = False):
+    def extremes(self, x: Point, target: Point, blocker: int, visible: bool = False, alone: bool = False):
         """The left and right avoidance waypoints of the obstacle `blocker` (with its
         cluster, or with `alone` by itself: its own valid vertices, those x can see) seen
         from `x` on the way to `target`: a list of ``(side, disk, j)``.

@@ -19,7 +19,7 @@ from collections import deque
 
 import numpy as np
 
-from planner.bintree_plus.avoidance import LEFT, RIGHT, Avoidance
+from planner.bintree_plus.avoidance import LEFT, RIGHT, Avoidance, Point
 from planner.bintree_plus.circles import leg_length
 from planner.problem import PlanStatus
 
@@ -56,7 +56,7 @@ class TreeSearch:
         # the weight of the straight-line distance to the goal in `best_first`'s order and bound
         self.weight = float(params.heuristic_weight) if self.disks.n >= params.weight_from else 1.0
 
-    def children(self, x: tuple[float, float] | np.ndarray, came=None):
+    def children(self, x: Point, came=None):
         """``(points (K, 2), disks, key, came)`` for each child of a node at x, or None when
         x sees the goal. `came` is ``(group, side)`` of the walk that ended at x: a child
         turning back around that same group on the other side is not made (a shortest path
@@ -69,7 +69,7 @@ class TreeSearch:
             self._children[memo] = out
         return out
 
-    def _make_children(self, x: tuple[float, float] | np.ndarray, came):
+    def _make_children(self, x: Point, came):
         """`children`, computed."""
         blocker = self.disks.first_blocker(x, self.goal)
         if blocker < 0:
