@@ -11,6 +11,7 @@ from planner.bintree_plus import call as bp_call
 from planner.bintree_plus import disks as bp_disks
 from planner.bintree_plus.disks import GRID_AROUND, DiskArrays, DiskSet
 from planner.bintree_plus.polygons import Polygons
+from planner.bintree_plus.search import SearchFailure
 from planner.bintree_plus.tighten import Tightener
 from planner.problem import Problem, Query, World
 
@@ -220,3 +221,31 @@ def test_a_rebuilt_run_is_free_exactly_when_every_leg_is():
         ends = disks.polyline_free(cand[:2]) and disks.polyline_free(cand[-2:])
         kinds["free" if every else ("inner" if ends else "ends")] += 1
     assert min(kinds.values()) >= 10, kinds
+
+
+def test_children_are_remembered_per_point_and_arrival():
+    """`TreeSearch.children` remembers a node's children by its point and the walk that
+    reached it (`came`: a child turning back around that walk's group is not made), so asking
+    for a point's children with one arrival and then another gives each arrival's own
+    children, as a fresh search does."""
+    problem = generate_scenarios(1, 400, clusters=5, seed=5)[0].problem()
+    world = World(problem.centres, problem.radii)
+    asked = []
+    search = bp_call.PlanningCall(BintreePlusPlanner(), Problem(world=world, query=problem.query)).search
+    children = search.children
+
+    def recording(x, came=None):
+        asked.append(((float(x[0]), float(x[1])), came))
+        return children(x, came)
+
+    search.children = recording
+    assert not isinstance(search.best_first(), SearchFailure)
+    differ = 0
+    for x, came in [(x, came) for x, came in asked if came is not None][:40]:
+        fresh = bp_call.PlanningCall(BintreePlusPlanner(), Problem(world=world, query=problem.query)).search
+        other = (came[0], 1 - came[1])
+        first, second = fresh.children(x, other), fresh.children(x, came)
+        alone = bp_call.PlanningCall(BintreePlusPlanner(), Problem(world=world, query=problem.query)).search
+        assert [kid[2] for kid in second or []] == [kid[2] for kid in alone.children(x, came) or []]
+        differ += [kid[2] for kid in first or []] != [kid[2] for kid in second or []]
+    assert differ > 0
