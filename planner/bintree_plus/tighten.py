@@ -3,8 +3,9 @@
 Metres and radians, angles counter-clockwise. `Tightener.shortcut` drops waypoints where a
 straight leg is free; `Tightener.rewrap` rebuilds each run of waypoints around one disk from
 the exact tangent points of its neighbours, with circumscribed pieces of at most `tight_step`
-radians. Every change is checked against all disks and kept only when collision-free and
-shorter, so tightening never creates a collision.
+radians, around the disk the path between those neighbours rests on (the run's own, or the
+first one the straight leg between them enters). Every change is checked against all disks
+and kept only when collision-free and shorter, so tightening never creates a collision.
 """
 
 from __future__ import annotations
@@ -102,9 +103,9 @@ class Tightener:
 
     def rewrap(self, points: list, labels: list):
         """Rebuild every run of waypoints around one disk from the exact tangent points of
-        the run's neighbours, with pieces of at most `tight_step`; keep it if free and
-        shorter. Returns the new path and whether anything changed."""
-        polyline_free = self._wrap_free
+        the run's neighbours, with pieces of at most `tight_step`, around that disk or the
+        disk the taut string rests on instead (`_rebuild`); keep it if free and shorter.
+        Returns the new path and whether anything changed."""
         out_p, out_l = [points[0]], [labels[0]]
         i, n = 1, len(points)
         changed = False
@@ -123,7 +124,7 @@ class Tightener:
                 skip = self.wrap(before, nxt, disk, run)
                 if skip is not None and _shorter([before, *skip, nxt], [*out_p[last_start - 1 :], *run, nxt]):
                     cand = np.vstack([before[None, :], skip, nxt[None, :]]) if len(skip) else np.vstack([before, nxt])
-                    if polyline_free(cand, disk):
+                    if self._wrap_free(cand, disk):
                         del out_p[last_start:], out_l[last_start:]
                         out_p.extend(skip)
                         out_l.extend([disk] * len(skip))
@@ -131,12 +132,10 @@ class Tightener:
                         last_start = None if len(skip) == 0 else len(out_p) - len(skip)
                         i = k + 1
                         continue
-            new = self.wrap(prev, nxt, disk, run) if disk >= 0 else None
-            if new is not None and _shorter([prev, *new, nxt], [prev, *run, nxt]):
-                cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
-                if polyline_free(cand, disk):
-                    run = list(new)
-                    changed = True
+            rebuilt = self._rebuild(prev, nxt, disk, run) if disk >= 0 else None
+            if rebuilt is not None:
+                run, disk = rebuilt
+                changed = True
             if disk >= 0 and len(run):
                 last_start = len(out_p)
             out_p.extend(run)
@@ -145,6 +144,28 @@ class Tightener:
         out_p.append(points[-1])
         out_l.append(labels[-1])
         return out_p, out_l, changed
+
+    def _rebuild(self, prev, nxt, disk: int, run: list):
+        """The run of waypoints around `disk` between `prev` and `nxt` rebuilt, as ``(points,
+        disk)``: wrapped around `disk` itself, or where that wrap is not free, around the first
+        disk the straight leg prev -> nxt enters instead (a taut string rests on that one: the
+        search's waypoints are the extremes of the obstacle in its way, which need not be the
+        disks a shortest path touches). None when neither wrap is free and shorter."""
+        old = [prev, *run, nxt]
+        new = self.wrap(prev, nxt, disk, run)
+        if new is not None and _shorter([prev, *new, nxt], old):
+            cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
+            if self._wrap_free(cand, disk):
+                return list(new), disk
+        other = self.disks.first_blocker(prev, nxt)
+        if other < 0 or other == disk:
+            return None
+        new = self.wrap(prev, nxt, other, run)
+        if new is None or not len(new) or not _shorter([prev, *new, nxt], old):
+            return None
+        if not self._wrap_free(np.vstack([prev[None, :], new, nxt[None, :]]), other):
+            return None
+        return list(new), other
 
     def _wrap_free(self, cand: np.ndarray, disk: int) -> bool:
         """`DiskSet.polyline_free` of a rebuilt run ``cand`` (an end, corners around `disk`

@@ -1,0 +1,122 @@
+"""bintree-plus's tightening rebuilds a run of waypoints around the disk the taut string rests
+on: the run's own disk, or where wrapping that one is not free, the first disk the straight
+leg between the run's neighbours enters (`Tightener._rebuild`). Checked against closed-form
+tangent-arc-tangent paths."""
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import strategies as st
+
+from planner.bintree_plus import BintreePlusPlanner
+from planner.bintree_plus.disks import DiskSet
+from planner.bintree_plus.tighten import Tightener
+from planner.check import polyline_clearance
+from planner.problem import Problem, Query, World, polyline_length
+
+TIGHT_STEP = BintreePlusPlanner().tight_step
+
+
+def tightener(centres, radii) -> Tightener:
+    world = World(np.array(centres, dtype=float), np.array(radii, dtype=float))
+    params = BintreePlusPlanner()
+    query = Query(np.array([-50.0, -50.0]), np.array([50.0, -50.0]))
+    disks = DiskSet(Problem(world=world, query=query), params.first_entered, params.grid_from)
+    return Tightener(disks, TIGHT_STEP)
+
+
+def over_the_top(p, q, centre, r, samples: int = 400):
+    """The shortest path from p to q over the top of the disk (centre, r) (the disk on its
+    right, clockwise), p and q left and right of it on the x axis: its length and the path
+    sampled as a polyline (its arc a hair outside the circle)."""
+    cx, cy = centre
+    ends = []
+    for point, sign in ((p, 1.0), (q, -1.0)):
+        dx, dy = point[0] - cx, point[1] - cy
+        d = math.hypot(dx, dy)
+        # of the two tangent points the upper one: p's at its angle minus acos, q's plus
+        ends.append((math.atan2(dy, dx) - sign * math.acos(r / d), math.sqrt(d * d - r * r)))
+    (a1, l1), (a2, l2) = ends
+    a1 %= 2 * math.pi
+    a2 %= 2 * math.pi
+    sweep = (a1 - a2) % (2 * math.pi)  # clockwise from p's tangent point to q's
+    arc = [a1 - sweep * k / samples for k in range(samples + 1)]
+    rho = r * (1 + 1e-9)
+    path = [p, *([cx + rho * math.cos(a), cy + rho * math.sin(a)] for a in arc), q]
+    return l1 + l2 + r * sweep, np.array(path, dtype=float), sweep
+
+
+def test_a_run_around_a_disk_the_string_does_not_rest_on_is_rebuilt_around_the_one_it_does():
+    """A run over disk A (the search's waypoint above it) whose wrap around A would enter the
+    larger disk B in front of it: rebuilt over B, the first disk the straight leg enters, as
+    the exact tangent-arc-tangent path over B (plus at most the circumscription's excess)."""
+    prev, nxt = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    b_centre, b_r = (4.0, 0.6), 0.8  # B: index 0
+    a_centre, a_r = (6.5, 0.3), 0.4  # A: index 1
+    tight = tightener([b_centre, a_centre], [b_r, a_r])
+    run = [np.array([6.5, 3.0])]
+    assert not polyline_clearance(np.array([prev, run[0], nxt]), tight.disks.centres, tight.disks.radii).collides
+    rebuilt = tight._rebuild(prev, nxt, 1, run)
+    assert rebuilt is not None
+    points, disk = rebuilt
+    assert disk == 0
+    path = np.array([prev, *points, nxt])
+    assert not polyline_clearance(path, tight.disks.centres, tight.disks.radii).collides
+    exact, _sampled, sweep = over_the_top(prev, nxt, b_centre, b_r)
+    excess = b_r * sweep * (math.tan(TIGHT_STEP / 2) / (TIGHT_STEP / 2) - 1)
+    assert exact - 1e-9 <= polyline_length(path) <= exact + excess + 1e-9
+    # rewrap makes the same change in a path
+    points, labels, changed = tight.rewrap([prev, *run, nxt], [-1, 1, -1])
+    assert changed and labels[1:-1] == [0] * (len(labels) - 2)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    length=st.floats(4.0, 12.0),
+    b=st.tuples(st.floats(0.2, 0.8), st.floats(0.0, 0.9), st.floats(0.3, 1.2)),
+    a=st.tuples(st.floats(0.1, 0.9), st.floats(0.05, 1.5), st.floats(0.2, 1.0)),
+    up=st.floats(0.5, 5.0),
+)
+def test_a_rebuilt_run_is_the_shortest_free_wrap_of_its_own_disk_or_the_blocker(length, b, a, up):
+    """A run of one waypoint over disk A between p = (0, 0) and q = (length, 0), with disk B
+    across the straight leg p -> q and A clear of it: the rebuilt run is the exact path over A
+    where that is free, else the exact path over B where that is free, else nothing (each up
+    to the circumscription's excess); cases within 1 mm of changing their answer are left out."""
+    p, q = np.array([0.0, 0.0]), np.array([length, 0.0])
+    b_centre, b_r = (b[0] * length, b[1] * b[2]), b[2]  # enters the leg p -> q
+    a_r = a[2]
+    a_centre = (a[0] * length, a_r + a[1])  # clear of the leg p -> q
+    centres, radii = np.array([b_centre, a_centre]), np.array([b_r, a_r])
+    assume(math.dist(b_centre, a_centre) > b_r + a_r + 1e-3)  # apart: one disk at a time
+    assume(all(math.dist(end, c) > r + 1e-3 for end in (p, q) for c, r in zip(centres, radii)))
+    assume(b_r - b[1] * b_r > 1e-3)  # B really in the way
+    run = [np.array([a_centre[0], a_centre[1] + a_r + up])]
+    assume(polyline_clearance(np.array([p, run[0], q]), centres, radii).value > 1e-3)
+
+    def free_over(k):
+        exact, sampled, sweep = over_the_top(p, q, centres[k], radii[k])
+        gap = polyline_clearance(sampled, centres[1 - k : 2 - k], radii[1 - k : 2 - k]).value
+        return exact, sweep, gap
+
+    over_a, over_b = free_over(1), free_over(0)
+    assume(abs(over_a[2]) > 1e-3 and abs(over_b[2]) > 1e-3)
+    if over_a[2] > 0:
+        expected = 1, over_a
+    elif over_b[2] > 0:
+        expected = 0, over_b
+    else:
+        expected = None
+    event(f"rebuilt around {['B', 'A', 'nothing'][-1 if expected is None else expected[0]]}")
+    rebuilt = tightener(centres, radii)._rebuild(p, q, 1, run)
+    if expected is None:
+        assert rebuilt is None
+        return
+    assert rebuilt is not None
+    points, disk = rebuilt
+    k, (exact, sweep, _gap) = expected
+    assert disk == k
+    path = np.array([p, *points, q])
+    assert not polyline_clearance(path, centres, radii).collides
+    excess = radii[k] * sweep * (math.tan(TIGHT_STEP / 2) / (TIGHT_STEP / 2) - 1)
+    assert exact - 1e-9 <= polyline_length(path) <= exact + excess + 1e-9
