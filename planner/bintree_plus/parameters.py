@@ -49,7 +49,7 @@ class BintreePlusPlanner:
     grid_from: int = 48
     hull_steps: int = 1
     skip_corners: bool = True
-    heuristic_weight: float = 1.003
+    heuristic_weight: float = 1.005
     weight_from: int = 1000
     check_legs: bool = True
     first_entered: bool = True
