@@ -120,3 +120,57 @@ def test_a_rebuilt_run_is_the_shortest_free_wrap_of_its_own_disk_or_the_blocker(
     assert not polyline_clearance(path, centres, radii).collides
     excess = radii[k] * sweep * (math.tan(TIGHT_STEP / 2) / (TIGHT_STEP / 2) - 1)
     assert exact - 1e-9 <= polyline_length(path) <= exact + excess + 1e-9
+
+
+def test_a_disk_the_rebuilt_path_no_longer_needs_is_dropped():
+    """A path over disk P, then over disk D much higher up: P's run is needed on the way to
+    D's old waypoint, but once D's run is rebuilt from the point before P (the start), the
+    tangent path over D passes below P: P's run is dropped, and the path is the exact one
+    over D."""
+    start, goal = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    d_centre, d_r = (6.0, 0.5), 1.0  # index 0
+    p_centre, p_r = (3.0, 1.4), 0.3  # index 1
+    tight = tightener([d_centre, p_centre], [d_r, p_r])
+    points = [start, np.array([3.0, 2.0]), np.array([6.0, 3.0]), goal]
+    labels = [-1, 1, 0, -1]
+    centres, radii = tight.disks.centres, tight.disks.radii
+    assert not polyline_clearance(np.array(points), centres, radii).collides
+    out, out_labels, changed = tight.rewrap(points, labels)
+    assert changed and 1 not in out_labels and out_labels[1:-1] == [0] * (len(out_labels) - 2)
+    path = np.array(out)
+    assert not polyline_clearance(path, centres, radii).collides
+    exact, _sampled, sweep = over_the_top(start, goal, d_centre, d_r)
+    excess = d_r * sweep * (math.tan(TIGHT_STEP / 2) / (TIGHT_STEP / 2) - 1)
+    assert exact - 1e-9 <= polyline_length(path) <= exact + excess + 1e-9
+
+
+def test_the_quick_refusal_of_a_dropped_disk_changes_no_answer_and_saves_checks(monkeypatch):
+    """`Tightener._misses` refuses a run that would drop a disk the path needs before the
+    full check: rewrap gives the same paths without it (every candidate checked in full), and
+    fewer full checks are made with it."""
+    from archie_sim.scenario.generate import generate_scenarios
+    from planner.bintree_plus.call import PlanningCall
+
+    paths = []
+    for scenario in generate_scenarios(2, 600, clusters=5, seed=31):
+        problem = scenario.problem()
+        for query in (problem.query, Query(problem.query.goal, problem.query.start)):
+            call = PlanningCall(BintreePlusPlanner(), Problem(world=problem.world, query=query))
+            points, labels = call.search.best_first()
+            paths.append((call.tightener, *call.tightener.shortcut(points, labels)))
+    full_checks = {"n": 0}
+    original = Tightener._wrap_free
+
+    def counted(self, cand, disk):
+        full_checks["n"] += 1
+        return original(self, cand, disk)
+
+    monkeypatch.setattr(Tightener, "_wrap_free", counted)
+    quick = [tight.rewrap(points, labels) for tight, points, labels in paths]
+    with_refusal = full_checks["n"]
+    monkeypatch.setattr(Tightener, "_misses", lambda self, cand, disk: True)
+    full_checks["n"] = 0
+    plain = [tight.rewrap(points, labels) for tight, points, labels in paths]
+    for (qp, ql, qc), (pp, pl, pc) in zip(quick, plain):
+        assert ql == pl and qc == pc and np.array_equal(np.array(qp), np.array(pp))
+    assert with_refusal < full_checks["n"]

@@ -124,7 +124,7 @@ class Tightener:
                 skip = self.wrap(before, nxt, disk, run)
                 if skip is not None and _shorter([before, *skip, nxt], [*out_p[last_start - 1 :], *run, nxt]):
                     cand = np.vstack([before[None, :], skip, nxt[None, :]]) if len(skip) else np.vstack([before, nxt])
-                    if self._wrap_free(cand, disk):
+                    if self._misses(cand, out_l[last_start]) and self._wrap_free(cand, disk):
                         del out_p[last_start:], out_l[last_start:]
                         out_p.extend(skip)
                         out_l.extend([disk] * len(skip))
@@ -166,6 +166,14 @@ class Tightener:
         if not self._wrap_free(np.vstack([prev[None, :], new, nxt[None, :]]), other):
             return None
         return list(new), other
+
+    def _misses(self, cand: np.ndarray, disk: int) -> bool:
+        """No leg of the polyline ``cand`` enters `disk` (the arithmetic of `_wrap_free`'s
+        tests, so a False here is a False there): the quick refusal of a run that would drop
+        the disk the path needs."""
+        xy = cand.tolist()
+        free = self.disks.local_free
+        return all(free(ax, ay, bx, by, (disk,)) for (ax, ay), (bx, by) in zip(xy, xy[1:]))
 
     def _wrap_free(self, cand: np.ndarray, disk: int) -> bool:
         """`DiskSet.polyline_free` of a rebuilt run ``cand`` (an end, corners around `disk`
