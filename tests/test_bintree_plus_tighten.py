@@ -144,20 +144,28 @@ def test_a_disk_the_rebuilt_path_no_longer_needs_is_dropped():
     assert exact - 1e-9 <= polyline_length(path) <= exact + excess + 1e-9
 
 
-def test_the_quick_refusal_of_a_dropped_disk_changes_no_answer_and_saves_checks(monkeypatch):
-    """`Tightener._misses` refuses a run that would drop a disk the path needs before the
-    full check: rewrap gives the same paths without it (every candidate checked in full), and
-    fewer full checks are made with it."""
+def searched_paths() -> list:
+    """``(tightener, points, labels)`` of bintree-plus's search (before tightening) both ways
+    on two generated 600-disk fields with clusters (the grid in use)."""
     from archie_sim.scenario.generate import generate_scenarios
     from planner.bintree_plus.call import PlanningCall
 
-    paths = []
+    out = []
     for scenario in generate_scenarios(2, 600, clusters=5, seed=31):
         problem = scenario.problem()
         for query in (problem.query, Query(problem.query.goal, problem.query.start)):
             call = PlanningCall(BintreePlusPlanner(), Problem(world=problem.world, query=query))
+            assert call.disks.grid is not None
             points, labels = call.search.best_first()
-            paths.append((call.tightener, *call.tightener.shortcut(points, labels)))
+            out.append((call.tightener, points, labels))
+    return out
+
+
+def test_the_quick_refusal_of_a_dropped_disk_changes_no_answer_and_saves_checks(monkeypatch):
+    """`Tightener._misses` refuses a run that would drop a disk the path needs before the
+    full check: rewrap gives the same paths without it (every candidate checked in full), and
+    fewer full checks are made with it."""
+    paths = [(tight, *tight.shortcut(points, labels)) for tight, points, labels in searched_paths()]
     full_checks = {"n": 0}
     original = Tightener._wrap_free
 
@@ -174,3 +182,26 @@ def test_the_quick_refusal_of_a_dropped_disk_changes_no_answer_and_saves_checks(
     for (qp, ql, qc), (pp, pl, pc) in zip(quick, plain):
         assert ql == pl and qc == pc and np.array_equal(np.array(qp), np.array(pp))
     assert with_refusal < full_checks["n"]
+
+
+def test_shortcuts_test_the_wrapped_disks_before_the_grid_and_change_no_answer(monkeypatch):
+    """On a map with the grid, `Tightener.shortcut` tests a leg against the disks the path
+    wraps in between before walking the grid: the same shortcuts as walking every leg, with
+    fewer walks."""
+    paths = searched_paths()
+    walks = {"n": 0}
+    original = DiskSet._grid_first_blocker
+
+    def counted(self, a, b):
+        walks["n"] += 1
+        return original(self, a, b)
+
+    monkeypatch.setattr(DiskSet, "_grid_first_blocker", counted)
+    quick = [tight.shortcut(points, labels) for tight, points, labels in paths]
+    with_test = walks["n"]
+    monkeypatch.setattr(DiskSet, "local_free", lambda self, ax, ay, bx, by, disks: True)
+    walks["n"] = 0
+    plain = [tight.shortcut(points, labels) for tight, points, labels in paths]
+    for (qp, ql), (pp, pl) in zip(quick, plain):
+        assert ql == pl and np.array_equal(np.array(qp), np.array(pp))
+    assert with_test < walks["n"]

@@ -39,8 +39,8 @@ class Tightener:
     def shortcut(self, points: list, labels: list, window: int = 8):
         """Greedy: from each kept point, jump to the farthest of the next `window` points in
         free view (tested in one vectorised pass per point, against the disks near them; on
-        maps with the grid, leg by leg through it from the farthest point back, which stops at
-        the first free one)."""
+        maps with the grid, leg by leg from the farthest point back, which stops at the first
+        free one: each leg against the disks the path wraps in between, then through the grid)."""
         d = self.disks
         n = len(points)
         if n <= 2:
@@ -68,13 +68,18 @@ class Tightener:
         i = 0
         if d.grid is not None:  # a large map: leg by leg through the grid, farthest first
             xy = pts.tolist()
-            blocker = d._grid_first_blocker
+            blocker, free = d._grid_first_blocker, d.local_free
             while i < n - 1:
                 j = i + 1
                 last = min(n - 1, i + window)
                 d.checks += max(0, last - i - 1)
+                ax, ay = xy[i]
                 for k in range(last, i + 1, -1):
-                    if blocker(xy[i], xy[k]) < 0:
+                    # the disks wrapped in between first (the likely blockers; the walk's
+                    # arithmetic), then the walk
+                    bx, by = xy[k]
+                    wrapped = {label for label in labels[i + 1 : k] if label >= 0}
+                    if free(ax, ay, bx, by, wrapped) and blocker(xy[i], xy[k]) < 0:
                         j = k
                         break
                 out_p.append(points[j])
