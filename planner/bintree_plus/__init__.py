@@ -19,8 +19,10 @@ shortest branch to reach G wins. Each known flaw of the seed (the algorithm note
    parallel-tangent degeneracy at 180 degrees; fixed vertices also let branches merge).
    `tighten` then shortens the final path: shortcuts where a straight leg is free, and each
    run of waypoints around one disk is rebuilt from the exact tangent points of its
-   neighbours with pieces of at most `tight_step` radians. Every change is checked against
-   all disks and kept only if collision-free and shorter.
+   neighbours with pieces of at most `tight_step` radians, around that disk or, where its
+   wrap is blocked, around the first disk the straight leg between the neighbours enters
+   (where the taut string rests). Every change is checked against all disks and kept only
+   if collision-free and shorter.
 4. `clusters`: a connected cluster of overlapping disks is one obstacle: its left and right
    extremes seen from X (the angular extent of the whole cluster) are the waypoints, taken
    among the cluster's polygon vertices that lie outside every disk. Where a cluster
