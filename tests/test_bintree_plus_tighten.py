@@ -84,13 +84,12 @@ def test_a_rebuilt_run_is_the_shortest_free_wrap_of_its_own_disk_or_the_blocker(
     where that is free, else the exact path over B where that is free, else nothing (each up
     to the circumscription's excess); cases within 1 mm of changing their answer are left out."""
     p, q = np.array([0.0, 0.0]), np.array([length, 0.0])
-    b_centre, b_r = (b[0] * length, b[1] * b[2]), b[2]  # enters the leg p -> q
+    b_centre, b_r = (b[0] * length, b[1] * b[2]), b[2]  # enters the leg p -> q by at least 0.1 R
     a_r = a[2]
     a_centre = (a[0] * length, a_r + a[1])  # clear of the leg p -> q
     centres, radii = np.array([b_centre, a_centre]), np.array([b_r, a_r])
     assume(math.dist(b_centre, a_centre) > b_r + a_r + 1e-3)  # apart: one disk at a time
     assume(all(math.dist(end, c) > r + 1e-3 for end in (p, q) for c, r in zip(centres, radii)))
-    assume(b_r - b[1] * b_r > 1e-3)  # B really in the way
     run = [np.array([a_centre[0], a_centre[1] + a_r + up])]
     assume(polyline_clearance(np.array([p, run[0], q]), centres, radii).value > 1e-3)
 

@@ -152,10 +152,11 @@ class Tightener:
 
     def _rebuild(self, prev, nxt, disk: int, run: list):
         """The run of waypoints around `disk` between `prev` and `nxt` rebuilt, as ``(points,
-        disk)``: wrapped around `disk` itself, or where that wrap is not free, around the first
-        disk the straight leg prev -> nxt enters instead (a taut string rests on that one: the
-        search's waypoints are the extremes of the obstacle in its way, which need not be the
-        disks a shortest path touches). None when neither wrap is free and shorter."""
+        disk)``: wrapped around `disk` itself, or where that wrap is not free, around the
+        blocker of the straight leg prev -> nxt instead (`DiskSet.first_blocker`: the first disk
+        it enters, or with `first_entered` off the seed's choice). A taut string rests on that
+        one: the search's waypoints are the extremes of the obstacle in its way, which need not
+        be the disks a shortest path touches. None when neither wrap is free and shorter."""
         old = [prev, *run, nxt]
         new = self.wrap(prev, nxt, disk, run)
         if new is not None and _shorter([prev, *new, nxt], old):
@@ -173,9 +174,11 @@ class Tightener:
         return list(new), other
 
     def _misses(self, cand: np.ndarray, disk: int) -> bool:
-        """No leg of the polyline ``cand`` enters `disk` (the arithmetic of `_wrap_free`'s
-        tests, so a False here is a False there): the quick refusal of a run that would drop
-        the disk the path needs."""
+        """No leg of the polyline ``cand`` enters `disk`: the quick refusal of a run that would
+        drop the disk the path needs. The arithmetic of the exact tests, so a False here is a
+        False in `_wrap_free` (whose grid walks also pass over a disk far enough from a leg's
+        line before the exact test, which can differ only for a disk whose limit ``R - TOL`` is
+        a few nanometres; there this refusal agrees with the final `DiskSet.path_free`)."""
         xy = cand.tolist()
         free = self.disks.local_free
         return all(free(ax, ay, bx, by, (disk,)) for (ax, ay), (bx, by) in zip(xy, xy[1:]))
