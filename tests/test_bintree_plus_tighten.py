@@ -71,6 +71,17 @@ def test_a_run_around_a_disk_the_string_does_not_rest_on_is_rebuilt_around_the_o
     assert changed and labels[1:-1] == [0] * (len(labels) - 2)
 
 
+def test_a_run_already_taut_around_the_blocker_is_left_alone():
+    """A run that already is the rebuilt wrap over B (but labelled A) gives nothing shorter:
+    no rebuild, so rewrap reports no change and its passes end."""
+    prev, nxt = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    tight = tightener([(4.0, 0.6), (6.5, 0.3)], [0.8, 0.4])
+    points, disk = tight._rebuild(prev, nxt, 1, [np.array([6.5, 3.0])])
+    assert disk == 0
+    assert tight._rebuild(prev, nxt, 1, points) is None
+    assert tight._rebuild(prev, nxt, 0, points) is None
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     length=st.floats(4.0, 12.0),
