@@ -21,8 +21,8 @@ time); the fitted exponent is the slope of log(median) against log(disks) from t
 the largest size. Quality of `bintree-plus` against `optimal` on the same queries
 is printed with and without the queries where it fell back to `optimal`.
 
-Runs against whatever `planner` is on the path (also an older checkout: preparation then
-times what exists there).
+Runs against whatever `planner` is on the path (also an older checkout: a planner without
+a `prepare` is timed with no preparation).
 """
 
 from __future__ import annotations
@@ -51,9 +51,11 @@ CLOCK = time.process_time
 def prepare(planner, world) -> None:
     """Build what `planner` derives from `world` once, if it has a `prepare` (`optimal` with
     its visibility graph unless `LAZY`)."""
+    if not hasattr(planner, "prepare"):
+        return
     if planner.name == "optimal":
         planner.prepare(world, departures=not LAZY)
-    elif hasattr(planner, "prepare"):
+    else:
         planner.prepare(world)
 
 

@@ -171,19 +171,26 @@ def searched_paths() -> list:
     return out
 
 
+def count_calls(monkeypatch, owner, name: str) -> dict:
+    """Replace the method `name` of class `owner` by one that counts its calls in the returned
+    ``{"n": calls}`` and then calls the original."""
+    calls = {"n": 0}
+    original = getattr(owner, name)
+
+    def counted(self, *args):
+        calls["n"] += 1
+        return original(self, *args)
+
+    monkeypatch.setattr(owner, name, counted)
+    return calls
+
+
 def test_the_quick_refusal_of_a_dropped_disk_changes_no_answer_and_saves_checks(monkeypatch):
     """`Tightener._misses` refuses a run that would drop a disk the path needs before the
     full check: rewrap gives the same paths without it (every candidate checked in full), and
     fewer full checks are made with it."""
     paths = [(tight, *tight.shortcut(points, labels)) for tight, points, labels in searched_paths()]
-    full_checks = {"n": 0}
-    original = Tightener._wrap_free
-
-    def counted(self, cand, disk):
-        full_checks["n"] += 1
-        return original(self, cand, disk)
-
-    monkeypatch.setattr(Tightener, "_wrap_free", counted)
+    full_checks = count_calls(monkeypatch, Tightener, "_wrap_free")
     quick = [tight.rewrap(points, labels) for tight, points, labels in paths]
     with_refusal = full_checks["n"]
     monkeypatch.setattr(Tightener, "_misses", lambda self, cand, disk: True)
@@ -199,14 +206,7 @@ def test_shortcuts_test_the_wrapped_disks_before_the_grid_and_change_no_answer(m
     wraps in between before walking the grid: the same shortcuts as walking every leg, with
     fewer walks."""
     paths = searched_paths()
-    walks = {"n": 0}
-    original = DiskSet._grid_first_blocker
-
-    def counted(self, a, b):
-        walks["n"] += 1
-        return original(self, a, b)
-
-    monkeypatch.setattr(DiskSet, "_grid_first_blocker", counted)
+    walks = count_calls(monkeypatch, DiskSet, "_grid_first_blocker")
     quick = [tight.shortcut(points, labels) for tight, points, labels in paths]
     with_test = walks["n"]
     monkeypatch.setattr(DiskSet, "local_free", lambda self, ax, ay, bx, by, disks: True)

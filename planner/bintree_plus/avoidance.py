@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from planner.bintree_plus.circles import tangent_angle
-from planner.bintree_plus.disks import DiskSet
+from planner.bintree_plus.disks import DiskSet, Point
 from planner.bintree_plus.polygons import Polygons
 from planner.clusters import PYTHON_BELOW, TWO_PI, angular_extent, angular_extent_lists
 from planner.geometry import segment_enters_disk, segments_points_distance
@@ -29,8 +29,6 @@ then travels clockwise around the disk."""
 RIGHT = 1
 ORIENTATION = {LEFT: -1, RIGHT: +1}
 """Travel orientation around the disk for each side: +1 counter-clockwise, -1 clockwise."""
-Point = np.ndarray | tuple[float, float]
-"""A point ``(x, y)`` in metres: an array or a tuple of floats."""
 SAME_POINT = 1e-9
 TIE = 1e-9
 """Directions (radians) closer than this seen from a point are one: the farther vertex is the extreme."""
@@ -166,14 +164,9 @@ class Avoidance:
         right, left = extent
         cut = left + 0.5 * (TWO_PI - (left - right))  # the middle of the free gap
         key = np.mod(np.arctan2(rely, relx) - cut, TWO_PI)
-        out = []
-        for side, sign in ((LEFT, +1), (RIGHT, -1)):
-            k = int(np.argmax(key)) if sign > 0 else int(np.argmin(key))
-            ties = np.flatnonzero(np.abs(key - key[k]) <= 1e-9)
-            if len(ties) > 1:
-                k = int(ties[np.argmax(relx[ties] ** 2 + rely[ties] ** 2)])
-            out.append((side, int(owners[k]), int(idx[k])))
-        return out
+        rel = np.column_stack([relx, rely])
+        picks = ((side, _extreme(key, rel, sign)) for side, sign in ((LEFT, +1), (RIGHT, -1)))
+        return [(side, int(owners[k]), int(idx[k])) for side, k in picks]
 
     def _single_extremes(self, x, disk: int):
         """`extremes` for a disk alone in its group, in closed form: the supporting vertex
@@ -627,7 +620,7 @@ def _scan_extremes(x0: float, x1: float, cut: float, lists: tuple) -> list:
     """The extreme vertices ``[(LEFT, disk, j), (RIGHT, disk, j)]`` among the vertex lists
     ``(xs, ys, owners, indices)`` seen from ``(x0, x1)``, all of which it sees within an arc
     that leaves out the direction `cut` (radians): the largest and the smallest key
-    ``(atan2 - cut) mod 2 pi`` (ties within 1e-9: the farthest), in plain Python."""
+    ``(atan2 - cut) mod 2 pi`` (ties within `TIE`: the farthest), in plain Python."""
     xs, ys, owners, idx = lists
     atan2, hypot = math.atan2, math.hypot
     keys: list[float] = []
@@ -642,7 +635,7 @@ def _scan_extremes(x0: float, x1: float, cut: float, lists: tuple) -> list:
     out = []
     for side, value in ((LEFT, max(keys)), (RIGHT, min(keys))):
         k = keys.index(value)
-        ties = [t for t, v in enumerate(keys) if abs(v - value) <= 1e-9]
+        ties = [t for t, v in enumerate(keys) if abs(v - value) <= TIE]
         if len(ties) > 1:
             far = [(xs[rows[t]] - x0) ** 2 + (ys[rows[t]] - x1) ** 2 for t in ties]
             k = ties[far.index(max(far))]
@@ -658,7 +651,7 @@ def _group_extent(point, group) -> tuple[float, float] | None:
     return angular_extent(point, group.centres, group.radii)
 
 
-def _extreme(key: np.ndarray, rel: np.ndarray, sign: int, eps: float = 1e-9) -> int:
+def _extreme(key: np.ndarray, rel: np.ndarray, sign: int, eps: float = TIE) -> int:
     """Index of the largest (`sign` +1) or smallest (-1) angle in `key`; among vertices
     collinear with the extreme one (within `eps` radians), the farthest (`rel` are the
     offsets from the viewpoint), so that a straight run of hull vertices is one leg."""

@@ -17,6 +17,9 @@ from planner.geometry import segment_enters_disk, segments_enter_disks
 from planner.problem import TOL, Problem, World
 from planner.spatial import DiskGrid
 
+Point = np.ndarray | tuple[float, float]
+"""A point ``(x, y)`` in metres: an array or a tuple of floats."""
+
 PYTHON_BELOW = 24  # up to this many disks, blocking tests run in plain Python
 
 
@@ -174,7 +177,7 @@ class DiskSet:
         self.checks = 0
 
     # ----------------------------------------------------------------- first blocker
-    def first_blocker(self, a: np.ndarray | tuple[float, float], b: np.ndarray | tuple[float, float]) -> int:
+    def first_blocker(self, a: Point, b: Point) -> int:
         """The disk segment a -> b enters (closer than ``R - TOL``) first, or -1. With
         `first_entered` off, the seed's rule: the blocker whose centre is nearest to a. Points are
         arrays or ``(x, y)`` tuples (metres)."""
@@ -236,7 +239,7 @@ class DiskSet:
                 best, best_entry = k, entry
         return best
 
-    def _grid_first_blocker(self, a: np.ndarray | tuple[float, float], b: np.ndarray | tuple[float, float]) -> int:
+    def _grid_first_blocker(self, a: Point, b: Point) -> int:
         """`first_blocker` through the uniform grid (`planner.spatial.DiskGrid`): cells are
         walked from a in the order of `DiskGrid.walk` (from `DiskGrid.traversal`, with the
         entry test `_entry` written out in one loop over the cells' rows of

@@ -19,8 +19,9 @@ from collections import deque
 
 import numpy as np
 
-from planner.bintree_plus.avoidance import LEFT, RIGHT, Avoidance, Point
+from planner.bintree_plus.avoidance import LEFT, RIGHT, Avoidance
 from planner.bintree_plus.circles import leg_length
+from planner.bintree_plus.disks import Point
 from planner.problem import PlanStatus
 
 

@@ -126,17 +126,16 @@ class Tightener:
                 # does the path still need the previous disk at all? wrap this one from
                 # the point before the previous run
                 before = out_p[last_start - 1]
-                skip = self.wrap(before, nxt, disk, run)
-                if skip is not None and _shorter([before, *skip, nxt], [*out_p[last_start - 1 :], *run, nxt]):
-                    cand = np.vstack([before[None, :], skip, nxt[None, :]]) if len(skip) else np.vstack([before, nxt])
-                    if self._misses(cand, out_l[last_start]) and self._wrap_free(cand, disk):
-                        del out_p[last_start:], out_l[last_start:]
-                        out_p.extend(skip)
-                        out_l.extend([disk] * len(skip))
-                        changed = True
-                        last_start = None if len(skip) == 0 else len(out_p) - len(skip)
-                        i = k + 1
-                        continue
+                old = [*out_p[last_start - 1 :], *run, nxt]
+                skip = self._free_wrap(before, nxt, disk, run, old, keep_clear=out_l[last_start])
+                if skip is not None:
+                    del out_p[last_start:], out_l[last_start:]
+                    out_p.extend(skip)
+                    out_l.extend([disk] * len(skip))
+                    changed = True
+                    last_start = None if len(skip) == 0 else len(out_p) - len(skip)
+                    i = k + 1
+                    continue
             rebuilt = self._rebuild(prev, nxt, disk, run) if disk >= 0 else None
             if rebuilt is not None:
                 run, disk = rebuilt
@@ -158,20 +157,26 @@ class Tightener:
         one: the search's waypoints are the extremes of the obstacle in its way, which need not
         be the disks a shortest path touches. None when neither wrap is free and shorter."""
         old = [prev, *run, nxt]
-        new = self.wrap(prev, nxt, disk, run)
-        if new is not None and _shorter([prev, *new, nxt], old):
-            cand = np.vstack([prev[None, :], new, nxt[None, :]]) if len(new) else np.vstack([prev, nxt])
-            if self._wrap_free(cand, disk):
-                return list(new), disk
+        new = self._free_wrap(prev, nxt, disk, run, old)
+        if new is not None:
+            return new, disk
         other = self.disks.first_blocker(prev, nxt)
         if other < 0 or other == disk:
             return None
-        new = self.wrap(prev, nxt, other, run)
-        if new is None or not len(new) or not _shorter([prev, *new, nxt], old):
+        new = self._free_wrap(prev, nxt, other, run, old)
+        return (new, other) if new else None  # (an empty wrap would be the blocked leg itself)
+
+    def _free_wrap(self, a, b, disk: int, run: list, old: list, keep_clear: int | None = None):
+        """`wrap` of `run` around `disk` from a to b, as a list of corners, where the polyline
+        a, corners, b is shorter than `old` and free (`_wrap_free`; with `keep_clear`, first
+        `_misses` of that disk, the quick refusal); else None."""
+        new = self.wrap(a, b, disk, run)
+        if new is None or not _shorter([a, *new, b], old):
             return None
-        if not self._wrap_free(np.vstack([prev[None, :], new, nxt[None, :]]), other):
+        cand = np.vstack([a[None, :], new, b[None, :]]) if len(new) else np.vstack([a, b])
+        if keep_clear is not None and not self._misses(cand, keep_clear):
             return None
-        return list(new), other
+        return list(new) if self._wrap_free(cand, disk) else None
 
     def _misses(self, cand: np.ndarray, disk: int) -> bool:
         """No leg of the polyline ``cand`` enters `disk`: the quick refusal of a run that would
